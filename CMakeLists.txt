@@ -1,0 +1,59 @@
+# flexvo: direct visual odometry for flexible multi-camera rigs (Vulkan compute).
+cmake_minimum_required(VERSION 3.25)
+project(flexvo VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+option(FLEXVO_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(FLEXVO_BUILD_TOOLS "Build the flexvo command line" ON)
+option(FLEXVO_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(FLEXVO_WERROR "Treat warnings as errors" OFF)
+
+add_compile_options(-Wall -Wextra)
+if(FLEXVO_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(FLEXVO_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Vulkan REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Threads REQUIRED)
+
+include(GNUInstallDirs)
+include(cmake/FlexvoShaders.cmake)
+
+add_subdirectory(shaders)
+add_subdirectory(runtime)
+add_subdirectory(rigs)
+add_subdirectory(vo)
+if(FLEXVO_BUILD_TOOLS)
+  add_subdirectory(tools)
+endif()
+if(FLEXVO_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# Installed CMake package: find_package(flexvo) gives flexvo::flexvo (and the other libraries).
+include(CMakePackageConfigHelpers)
+install(EXPORT flexvoTargets NAMESPACE flexvo:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/flexvo)
+configure_package_config_file(cmake/flexvoConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/flexvoConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/flexvo)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/flexvoConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/flexvoConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/flexvoConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/flexvo)

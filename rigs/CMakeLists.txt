@@ -1,0 +1,13 @@
+# flexvo_rigs: cameras, rig calibration, rig models, calibration loaders (no Vulkan).
+file(GLOB FLEXVO_RIGS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+file(GLOB FLEXVO_RIGS_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
+add_library(flexvo_rigs ${FLEXVO_RIGS_SOURCES})
+target_include_directories(flexvo_rigs PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/flexvo>)
+target_link_libraries(flexvo_rigs PUBLIC Eigen3::Eigen PRIVATE yaml-cpp ${OpenCV_LIBS})
+target_include_directories(flexvo_rigs PRIVATE ${OpenCV_INCLUDE_DIRS})
+set_target_properties(flexvo_rigs PROPERTIES EXPORT_NAME rigs)
+install(TARGETS flexvo_rigs EXPORT flexvoTargets)
+install(FILES ${FLEXVO_RIGS_HEADERS}
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/flexvo/rigs)

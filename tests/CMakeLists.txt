@@ -1,0 +1,54 @@
+# GoogleTest suite. Test files are grouped into binaries by prefix:
+#   runtime_*.cpp / kernels_*.cpp -> flexvo_test_runtime (labels runtime, kernels)
+#   rigs_*.cpp                    -> flexvo_test_rigs    (label rigs)
+#   vo_*.cpp                      -> flexvo_test_vo      (label vo)
+#   cli_*.cpp                     -> flexvo_test_cli     (label cli)
+# CPU references of the kernels live in reference/ (double precision, written for clarity).
+find_package(GTest REQUIRED)
+
+file(GLOB FLEXVO_REFERENCE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/reference/*.cpp)
+add_library(flexvo_test_support STATIC support/test_support.cpp ${FLEXVO_REFERENCE_SOURCES})
+target_include_directories(flexvo_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(flexvo_test_support PUBLIC flexvo GTest::gtest)
+target_compile_definitions(flexvo_test_support PUBLIC
+  FLEXVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  FLEXVO_BINARY_DIR="${PROJECT_BINARY_DIR}"
+  FLEXVO_CLI="$<IF:$<TARGET_EXISTS:flexvo_cli>,$<TARGET_FILE:flexvo_cli>,flexvo>")
+
+function(flexvo_test_binary name labels timeout)
+  set(sources)
+  foreach(prefix IN LISTS ARGN)
+    file(GLOB s CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${prefix}_*.cpp)
+    list(APPEND sources ${s})
+  endforeach()
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(${name} ${sources})
+  target_link_libraries(${name} PRIVATE flexvo_test_support nlohmann_json::nlohmann_json yaml-cpp)
+  add_test(NAME ${name} COMMAND ${name} --gtest_brief=1)
+  set_tests_properties(${name} PROPERTIES LABELS "${labels}" TIMEOUT ${timeout})
+endfunction()
+
+flexvo_test_binary(flexvo_test_runtime "runtime;kernels" 600 runtime kernels)
+flexvo_test_binary(flexvo_test_rigs "rigs" 300 rigs)
+flexvo_test_binary(flexvo_test_vo "vo" 900 vo)
+if(TARGET flexvo_cli)
+  flexvo_test_binary(flexvo_test_cli "cli" 600 cli)
+  if(TARGET flexvo_test_cli)
+    add_dependencies(flexvo_test_cli flexvo_cli)
+  endif()
+endif()
+
+# The installed package is consumable: install into a scratch prefix, then configure, build and
+# run a tiny consumer with find_package(flexvo).
+if(NOT FLEXVO_SANITIZE)
+  add_test(NAME flexvo_install_consumer
+    COMMAND ${CMAKE_COMMAND}
+      -DBUILD_DIR=${PROJECT_BINARY_DIR}
+      -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+      -DWORK_DIR=${PROJECT_BINARY_DIR}/install_test
+      -DGENERATOR=${CMAKE_GENERATOR}
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
+  set_tests_properties(flexvo_install_consumer PROPERTIES LABELS "install" TIMEOUT 600)
+endif()

@@ -1,0 +1,6 @@
+cmake_minimum_required(VERSION 3.25)
+project(flexvo_consumer LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 20)
+find_package(flexvo REQUIRED)
+add_executable(flexvo_consumer main.cpp)
+target_link_libraries(flexvo_consumer PRIVATE flexvo::flexvo)

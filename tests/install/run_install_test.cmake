@@ -1,0 +1,30 @@
+# Installs the build tree into WORK_DIR/prefix, then builds and runs consumers against it.
+file(REMOVE_RECURSE ${WORK_DIR})
+execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_DIR}/prefix
+                RESULT_VARIABLE rc)
+if(rc)
+  message(FATAL_ERROR "cmake --install failed (${rc})")
+endif()
+foreach(consumer consumer)
+  set(src ${SOURCE_DIR}/tests/install/${consumer})
+  set(bin ${WORK_DIR}/${consumer}-build)
+  execute_process(COMMAND ${CMAKE_COMMAND} -S ${src} -B ${bin} -G ${GENERATOR}
+                  -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release
+                  RESULT_VARIABLE rc)
+  if(rc)
+    message(FATAL_ERROR "configuring ${consumer} against the installed flexvo failed (${rc})")
+  endif()
+  execute_process(COMMAND ${CMAKE_COMMAND} --build ${bin} RESULT_VARIABLE rc)
+  if(rc)
+    message(FATAL_ERROR "building ${consumer} against the installed flexvo failed (${rc})")
+  endif()
+  execute_process(COMMAND ${bin}/flexvo_consumer RESULT_VARIABLE rc OUTPUT_VARIABLE out
+                  ERROR_VARIABLE err)
+  message(STATUS "${consumer} said: ${out}${err}")
+  if(rc)
+    message(FATAL_ERROR "${consumer} exited with ${rc}")
+  endif()
+  if(NOT out MATCHES "flexvo [0-9]+\\.[0-9]+\\.[0-9]+")
+    message(FATAL_ERROR "${consumer} did not print the flexvo version")
+  endif()
+endforeach()

@@ -1,0 +1,13 @@
+// Each `flexvo` subcommand registers itself on the CLI11 app; one file per subcommand.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace flexvo::cli {
+
+void register_devices(CLI::App& app);
+void register_bench(CLI::App& app);
+void register_rig(CLI::App& app);
+void register_synth(CLI::App& app);
+
+}  // namespace flexvo::cli

@@ -1,0 +1,29 @@
+// The `flexvo` command line: devices, bench, rig, synth, run, eval.
+#include <exception>
+#include <iostream>
+
+#include "runtime/error.h"
+#include "tools/commands.h"
+#include "vo/version.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"flexvo: direct visual odometry for flexible multi-camera rigs (Vulkan compute)"};
+  app.set_version_flag("--version", std::string("flexvo ") + flexvo::kVersion);
+  app.require_subcommand(1);
+  flexvo::cli::register_devices(app);
+  flexvo::cli::register_bench(app);
+  flexvo::cli::register_rig(app);
+  flexvo::cli::register_synth(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const flexvo::Error& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+  return 0;
+}
