@@ -1,0 +1,4 @@
+// Shared by every kernel: the layouts header and the workgroup-size convention
+// (specialization constants 0, 1, 2; see runtime/kernel.h).
+#include "layouts.h"
+layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;

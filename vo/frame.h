@@ -1,0 +1,44 @@
+// A frame on the device: one image pyramid (intensity + gradients) per camera, plus the pinhole
+// intrinsics of every level (c_l = (c_0 + 0.5) / 2^l - 0.5, f_l = f_0 / 2^l).
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <vector>
+
+#include "rigs/rig.h"
+#include "runtime/image_ops.h"
+
+namespace flexvo {
+
+struct PinholeLevel {
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  uint32_t width = 0, height = 0;
+};
+
+// Intrinsics of every pyramid level for a pinhole camera (distorted inputs are undistorted to
+// pinhole first, so the pipeline only ever sees pinhole cameras).
+std::vector<PinholeLevel> pinhole_levels(const CameraCalibration& cam, int levels);
+
+class GpuFrame {
+ public:
+  GpuFrame(vk::Context& ctx, const vk::ImageOps& ops, const Rig& rig, int levels);
+
+  // Uploads one 8-bit grey image per camera (CV_8UC1, sizes as in the rig) and records the
+  // pyramid builds into `stream` (the caller submits).
+  void upload_and_record(vk::Stream& stream, const std::vector<cv::Mat>& images);
+
+  int num_cameras() const { return static_cast<int>(pyramids_.size()); }
+  int num_levels() const { return levels_; }
+  const vk::GpuPyramid& pyramid(int cam) const { return pyramids_[cam]; }
+  const std::vector<PinholeLevel>& intrinsics(int cam) const { return intrinsics_[cam]; }
+
+ private:
+  const vk::ImageOps& ops_;
+  int levels_;
+  std::vector<vk::GpuPyramid> pyramids_;
+  std::vector<std::vector<PinholeLevel>> intrinsics_;
+};
+
+}  // namespace flexvo
