@@ -10,6 +10,11 @@
 
 namespace flexvo {
 
+// Loaders and Rig::validate accept a rotation R when max|R^T R - I| <= kRotationTolerance and
+// det R > 0 (calibration files print 9-12 digits; 1e-6 admits their rounding, not a wrong
+// matrix). Accepted rotations are re-orthonormalised on load.
+constexpr double kRotationTolerance = 1e-6;
+
 enum class CameraModel { kPinhole, kRadTan, kEquidistant };
 
 // "pinhole", "radtan", "equidistant"

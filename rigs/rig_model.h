@@ -37,6 +37,43 @@ class RigModel {
   virtual void post_step(Eigen::VectorXd& /*theta*/) {}
 };
 
+// Conventions shared by every model (all angles in radians, all zero at rest, i.e. theta = 0
+// reproduces the calibration exactly):
+// - Camera axes: x right, y down, z forward (optical axis). Roll is about z, pan about y, tilt
+//   about x of the camera's own rest frame. Right-handed: a positive pan turns the optical
+//   axis towards +x (right), a positive tilt towards -y (up), a positive roll turns the camera's
+//   x axis towards +y (clockwise as seen from behind the camera).
+// - Every parameter rotates a camera about its own centre; camera centres (and so the
+//   baseline length) never move. With B = camera_body_rotation(roll, pan, tilt) =
+//   Rz(roll) * Ry(pan) * Rx(tilt) (tilt applied first, roll last, all about the rest camera's
+//   axes; Rz(a) = [c -s 0; s c 0; 0 0 1] etc.) the camera body turns by B, i.e. B is
+//   rest_cam_from_cam, and
+//       cam_from_rig(cam, theta) = R_cam * cam_from_rig_rest(cam),  R_cam = B^T,
+//   where R_cam is applied to rotation and translation alike (rotation about the centre).
+// Models:
+// - "rigid": k = 0.
+// - "stereo5": k = 5, theta = [cam0_roll, cam0_pan, cam1_roll, cam1_pan, tilt];
+//   camera c uses B = camera_body_rotation(theta[2c], theta[2c+1], theta[4]) (shared tilt,
+//   same sign for both cameras). Fig. 4 left; its shared tilt is nearly a common rotation of
+//   the rig, which is why the paper moved on to stereo3.
+// - "stereo3": k = 3, theta = [roll, pan, tilt]; camera 0 uses
+//   B_0 = camera_body_rotation(+roll/2, +pan/2, +tilt/2) and camera 1
+//   B_1 = camera_body_rotation(-roll/2, -pan/2, -tilt/2) (camera 0 gets +half). For a rig with
+//   parallel cameras side by side (KITTI: camera 1 at +x) a positive pan toes both cameras in
+//   (the left one turns right, the right one left), so the mean viewing direction stays the
+//   rest one and the baseline stays orthogonal to it (Fig. 4 right). post_step applies the
+//   low-pass pan correction of eqs. 8-10 with lambda = RigModelOptions::pan_lambda and
+//   pan_init = 0: pan_avg <- (1 - lambda) pan_avg + lambda pan; pan <- pan - pan_avg.
+//   pan_avg starts at 0 and lives in the model object (one model per tracked sequence).
+// - "free_rotation": k = 3 (N - 1), theta = [w_1; w_2; ...] (names cam1_rx, cam1_ry, cam1_rz,
+//   ...); camera 0 is the reference and fixed, camera c >= 1 turns by the rotation vector
+//   w_c: B_c = so3_exp(w_c), so cam_from_rig(c) = so3_exp(-w_c) * cam_from_rig_rest(c).
+// dxi_dtheta is analytic for every model (rotation rows only, the translation rows are zero
+// because the centres do not move).
+
+// Rz(roll) * Ry(pan) * Rx(tilt): rest_cam_from_cam of a camera turned by these angles.
+Eigen::Matrix3d camera_body_rotation(double roll, double pan, double tilt);
+
 // "rigid", "stereo5", "stereo3", "free_rotation". Throws flexvo::Error for unknown names or a
 // model that does not fit the rig (stereo models need 2 cameras).
 std::unique_ptr<RigModel> make_rig_model(const std::string& name, const Rig& rig,
