@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Installs flexvo's Debian 12 build dependencies when missing (as root; otherwise prints the
+# apt-get line to run), then configures and builds into build/ (or $FLEXVO_BUILD_DIR).
+# Usage: tools/setup.sh [extra cmake -D options...]
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+packages=(cmake ninja-build g++ pkg-config libvulkan-dev mesa-vulkan-drivers
+  vulkan-validationlayers glslang-tools spirv-tools libeigen3-dev libopencv-dev
+  libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev
+  python3-matplotlib python3-numpy)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  if [ "$(id -u)" = 0 ]; then
+    echo "flexvo setup: installing ${missing[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq
+    apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  else
+    echo "flexvo setup: missing Debian packages; run as root:" >&2
+    echo "  apt-get install -y ${missing[*]}" >&2
+    exit 1
+  fi
+fi
+build="${FLEXVO_BUILD_DIR:-$here/build}"
+cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release "$@" >/dev/null
+cmake --build "$build" -j"$(nproc)"
