@@ -21,6 +21,24 @@ const char* camera_model_name(CameraModel model) {
   return "unknown";
 }
 
+const char* rig_format_name(RigFormat format) {
+  switch (format) {
+    case RigFormat::kAuto:
+      return "auto";
+    case RigFormat::kFlexvo:
+      return "flexvo";
+    case RigFormat::kKalibr:
+      return "kalibr";
+    case RigFormat::kKitti:
+      return "kitti";
+    case RigFormat::kEuroc:
+      return "euroc";
+    case RigFormat::kMiddlebury:
+      return "middlebury";
+  }
+  return "unknown";
+}
+
 RigFormat parse_rig_format(const std::string& name) {
   if (name == "auto") return RigFormat::kAuto;
   if (name == "flexvo") return RigFormat::kFlexvo;

@@ -46,6 +46,12 @@ enum class RigFormat { kAuto, kFlexvo, kKalibr, kKitti, kEuroc, kMiddlebury };
 // "auto", "flexvo", "kalibr", "kitti", "euroc", "middlebury"; throws on unknown names.
 RigFormat parse_rig_format(const std::string& name);
 
+// The name parse_rig_format accepts for a format.
+const char* rig_format_name(RigFormat format);
+// The format of a calibration file judged from its contents (see rigs/rig_io.cpp); throws
+// flexvo::Error naming the file when it is none of the known ones or cannot be read.
+RigFormat detect_rig_format(const std::filesystem::path& path);
+
 // Loads a calibration. EuRoC rigs are given as several sensor.yaml files (one per camera, in
 // camera order); every other format is a single file.
 Rig load_rig(const std::filesystem::path& path, RigFormat format = RigFormat::kAuto);
