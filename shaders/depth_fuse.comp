@@ -1,0 +1,86 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+// Multi-observation fusion (§3.5): one invocation per (pixel, keyframe camera) merges the
+// observations of every pair of that camera into its state with product-then-merge (14-16).
+#include "depth_common.glsl"
+
+layout(std430, binding = 0) buffer States { DepthState states[]; };
+layout(std430, binding = 1) readonly buffer Cameras { DepthCamera cams[]; };
+layout(std430, binding = 2) readonly buffer Pairs { DepthPair pairs[]; };
+layout(std430, binding = 3) readonly buffer Observations { DepthObs obs[]; };
+layout(push_constant) uniform Push { DepthFuseParams p; };
+
+void main() {
+  const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y, c = gl_GlobalInvocationID.z;
+  if (c >= p.num_cams) return;
+  const DepthCamera cam = cams[c];
+  if (x >= cam.width || y >= cam.height) return;
+  const uint pix = y * cam.width + x;
+  DepthState s = states[cam.offset + pix];
+  if (s.blacklist > p.max_blacklist) return;  // the search skipped it, nothing to fuse
+
+  // Prior: the state, or for a new pixel the observation with the smallest variance.
+  bool have_prior = s.validity > 0;
+  float d0 = s.idepth, v0 = s.var;
+  int failed = 0;  // ambiguous or bad matches
+  uint prior_pair = 0xffffffffu;
+  if (!have_prior) {
+    for (uint k = 0; k < p.num_pairs; ++k) {
+      if (pairs[k].key_cam != c) continue;
+      const DepthObs ob = obs[pairs[k].obs_offset + pix];
+      if (ob.status == FLEXVO_OBS_OK && (prior_pair == 0xffffffffu || ob.var < v0)) {
+        d0 = ob.idepth;
+        v0 = ob.var;
+        prior_pair = k;
+      }
+    }
+  }
+
+  // Products N_prior * N_obs for every inlier, merged (eq. 16) as they come.
+  float sw = 0.0, swd = 0.0;
+  int inliers = 0, outliers = 0;
+  float pd[16], pv[16], pw[16];  // at most 16 pairs per keyframe camera take part
+  int n = 0;
+  for (uint k = 0; k < p.num_pairs; ++k) {
+    if (pairs[k].key_cam != c || k == prior_pair) continue;
+    const DepthObs ob = obs[pairs[k].obs_offset + pix];
+    if (ob.status == FLEXVO_OBS_AMBIGUOUS || ob.status == FLEXVO_OBS_BAD_MATCH) ++failed;
+    if (ob.status != FLEXVO_OBS_OK || (!have_prior && prior_pair == 0xffffffffu)) continue;
+    const float diff = ob.idepth - d0;
+    if (diff * diff > p.outlier_sigmas * p.outlier_sigmas * (v0 + ob.var)) {
+      ++outliers;
+      continue;
+    }
+    if (n >= 16) continue;
+    depth_product(d0, v0, ob.idepth, ob.var, pd[n], pv[n], pw[n]);
+    sw += pw[n];
+    swd += pw[n] * pd[n];
+    ++inliers;
+    ++n;
+  }
+
+  if (!have_prior && prior_pair == 0xffffffffu) {
+    // Nothing observed a new pixel: repeated failures blacklist it.
+    s.blacklist += failed;
+    states[cam.offset + pix] = s;
+    return;
+  }
+  if (n > 0 && sw > 0.0) {
+    const float d = swd / sw;
+    float v = 0.0;
+    for (int i = 0; i < n; ++i) v += pw[i] / sw * (pv[i] + (pd[i] - d) * (pd[i] - d));
+    d0 = d;
+    v0 = v;
+  } else if (have_prior && outliers > 0) {
+    // Only outliers against the prior: do not move it, trust it less.
+    v0 *= pow(p.fail_var_factor, float(outliers));
+  }
+  const int base = have_prior ? s.validity : 1;
+  s.idepth = d0;
+  s.var = v0;
+  s.validity = min(base + inliers, p.max_validity);
+  s.blacklist += outliers + failed;
+  if (!(v0 <= p.max_var) || !(d0 > 0.0)) s.validity = 0;
+  states[cam.offset + pix] = s;
+}

@@ -1,0 +1,26 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+// Propagation pass 1 (§3.6): forward-warps one camera's keyframe depth into the new keyframe
+// and keeps the nearest depth per target pixel by atomicMin on the depth's bits.
+#include "depth_common.glsl"
+
+layout(std430, binding = 0) readonly buffer StatesOld { DepthState state_old[]; };
+layout(std430, binding = 1) buffer ZBuffer { uint zbuf[]; };
+layout(push_constant) uniform Push { DepthPropagateParams p; };
+
+void main() {
+  const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y;
+  if (x >= p.width || y >= p.height) return;
+  const DepthState s = state_old[p.offset + y * p.width + x];
+  if (s.validity <= 0 || !(s.idepth > 0.0)) return;
+  const mat3 R = transpose(mat3(p.r00, p.r01, p.r02, p.r10, p.r11, p.r12, p.r20, p.r21, p.r22));
+  const vec3 X = vec3((float(x) - p.cx) / p.fx, (float(y) - p.cy) / p.fy, 1.0) / s.idepth;
+  const vec3 Y = R * X + vec3(p.t0, p.t1, p.t2);
+  if (!(Y.z > 0.0)) return;
+  const vec2 q = depth_project(Y, p.fx, p.fy, p.cx, p.cy);
+  const int u = int(floor(q.x + 0.5)), v = int(floor(q.y + 0.5));
+  if (u < 0 || v < 0 || u >= int(p.width) || v >= int(p.height)) return;
+  // Positive floats order like their bit patterns, so atomicMin on the bits keeps the nearest.
+  atomicMin(zbuf[p.offset + uint(v) * p.width + uint(u)], floatBitsToUint(Y.z));
+}

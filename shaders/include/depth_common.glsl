@@ -1,0 +1,26 @@
+// Shared by the depth kernels: pinhole projection along an epipolar line and the weighted
+// Gaussian product / merge of §3.5 (eqs. 14-16). Mirrored in tests/reference/depth_reference.cpp.
+#include "depth_layouts.h"
+
+// Quiet NaN: "no estimate" in outputs (a function: GLSL has no constant bit casts).
+float depth_nan() { return uintBitsToFloat(0x7fc00000u); }
+
+// Projection of q (camera coordinates up to scale, q.z > 0) by a pinhole camera.
+vec2 depth_project(vec3 q, float fx, float fy, float cx, float cy) {
+  return vec2(fx * q.x / q.z + cx, fy * q.y / q.z + cy);
+}
+
+// Gaussian density N(x; m, v) with weight 1, as in eq. 15.
+float depth_gauss(float x, float m, float v) {
+  const float d = x - m;
+  return exp(-0.5 * d * d / v) * inversesqrt(6.28318530718 * v);
+}
+
+// Product of N(d0, v0, 1) and N(d1, v1, 1) (eq. 15). The weight N(d;d0,v0) N(d;d1,v1) /
+// N(d;d,v) equals N(d0; d1, v0 + v1); the closed form avoids the 0/0 of two tiny densities.
+void depth_product(float d0, float v0, float d1, float v1, out float d, out float v, out float w) {
+  const float s = v0 + v1;
+  d = (d0 * v1 + d1 * v0) / s;
+  v = v0 * v1 / s;
+  w = depth_gauss(d0, d1, s);
+}

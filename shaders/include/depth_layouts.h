@@ -1,0 +1,120 @@
+// Buffer and push-constant layouts of the depth kernels (depth_*.comp), shared by GLSL and C++.
+// Only 32-bit scalars, so std430 and the C++ layout agree; vo/mapper.cpp static_asserts sizes.
+#ifndef FLEXVO_DEPTH_LAYOUTS_H
+#define FLEXVO_DEPTH_LAYOUTS_H
+
+#ifdef __cplusplus
+#include <cstdint>
+namespace flexvo::gpu {
+using uint = std::uint32_t;
+#endif
+
+// Keyframe depth state of one pixel (LSD-SLAM's hypothesis). validity == 0: no estimate.
+struct DepthState {
+  float idepth;    // 1/z in 1/m
+  float var;       // variance of idepth
+  int validity;    // grows with every fused observation (capped), 0 = invalid
+  int blacklist;   // failed/outlier observations; the search skips pixels above the limit
+};
+
+// One observation of one keyframe pixel from one pair (output of depth_search).
+struct DepthObs {
+  float idepth;
+  float var;
+  float disparity_px;  // subpixel position along the search line (px from its start)
+  int status;          // kObs* below
+};
+
+#define FLEXVO_OBS_OK 0
+#define FLEXVO_OBS_SKIPPED 1      // no search: low gradient, blacklisted, no baseline
+#define FLEXVO_OBS_OUT_OF_IMAGE 2 // the search segment left the frame image
+#define FLEXVO_OBS_AMBIGUOUS 3    // second best minimum too close to the best
+#define FLEXVO_OBS_BAD_MATCH 4    // best SSD above the limit
+
+// A camera of the rig: where its pixels live in the packed per-rig buffers.
+struct DepthCamera {
+  uint width;
+  uint height;
+  uint offset;  // first pixel in the packed buffers
+  uint pad;
+};
+
+// A (keyframe camera i, frame camera j) pair: camj_from_cami and both pinhole intrinsics.
+struct DepthPair {
+  float r00, r01, r02, r10, r11, r12, r20, r21, r22;  // rotation, row-major
+  float t0, t1, t2;                                   // translation
+  float fxi, fyi, cxi, cyi;                           // keyframe camera
+  float fxj, fyj, cxj, cyj;                           // frame camera
+  uint key_cam;
+  uint frame_cam;
+  uint obs_offset;  // first DepthObs of this pair (one per keyframe-camera pixel)
+  uint pad;
+};
+
+// depth_search.comp: one invocation per (pixel, pair).
+struct DepthSearchParams {
+  uint num_pairs;
+  uint max_width;        // largest keyframe camera (grid size)
+  uint max_height;
+  uint max_steps;        // longest search segment in 1-px steps
+  float min_idepth;      // full search range for pixels without prior
+  float max_idepth;
+  float prior_sigmas;    // prior range: idepth +- prior_sigmas * sigma
+  float min_epl_grad;    // |gradient . epipolar direction| needed, intensity / px
+  float noise_var;       // image noise variance (intensity^2)
+  float pose_var_px;     // geometric (pose) error variance along the gradient, px^2
+  float max_ssd;         // best 5-sample SSD above this: reject
+  float ambiguity;       // second best < ambiguity * best (not adjacent): reject
+  float min_search_px;   // prior ranges shorter than this are widened to it
+  int max_blacklist;     // pixels with blacklist > this are skipped
+  uint pad0;
+  uint pad1;
+};
+
+// depth_fuse.comp: one invocation per (pixel, keyframe camera).
+struct DepthFuseParams {
+  uint num_pairs;
+  uint num_cams;
+  uint max_width;
+  uint max_height;
+  float outlier_sigmas;  // observation farther than this (combined sigma) from the prior
+  float fail_var_factor; // prior variance grows by this per outlier
+  float max_var;         // variance above this: invalid
+  int max_validity;
+  int max_blacklist;     // a prior with blacklist above this is dropped
+  uint pad0;
+  uint pad1;
+  uint pad2;
+};
+
+// depth_regularise.comp: one invocation per (pixel, camera), state_in -> state_out.
+struct DepthRegulariseParams {
+  uint num_cams;
+  uint max_width;
+  uint max_height;
+  int radius;           // window half size
+  float agree_sigmas;   // neighbours within this (combined sigma) take part in smoothing
+  int min_support;      // fewer agreeing neighbours: removed as isolated
+  int fill_min;         // invalid pixel with at least this many valid neighbours: filled
+  uint smoothing;       // 0: no smoothing (removal and filling only)
+};
+
+// depth_propagate_*.comp: forward warp of one camera's state to the new keyframe.
+struct DepthPropagateParams {
+  float r00, r01, r02, r10, r11, r12, r20, r21, r22;  // camnew_from_camold
+  float t0, t1, t2;
+  float fx, fy, cx, cy;
+  uint width;
+  uint height;
+  uint offset;           // the camera's first pixel in the packed buffers
+  float rel_sigma;       // prediction noise: sigma += rel_sigma * idepth
+  float occlusion_margin;  // a 3x3 neighbour nearer by this fraction: occluded
+  uint pad0;
+  uint pad1;
+  uint pad2;
+};
+
+#ifdef __cplusplus
+}  // namespace flexvo::gpu
+#endif
+#endif

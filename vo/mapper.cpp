@@ -1,0 +1,439 @@
+// Keyframe depth on the GPU: buffers, pair records and the dispatch order of search, fusion,
+// regularisation, propagation and static stereo (kernels in shaders/depth_*.comp).
+#include "vo/mapper.h"
+
+#include <algorithm>
+#include <array>
+#include <cassert>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "runtime/error.h"
+
+namespace flexvo {
+
+static_assert(sizeof(gpu::DepthState) == 16);
+static_assert(sizeof(gpu::DepthObs) == 16);
+static_assert(sizeof(gpu::DepthCamera) == 16);
+static_assert(sizeof(gpu::DepthPair) == 96);
+static_assert(sizeof(gpu::DepthSearchParams) == 64);
+static_assert(sizeof(gpu::DepthFuseParams) == 48);
+static_assert(sizeof(gpu::DepthRegulariseParams) == 32);
+static_assert(sizeof(gpu::DepthPropagateParams) == 96);
+
+namespace {
+
+constexpr std::array<uint32_t, 3> kLocal2d = {16, 16, 1};
+constexpr int kMaxPairsPerCamera = 16;  // depth_fuse.comp keeps this many products
+
+void require(bool ok, const std::string& field, const std::string& what) {
+  if (!ok) throw Error("mapper option " + field + ": " + what);
+}
+
+void fill_transform(const Eigen::Isometry3d& T, float* r, float* t) {
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) r[3 * i + j] = static_cast<float>(T.linear()(i, j));
+    t[i] = static_cast<float>(T.translation()(i));
+  }
+}
+
+}  // namespace
+
+void MapperOptions::validate() const {
+  require(min_idepth >= 0 && max_idepth > min_idepth, "min_idepth/max_idepth",
+          "need 0 <= min_idepth < max_idepth, got " + std::to_string(min_idepth) + ", " +
+              std::to_string(max_idepth));
+  require(prior_sigmas > 0, "prior_sigmas", "must be > 0");
+  require(min_search_px >= 3, "min_search_px", "must be >= 3 (the parabola needs neighbours)");
+  require(max_search_steps >= 3, "max_search_steps", "must be >= 3");
+  require(min_epl_gradient >= 0, "min_epl_gradient", "must be >= 0");
+  require(image_noise_sigma > 0, "image_noise_sigma", "must be > 0");
+  require(pose_sigma_px >= 0, "pose_sigma_px", "must be >= 0");
+  require(max_ssd > 0, "max_ssd", "must be > 0");
+  require(ambiguity >= 1, "ambiguity", "must be >= 1");
+  require(outlier_sigmas > 0, "outlier_sigmas", "must be > 0");
+  require(fail_var_factor >= 1, "fail_var_factor", "must be >= 1");
+  require(max_var > 0, "max_var", "must be > 0");
+  require(max_validity >= 1, "max_validity", "must be >= 1");
+  require(max_blacklist >= 0, "max_blacklist", "must be >= 0");
+  require(regularise_radius >= 1 && regularise_radius <= 4, "regularise_radius", "must be 1..4");
+  require(agree_sigmas > 0, "agree_sigmas", "must be > 0");
+  const int window = (2 * regularise_radius + 1) * (2 * regularise_radius + 1) - 1;
+  require(min_support >= 0 && min_support <= window, "min_support",
+          "must be 0.." + std::to_string(window));
+  require(fill_min >= 0 && fill_min <= window, "fill_min", "must be 0.." + std::to_string(window));
+  require(propagation_rel_sigma >= 0, "propagation_rel_sigma", "must be >= 0");
+  require(occlusion_margin > 0 && occlusion_margin < 1, "occlusion_margin", "must be in (0, 1)");
+}
+
+Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
+    : ctx_(ctx), rig_(rig), options_(options), stream_(ctx) {
+  options_.validate();
+  pairs_ = parse_pairs(options_.pairs, rig_.num_cameras(), "mapper pairs");
+  for (int c = 0; c < rig_.num_cameras(); ++c) {
+    intrinsics_.push_back(pinhole_levels(rig_.cameras[c], 1)[0]);
+    const auto& in = intrinsics_.back();
+    cams_.push_back({in.width, in.height, total_px_, 0});
+    total_px_ += in.width * in.height;
+    max_w_ = std::max(max_w_, in.width);
+    max_h_ = std::max(max_h_, in.height);
+  }
+  // Observation capacity: the larger of the two pair sets, one record per key-camera pixel.
+  size_t obs_capacity = 1;
+  for (const auto* set : {&pairs_.dynamic_pairs, &pairs_.static_pairs}) {
+    size_t n = 0;
+    std::vector<int> per_cam(rig_.num_cameras(), 0);
+    for (const auto& p : *set) {
+      n += cams_[p.key_cam].width * cams_[p.key_cam].height;
+      if (++per_cam[p.key_cam] > kMaxPairsPerCamera)
+        throw Error("mapper pairs: camera " + std::to_string(p.key_cam) + " is in more than " +
+                    std::to_string(kMaxPairsPerCamera) + " pairs");
+    }
+    obs_capacity = std::max(obs_capacity, n);
+  }
+  const size_t max_pairs =
+      std::max<size_t>(1, std::max(pairs_.dynamic_pairs.size(), pairs_.static_pairs.size()));
+
+  search_ = vk::Kernel(ctx, {"depth_search", 7, sizeof(gpu::DepthSearchParams), kLocal2d, {}});
+  fuse_ = vk::Kernel(ctx, {"depth_fuse", 4, sizeof(gpu::DepthFuseParams), kLocal2d, {}});
+  regularise_ =
+      vk::Kernel(ctx, {"depth_regularise", 3, sizeof(gpu::DepthRegulariseParams), kLocal2d, {}});
+  prop_zbuf_ = vk::Kernel(
+      ctx, {"depth_propagate_zbuf", 2, sizeof(gpu::DepthPropagateParams), kLocal2d, {}});
+  prop_write_ = vk::Kernel(
+      ctx, {"depth_propagate_write", 3, sizeof(gpu::DepthPropagateParams), kLocal2d, {}});
+
+  key_intensity_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(float));
+  key_gradient_ = vk::Buffer(ctx, size_t(total_px_) * 2 * sizeof(float));
+  frame_intensity_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(float));
+  state_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(gpu::DepthState));
+  state_tmp_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(gpu::DepthState));
+  cams_buf_ = vk::Buffer(ctx, cams_.size() * sizeof(gpu::DepthCamera));
+  pairs_buf_ = vk::Buffer(ctx, max_pairs * sizeof(gpu::DepthPair));
+  obs_ = vk::Buffer(ctx, obs_capacity * sizeof(gpu::DepthObs));
+  zbuf_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(uint32_t));
+  cams_buf_.upload(cams_.data(), cams_.size() * sizeof(gpu::DepthCamera));
+  key_intensity_.fill_zero();
+  key_gradient_.fill_zero();
+  frame_intensity_.fill_zero();
+  state_.fill_zero();
+  state_tmp_.fill_zero();
+  obs_.fill_zero();
+  key_cam_from_rig_.resize(rig_.num_cameras());
+  for (int c = 0; c < rig_.num_cameras(); ++c) key_cam_from_rig_[c] = rig_.cam_from_rig(c);
+}
+
+gpu::DepthSearchParams Mapper::search_params() const {
+  gpu::DepthSearchParams p{};
+  p.num_pairs = static_cast<uint32_t>(last_pair_count_);
+  p.max_width = max_w_;
+  p.max_height = max_h_;
+  p.max_steps = static_cast<uint32_t>(options_.max_search_steps);
+  p.min_idepth = static_cast<float>(options_.min_idepth);
+  p.max_idepth = static_cast<float>(options_.max_idepth);
+  p.prior_sigmas = static_cast<float>(options_.prior_sigmas);
+  p.min_epl_grad = static_cast<float>(options_.min_epl_gradient);
+  p.noise_var = static_cast<float>(options_.image_noise_sigma * options_.image_noise_sigma);
+  p.pose_var_px = static_cast<float>(options_.pose_sigma_px * options_.pose_sigma_px);
+  p.max_ssd = static_cast<float>(options_.max_ssd);
+  p.ambiguity = static_cast<float>(options_.ambiguity);
+  p.min_search_px = static_cast<float>(options_.min_search_px);
+  p.max_blacklist = options_.max_blacklist;
+  return p;
+}
+
+gpu::DepthFuseParams Mapper::fuse_params() const {
+  gpu::DepthFuseParams p{};
+  p.num_pairs = static_cast<uint32_t>(last_pair_count_);
+  p.num_cams = static_cast<uint32_t>(cams_.size());
+  p.max_width = max_w_;
+  p.max_height = max_h_;
+  p.outlier_sigmas = static_cast<float>(options_.outlier_sigmas);
+  p.fail_var_factor = static_cast<float>(options_.fail_var_factor);
+  p.max_var = static_cast<float>(options_.max_var);
+  p.max_validity = options_.max_validity;
+  p.max_blacklist = options_.max_blacklist;
+  return p;
+}
+
+gpu::DepthRegulariseParams Mapper::regularise_params() const {
+  gpu::DepthRegulariseParams p{};
+  p.num_cams = static_cast<uint32_t>(cams_.size());
+  p.max_width = max_w_;
+  p.max_height = max_h_;
+  p.radius = options_.regularise_radius;
+  p.agree_sigmas = static_cast<float>(options_.agree_sigmas);
+  p.min_support = options_.min_support;
+  p.fill_min = options_.fill_min;
+  p.smoothing = options_.smoothing ? 1u : 0u;
+  return p;
+}
+
+void Mapper::submit() {
+  stream_.submit_and_wait();
+  times_.insert(times_.end(), stream_.stage_times().begin(), stream_.stage_times().end());
+}
+
+void Mapper::record_copy_images(const GpuFrame& frame, vk::Buffer& intensity,
+                                vk::Buffer* gradient) {
+  if (frame.num_cameras() != static_cast<int>(cams_.size()))
+    throw Error("mapper: frame has " + std::to_string(frame.num_cameras()) +
+                " camera(s), the rig " + std::to_string(cams_.size()));
+  for (size_t c = 0; c < cams_.size(); ++c) {
+    const auto& pyr = frame.pyramid(static_cast<int>(c));
+    const size_t n = size_t(cams_[c].width) * cams_[c].height;
+    stream_.copy(pyr.intensity, intensity, n * sizeof(float), pyr.offsets[0] * sizeof(float),
+                 cams_[c].offset * sizeof(float));
+    if (gradient)
+      stream_.copy(pyr.gradient, *gradient, n * 2 * sizeof(float),
+                   pyr.offsets[0] * 2 * sizeof(float), cams_[c].offset * 2 * sizeof(float));
+  }
+}
+
+std::vector<MapperPair> Mapper::make_pairs(
+    const std::vector<CameraPair>& which, const Eigen::Isometry3d& rigf_from_rigk,
+    const std::vector<Eigen::Isometry3d>& cam_from_rig_f) const {
+  if (cam_from_rig_f.size() != cams_.size())
+    throw Error("mapper: " + std::to_string(cam_from_rig_f.size()) +
+                " cam_from_rig pose(s) for a rig of " + std::to_string(cams_.size()));
+  std::vector<MapperPair> out;
+  for (const auto& p : which)
+    out.push_back({p, cam_from_rig_f[p.frame_cam] * rigf_from_rigk *
+                          key_cam_from_rig_[p.key_cam].inverse()});  // eq. 11
+  return out;
+}
+
+void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_stereo) {
+  last_pairs_.clear();
+  uint32_t obs_offset = 0;
+  for (const auto& mp : pairs) {
+    gpu::DepthPair d{};
+    fill_transform(mp.camj_from_cami, &d.r00, &d.t0);
+    const auto& ki = intrinsics_[mp.cams.key_cam];
+    const auto& kj = intrinsics_[mp.cams.frame_cam];
+    d.fxi = float(ki.fx), d.fyi = float(ki.fy), d.cxi = float(ki.cx), d.cyi = float(ki.cy);
+    d.fxj = float(kj.fx), d.fyj = float(kj.fy), d.cxj = float(kj.cx), d.cyj = float(kj.cy);
+    d.key_cam = static_cast<uint32_t>(mp.cams.key_cam);
+    d.frame_cam = static_cast<uint32_t>(mp.cams.frame_cam);
+    d.obs_offset = obs_offset;
+    obs_offset += cams_[mp.cams.key_cam].width * cams_[mp.cams.key_cam].height;
+    last_pairs_.push_back(d);
+  }
+  assert(obs_offset * sizeof(gpu::DepthObs) <= obs_.size());
+  last_pair_count_ = last_pairs_.size();
+  if (last_pairs_.empty()) return;
+  // Host writes before recording: the Stream contract (nothing in flight uses pairs_buf_).
+  pairs_buf_.upload(last_pairs_.data(), last_pairs_.size() * sizeof(gpu::DepthPair));
+  const vk::Buffer& frame = static_stereo ? key_intensity_ : frame_intensity_;
+  stream_.begin_stage(static_stereo ? "static_stereo_search" : "search");
+  stream_.dispatch(search_,
+                   {&key_intensity_, &key_gradient_, &frame, &state_, &cams_buf_, &pairs_buf_,
+                    &obs_},
+                   search_params(),
+                   search_.groups_for(max_w_, max_h_, static_cast<uint32_t>(last_pairs_.size())));
+  stream_.end_stage();
+}
+
+void Mapper::record_fuse() {
+  if (last_pair_count_ == 0) return;
+  stream_.begin_stage("fusion");
+  stream_.dispatch(fuse_, {&state_, &cams_buf_, &pairs_buf_, &obs_}, fuse_params(),
+                   fuse_.groups_for(max_w_, max_h_, static_cast<uint32_t>(cams_.size())));
+  stream_.end_stage();
+}
+
+void Mapper::record_regularise() {
+  stream_.begin_stage("regularise");
+  stream_.dispatch(regularise_, {&state_, &state_tmp_, &cams_buf_}, regularise_params(),
+                   regularise_.groups_for(max_w_, max_h_, static_cast<uint32_t>(cams_.size())));
+  stream_.copy(state_tmp_, state_, size_t(total_px_) * sizeof(gpu::DepthState));
+  stream_.end_stage();
+}
+
+void Mapper::record_propagate(const Eigen::Isometry3d& rignew_from_rigk,
+                              const std::vector<Eigen::Isometry3d>& cam_from_rig_new) {
+  if (cam_from_rig_new.size() != cams_.size())
+    throw Error("mapper: " + std::to_string(cam_from_rig_new.size()) +
+                " cam_from_rig pose(s) for a rig of " + std::to_string(cams_.size()));
+  stream_.begin_stage("propagate");
+  stream_.fill(zbuf_, 0xffffffffu);
+  stream_.fill(state_tmp_, 0u);
+  std::vector<gpu::DepthPropagateParams> params;
+  for (size_t c = 0; c < cams_.size(); ++c) {
+    gpu::DepthPropagateParams p{};
+    const Eigen::Isometry3d camnew_from_camold =
+        cam_from_rig_new[c] * rignew_from_rigk * key_cam_from_rig_[c].inverse();
+    fill_transform(camnew_from_camold, &p.r00, &p.t0);
+    const auto& k = intrinsics_[c];
+    p.fx = float(k.fx), p.fy = float(k.fy), p.cx = float(k.cx), p.cy = float(k.cy);
+    p.width = cams_[c].width;
+    p.height = cams_[c].height;
+    p.offset = cams_[c].offset;
+    p.rel_sigma = static_cast<float>(options_.propagation_rel_sigma);
+    p.occlusion_margin = static_cast<float>(options_.occlusion_margin);
+    params.push_back(p);
+  }
+  // Cameras write disjoint ranges, so each pass's dispatches may overlap.
+  for (size_t c = 0; c < cams_.size(); ++c) {
+    const auto groups = prop_zbuf_.groups_for(cams_[c].width, cams_[c].height);
+    if (c == 0) stream_.dispatch(prop_zbuf_, {&state_, &zbuf_}, params[c], groups);
+    else stream_.dispatch_concurrent(prop_zbuf_, {&state_, &zbuf_}, params[c], groups);
+  }
+  for (size_t c = 0; c < cams_.size(); ++c) {
+    const auto groups = prop_write_.groups_for(cams_[c].width, cams_[c].height);
+    if (c == 0) stream_.dispatch(prop_write_, {&state_, &zbuf_, &state_tmp_}, params[c], groups);
+    else stream_.dispatch_concurrent(prop_write_, {&state_, &zbuf_, &state_tmp_}, params[c], groups);
+  }
+  stream_.copy(state_tmp_, state_, size_t(total_px_) * sizeof(gpu::DepthState));
+  stream_.end_stage();
+  key_cam_from_rig_ = cam_from_rig_new;
+}
+
+void Mapper::set_keyframe(const GpuFrame& frame,
+                          const std::vector<Eigen::Isometry3d>& cam_from_rig) {
+  if (cam_from_rig.size() != cams_.size())
+    throw Error("mapper: " + std::to_string(cam_from_rig.size()) +
+                " cam_from_rig pose(s) for a rig of " + std::to_string(cams_.size()));
+  record_copy_images(frame, key_intensity_, &key_gradient_);
+  key_cam_from_rig_ = cam_from_rig;
+  times_.clear();
+  submit();
+}
+
+void Mapper::initialise(const GpuFrame& frame,
+                        const std::vector<Eigen::Isometry3d>& cam_from_rig) {
+  times_.clear();
+  if (cam_from_rig.size() != cams_.size())
+    throw Error("mapper: " + std::to_string(cam_from_rig.size()) +
+                " cam_from_rig pose(s) for a rig of " + std::to_string(cams_.size()));
+  key_cam_from_rig_ = cam_from_rig;
+  record_copy_images(frame, key_intensity_, &key_gradient_);
+  stream_.fill(state_, 0u);
+  record_search(make_pairs(pairs_.static_pairs, Eigen::Isometry3d::Identity(), cam_from_rig),
+                true);
+  record_fuse();
+  record_regularise();
+  submit();
+}
+
+void Mapper::update(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk,
+                    const std::vector<Eigen::Isometry3d>& cam_from_rig_frame) {
+  times_.clear();
+  const auto pairs = make_pairs(pairs_.dynamic_pairs, rigf_from_rigk, cam_from_rig_frame);
+  record_copy_images(frame, frame_intensity_, nullptr);
+  record_search(pairs, false);
+  record_fuse();
+  record_regularise();
+  submit();
+}
+
+void Mapper::propagate_to(const GpuFrame& frame, const Eigen::Isometry3d& rignew_from_rigk,
+                          const std::vector<Eigen::Isometry3d>& cam_from_rig_new) {
+  times_.clear();
+  record_propagate(rignew_from_rigk, cam_from_rig_new);
+  record_regularise();
+  record_copy_images(frame, key_intensity_, &key_gradient_);
+  if (!pairs_.static_pairs.empty()) {
+    record_search(
+        make_pairs(pairs_.static_pairs, Eigen::Isometry3d::Identity(), cam_from_rig_new), true);
+    record_fuse();
+    record_regularise();
+  }
+  submit();
+}
+
+void Mapper::search(const GpuFrame* frame, const std::vector<MapperPair>& pairs) {
+  times_.clear();
+  if (frame) record_copy_images(*frame, frame_intensity_, nullptr);
+  record_search(pairs, frame == nullptr);
+  submit();
+}
+
+void Mapper::fuse() {
+  times_.clear();
+  record_fuse();
+  submit();
+}
+
+void Mapper::regularise() {
+  times_.clear();
+  record_regularise();
+  submit();
+}
+
+void Mapper::propagate(const Eigen::Isometry3d& rignew_from_rigk,
+                       const std::vector<Eigen::Isometry3d>& cam_from_rig_new) {
+  times_.clear();
+  record_propagate(rignew_from_rigk, cam_from_rig_new);
+  submit();
+}
+
+std::vector<gpu::DepthState> Mapper::download_state() const {
+  return state_.download_vector<gpu::DepthState>(total_px_);
+}
+
+void Mapper::upload_state(const std::vector<gpu::DepthState>& state) {
+  assert(state.size() == total_px_);
+  state_.upload(state.data(), state.size() * sizeof(gpu::DepthState));
+}
+
+std::vector<gpu::DepthObs> Mapper::download_observations() const {
+  size_t n = 0;
+  for (const auto& p : last_pairs_) n += size_t(cams_[p.key_cam].width) * cams_[p.key_cam].height;
+  return obs_.download_vector<gpu::DepthObs>(n);
+}
+
+void Mapper::upload_observations(const std::vector<gpu::DepthObs>& obs) {
+  assert(obs.size() * sizeof(gpu::DepthObs) <= obs_.size());
+  obs_.upload(obs.data(), obs.size() * sizeof(gpu::DepthObs));
+}
+
+std::vector<float> Mapper::download_key_intensity() const {
+  return key_intensity_.download_vector<float>(total_px_);
+}
+std::vector<float> Mapper::download_key_gradient() const {
+  return key_gradient_.download_vector<float>(size_t(total_px_) * 2);
+}
+std::vector<float> Mapper::download_frame_intensity() const {
+  return frame_intensity_.download_vector<float>(total_px_);
+}
+
+void Mapper::set_depth(const std::vector<cv::Mat>& idepth, const std::vector<cv::Mat>& var) {
+  if (idepth.size() != cams_.size() || var.size() != cams_.size())
+    throw Error("mapper: set_depth needs one inverse depth and one variance map per camera");
+  std::vector<gpu::DepthState> state(total_px_, gpu::DepthState{0, 0, 0, 0});
+  for (size_t c = 0; c < cams_.size(); ++c) {
+    const auto& cam = cams_[c];
+    if (idepth[c].type() != CV_32F || var[c].type() != CV_32F ||
+        idepth[c].cols != int(cam.width) || idepth[c].rows != int(cam.height) ||
+        var[c].size() != idepth[c].size())
+      throw Error("mapper: set_depth camera " + std::to_string(c) + ": expected CV_32F " +
+                  std::to_string(cam.width) + "x" + std::to_string(cam.height) + " maps");
+    for (uint32_t y = 0; y < cam.height; ++y)
+      for (uint32_t x = 0; x < cam.width; ++x) {
+        const float d = idepth[c].at<float>(y, x), v = var[c].at<float>(y, x);
+        if (std::isfinite(d) && d > 0 && std::isfinite(v) && v > 0)
+          state[cam.offset + y * cam.width + x] = {d, v, options_.max_validity, 0};
+      }
+  }
+  upload_state(state);
+}
+
+cv::Mat Mapper::download_channel(int cam, bool var) const {
+  const auto& c = cams_.at(cam);
+  const auto state =
+      state_.download_vector<gpu::DepthState>(size_t(c.width) * c.height, c.offset);
+  cv::Mat out(int(c.height), int(c.width), CV_32F);
+  for (uint32_t i = 0; i < c.width * c.height; ++i) {
+    const auto& s = state[i];
+    out.at<float>(int(i / c.width), int(i % c.width)) =
+        s.validity > 0 ? (var ? s.var : s.idepth) : std::numeric_limits<float>::quiet_NaN();
+  }
+  return out;
+}
+
+cv::Mat Mapper::inverse_depth(int cam) const { return download_channel(cam, false); }
+cv::Mat Mapper::variance(int cam) const { return download_channel(cam, true); }
+
+}  // namespace flexvo

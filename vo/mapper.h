@@ -1,0 +1,144 @@
+// Keyframe depth on the GPU (§3.1, §3.4-3.6): epipolar search for every enabled camera pair,
+// multi-observation fusion, regularisation, propagation to a new keyframe and static stereo.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+#include "depth_layouts.h"
+#include "rigs/rig.h"
+#include "runtime/buffer.h"
+#include "runtime/context.h"
+#include "runtime/kernel.h"
+#include "runtime/stream.h"
+#include "vo/camera_pairs.h"
+#include "vo/frame.h"
+
+namespace flexvo {
+
+// Every mapping option with its default. Inverse depths in 1/m, intensities in [0,255].
+struct MapperOptions {
+  // Pairs (DESIGN.md presets): dynamic pairs update the keyframe from tracked frames, the "+S"
+  // static pairs run static stereo inside the keyframe (initialisation and new keyframes).
+  std::string pairs = "all+S";
+  // Search range for pixels without estimate (min 0 = the point at infinity).
+  double min_idepth = 0.0;
+  double max_idepth = 10.0;   // 0.1 m
+  double prior_sigmas = 2.0;  // prior range: D +- prior_sigmas * sigma
+  double min_search_px = 5.0; // shorter prior ranges are widened so the parabola has room
+  int max_search_steps = 2048;
+  double min_epl_gradient = 5.0;   // |grad . line direction| in intensity/px to search
+  double image_noise_sigma = 2.0;  // per image, intensity units
+  double pose_sigma_px = 0.5;      // geometric error of the line position, px
+  double max_ssd = 1000.0;         // 5-sample SSD: an rms error of ~14 intensity units
+  double ambiguity = 1.5;          // second best (not adjacent) below ambiguity * best: reject
+  // Fusion.
+  double outlier_sigmas = 2.0;     // farther than this from the prior (combined sigma): outlier
+  double fail_var_factor = 1.1;    // prior variance grows by this per outlier
+  double max_var = 0.25;           // variance above this: no estimate
+  int max_validity = 20;
+  int max_blacklist = 8;           // pixels failing more often are no longer searched
+  // Regularisation (after every update and after propagation).
+  int regularise_radius = 2;
+  double agree_sigmas = 2.0;  // neighbours within this take part in smoothing / filling
+  int min_support = 2;        // fewer agreeing neighbours: an isolated estimate, removed
+  int fill_min = 8;           // holes with this many agreeing neighbours are filled (0: off)
+  bool smoothing = true;
+  // Propagation.
+  double propagation_rel_sigma = 0.005;  // prediction noise, relative to the inverse depth
+  double occlusion_margin = 0.1;         // a 3x3 neighbour this much nearer occludes
+
+  // Throws flexvo::Error naming the first bad field.
+  void validate() const;
+};
+
+// Per pair: which cameras and where the pair's camj_from_cami came from.
+struct MapperPair {
+  CameraPair cams;
+  Eigen::Isometry3d camj_from_cami = Eigen::Isometry3d::Identity();
+};
+
+class Mapper {
+ public:
+  Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options);
+
+  // First keyframe: copies the frame's level-0 images and runs static stereo (absolute scale).
+  // The frame's pyramids must have been built (stream submitted).
+  void initialise(const GpuFrame& frame, const std::vector<Eigen::Isometry3d>& cam_from_rig);
+  // Depth update of the keyframe from a tracked frame: search over every dynamic pair,
+  // fusion, regularisation.
+  void update(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk,
+              const std::vector<Eigen::Isometry3d>& cam_from_rig_frame);
+  // New keyframe: propagates every camera's depth to `frame` (same camera), regularises,
+  // then one round of static stereo in the new keyframe.
+  void propagate_to(const GpuFrame& frame, const Eigen::Isometry3d& rignew_from_rigk,
+                    const std::vector<Eigen::Isometry3d>& cam_from_rig_new);
+
+  // Inverse depth and variance of one keyframe camera, CV_32F, NaN where there is none.
+  cv::Mat inverse_depth(int cam) const;
+  cv::Mat variance(int cam) const;
+  // GPU stage times of the last call (search, fusion, regularise, propagate, static_stereo).
+  const std::vector<vk::StageTime>& stage_times() const { return times_; }
+  const PairConfig& pairs() const { return pairs_; }
+  const MapperOptions& options() const { return options_; }
+
+  // Building blocks (each submits and waits; used by the parity tests).
+  void set_keyframe(const GpuFrame& frame, const std::vector<Eigen::Isometry3d>& cam_from_rig);
+  // Sets every camera's state from inverse depth / variance maps (NaN: none).
+  void set_depth(const std::vector<cv::Mat>& idepth, const std::vector<cv::Mat>& var);
+  // Search of the given pairs; `frame` null: the keyframe's own images (static stereo).
+  void search(const GpuFrame* frame, const std::vector<MapperPair>& pairs);
+  void fuse();
+  void regularise();
+  void propagate(const Eigen::Isometry3d& rignew_from_rigk,
+                 const std::vector<Eigen::Isometry3d>& cam_from_rig_new);
+  std::vector<gpu::DepthState> download_state() const;
+  void upload_state(const std::vector<gpu::DepthState>& state);
+  std::vector<gpu::DepthObs> download_observations() const;
+  void upload_observations(const std::vector<gpu::DepthObs>& obs);
+  // Host copies of what the kernels read (packed over cameras).
+  std::vector<float> download_key_intensity() const;
+  std::vector<float> download_key_gradient() const;  // gx, gy interleaved
+  std::vector<float> download_frame_intensity() const;
+  const std::vector<gpu::DepthCamera>& cameras() const { return cams_; }
+  // The DepthPair records the last search used (obs offsets included).
+  const std::vector<gpu::DepthPair>& last_pairs() const { return last_pairs_; }
+  gpu::DepthSearchParams search_params() const;
+  gpu::DepthFuseParams fuse_params() const;
+  gpu::DepthRegulariseParams regularise_params() const;
+
+ private:
+  void record_copy_images(const GpuFrame& frame, vk::Buffer& intensity, vk::Buffer* gradient);
+  void record_search(const std::vector<MapperPair>& pairs, bool static_stereo);
+  void record_fuse();
+  void record_regularise();
+  void record_propagate(const Eigen::Isometry3d& rignew_from_rigk,
+                        const std::vector<Eigen::Isometry3d>& cam_from_rig_new);
+  std::vector<MapperPair> make_pairs(const std::vector<CameraPair>& which,
+                                     const Eigen::Isometry3d& rigf_from_rigk,
+                                     const std::vector<Eigen::Isometry3d>& cam_from_rig_f) const;
+  void submit();
+  cv::Mat download_channel(int cam, bool var) const;
+
+  vk::Context& ctx_;
+  Rig rig_;
+  MapperOptions options_;
+  PairConfig pairs_;
+  std::vector<PinholeLevel> intrinsics_;  // level 0 per camera
+  std::vector<gpu::DepthCamera> cams_;
+  uint32_t total_px_ = 0, max_w_ = 0, max_h_ = 0;
+  std::vector<Eigen::Isometry3d> key_cam_from_rig_;
+  std::vector<gpu::DepthPair> last_pairs_;
+  size_t last_pair_count_ = 0;
+
+  vk::Kernel search_, fuse_, regularise_, prop_zbuf_, prop_write_;
+  vk::Buffer key_intensity_, key_gradient_, frame_intensity_, state_, state_tmp_, cams_buf_,
+      pairs_buf_, obs_, zbuf_;
+  vk::Stream stream_;
+  std::vector<vk::StageTime> times_;
+};
+
+}  // namespace flexvo
