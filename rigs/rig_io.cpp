@@ -48,7 +48,7 @@
 // - Middlebury 2014 calib.txt: cam0=[f 0 cx; 0 f cy; 0 0 1], cam1=[...], doffs, baseline (mm),
 //   width, height; cam1's centre is +baseline/1000 m along x of cam0 (the rig frame). Its cx
 //   differs from cam0's by doffs, which the intrinsics carry as they are.
-// Auto-detection: several files are EuRoC; a file with "P0:" rows is KITTI, one with
+// Auto-detection: several files are EuRoC; a file with "P0:".."P9:" rows is KITTI, one with
 // "cam0=[" is Middlebury; YAML with a "cameras" list is flexvo, with "T_BS" or a "%YAML:1.0"
 // line EuRoC, with cam0: {camera_model, intrinsics} Kalibr.
 #include <yaml-cpp/yaml.h>
@@ -660,7 +660,7 @@ Rig load_middlebury(const fs::path& path) {
 
 RigFormat detect_rig_format(const fs::path& path) {
   const std::string text = read_text(path);
-  if (std::regex_search(text, std::regex("(^|\n)P0:"))) return RigFormat::kKitti;
+  if (std::regex_search(text, std::regex("(^|\n)P[0-9]:"))) return RigFormat::kKitti;
   if (std::regex_search(text, std::regex("(^|\n)\\s*cam0\\s*=\\s*\\["))) return RigFormat::kMiddlebury;
   if (text.rfind("%YAML:1.0", 0) == 0 || std::regex_search(text, std::regex("(^|\n)T_BS\\s*:")))
     return RigFormat::kEuroc;
