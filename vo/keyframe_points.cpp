@@ -1,0 +1,60 @@
+// Keyframe point selection over cameras and levels, uploaded once per keyframe.
+#include "vo/keyframe_points.h"
+
+#include <string>
+
+#include "runtime/error.h"
+
+namespace flexvo {
+
+HostPyramid download_pyramid(const vk::GpuPyramid& pyramid) {
+  HostPyramid h;
+  h.sizes = pyramid.sizes;
+  h.offsets = pyramid.offsets;
+  const size_t total =
+      size_t(pyramid.offsets.back()) + size_t(pyramid.sizes.back().width) * pyramid.sizes.back().height;
+  h.intensity = pyramid.intensity.download_vector<float>(total);
+  h.gradient = pyramid.gradient.download_vector<float>(2 * total);
+  return h;
+}
+
+KeyframePoints::KeyframePoints(vk::Context& ctx, const GpuFrame& keyframe,
+                               const std::vector<cv::Mat>& inv_depth_per_cam,
+                               const PointSelectOptions& options) {
+  const int cams = keyframe.num_cameras(), levels = keyframe.num_levels();
+  if (static_cast<int>(inv_depth_per_cam.size()) != cams)
+    throw Error("keyframe inverse depth: " + std::to_string(inv_depth_per_cam.size()) +
+                " map(s) for a rig of " + std::to_string(cams) + " camera(s)");
+  offsets_.assign(cams, std::vector<uint32_t>(levels, 0));
+  counts_.assign(cams, std::vector<uint32_t>(levels, 0));
+  for (int c = 0; c < cams; ++c) {
+    const HostPyramid pyr = download_pyramid(keyframe.pyramid(c));
+    cv::Mat depth = inv_depth_per_cam[c];
+    if (depth.type() != CV_32F || depth.cols != int(pyr.sizes[0].width) ||
+        depth.rows != int(pyr.sizes[0].height))
+      throw Error("keyframe inverse depth of camera " + std::to_string(c) + ": got " +
+                  std::to_string(depth.cols) + "x" + std::to_string(depth.rows) + " type " +
+                  std::to_string(depth.type()) + ", expected CV_32F " +
+                  std::to_string(pyr.sizes[0].width) + "x" + std::to_string(pyr.sizes[0].height));
+    for (int l = 0; l < levels; ++l) {
+      if (l > 0) depth = pool_inverse_depth(depth, options.max_depth_spread);
+      const auto& s = pyr.sizes[l];
+      const auto pts = select_points(pyr.intensity.data() + pyr.offsets[l],
+                                     pyr.gradient.data() + 2 * size_t(pyr.offsets[l]), s.width,
+                                     s.height, depth, options);
+      const PinholeLevel& k = keyframe.intrinsics(c)[l];
+      offsets_[c][l] = static_cast<uint32_t>(packed_.size());
+      counts_[c][l] = static_cast<uint32_t>(pts.size());
+      for (const auto& p : pts) {
+        packed_.push_back({static_cast<float>((p.x - k.cx) / k.fx),
+                           static_cast<float>((p.y - k.cy) / k.fy), p.inv_depth, p.intensity});
+        pixels_.push_back(p);
+      }
+    }
+  }
+  // An empty keyframe still gets a (tiny) buffer so the kernels always have a binding.
+  buffer_ = vk::Buffer(ctx, std::max<size_t>(16, packed_.size() * sizeof(packed_[0])));
+  if (!packed_.empty()) buffer_.upload(packed_.data(), packed_.size() * sizeof(packed_[0]));
+}
+
+}  // namespace flexvo

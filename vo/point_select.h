@@ -1,0 +1,32 @@
+// Semi-dense point selection for tracking (as LSD-SLAM / DSO): pixels with a high gradient
+// under an adaptive per-block threshold, with a valid inverse depth; plus the pooling of
+// inverse depth maps down the pyramid.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <vector>
+
+#include "vo/track_options.h"
+
+namespace flexvo {
+
+struct SelectedPoint {
+  float x = 0, y = 0;       // pixel of the level (integer positions)
+  float inv_depth = 0;      // 1/z in 1/m, > 0
+  float intensity = 0;      // keyframe intensity at the pixel
+};
+
+// Level l+1 inverse depth (floor(w/2) x floor(h/2), CV_32F, NaN = none) from level l: the mean
+// of the valid 2x2 children, NaN when none is valid or they span a depth edge (spread above
+// max_spread of the largest).
+cv::Mat pool_inverse_depth(const cv::Mat& inv_depth, double max_spread);
+
+// Selects points of one level image. `intensity` is w*h floats, `gradient` w*h interleaved
+// (gx, gy); `inv_depth` is w x h CV_32F (NaN = none). Pixels within 1 of the border are never
+// taken (the tracker samples gradients there). Output in row-major pixel order (deterministic).
+std::vector<SelectedPoint> select_points(const float* intensity, const float* gradient, int width,
+                                         int height, const cv::Mat& inv_depth,
+                                         const PointSelectOptions& options);
+
+}  // namespace flexvo

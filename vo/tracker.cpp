@@ -1,0 +1,189 @@
+// Coarse-to-fine Levenberg-Marquardt over rig motion, rig parameters and brightness (eqs. 4-7).
+#include "vo/tracker.h"
+
+#include <Eigen/Cholesky>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "rigs/se3.h"
+#include "runtime/error.h"
+#include "vo/tracker_kernels.h"
+#include "vo/tracker_system.h"
+
+namespace flexvo {
+
+const char* track_status_name(TrackStatus status) {
+  switch (status) {
+    case TrackStatus::kOk: return "ok";
+    case TrackStatus::kWeak: return "weak";
+    case TrackStatus::kLost: return "lost";
+  }
+  return "lost";
+}
+
+Eigen::Isometry3d constant_velocity_guess(const Eigen::Isometry3d& world_from_rig_prev2,
+                                          const Eigen::Isometry3d& world_from_rig_prev,
+                                          const Eigen::Isometry3d& world_from_rig_keyframe) {
+  const Eigen::Isometry3d prev2_from_prev = world_from_rig_prev2.inverse() * world_from_rig_prev;
+  const Eigen::Isometry3d world_from_next = world_from_rig_prev * prev2_from_prev;
+  return normalized(world_from_next.inverse() * world_from_rig_keyframe);
+}
+
+namespace {
+TrackerOptions checked(const TrackerOptions& options) {
+  if (auto e = options.validate(); !e.empty()) throw Error("tracker options: " + e);
+  return options;
+}
+}  // namespace
+
+Tracker::Tracker(vk::Context& ctx, const Rig& rig, RigModel& model, const TrackerOptions& options)
+    : ctx_(ctx),
+      rig_(rig),
+      model_(model),
+      options_(checked(options)),
+      pairs_(parse_pairs(options.tracking_pairs, rig.num_cameras(), "tracking_pairs").dynamic_pairs),
+      kernels_(std::make_unique<TrackKernels>(ctx, options.workgroup_size,
+                                              options.points_per_invocation)),
+      stream_(ctx) {
+  if (pairs_.empty()) throw Error("tracking_pairs: '" + options.tracking_pairs + "' has no pair");
+  theta_kf_ = model.rest_params();
+}
+
+Tracker::~Tracker() = default;
+
+void Tracker::set_keyframe(const GpuFrame& keyframe, const std::vector<cv::Mat>& inv_depth_per_cam,
+                           const Eigen::VectorXd& theta_kf) {
+  if (theta_kf.size() != model_.num_params())
+    throw Error("set_keyframe: theta has " + std::to_string(theta_kf.size()) +
+                " value(s), the rig model " + model_.name() + " has " +
+                std::to_string(model_.num_params()));
+  points_ = KeyframePoints(ctx_, keyframe, inv_depth_per_cam, options_.points);
+  theta_kf_ = theta_kf;
+  brightness_.assign(pairs_.size(), Eigen::Vector2d(1.0, 0.0));
+  has_keyframe_ = true;
+}
+
+Tracker::Evaluation Tracker::evaluate(const GpuFrame& frame, int level, const State& state,
+                                      TrackResult& result) {
+  const int k = model_.num_params();
+  const bool bright = options_.estimate_brightness;
+  const int n = 6 + k + (bright ? 2 * static_cast<int>(pairs_.size()) : 0);
+  std::vector<PairState> states;
+  std::vector<Mat6X> jacobians;
+  Evaluation ev;
+  for (size_t p = 0; p < pairs_.size(); ++p) {
+    const int ci = pairs_[p].key_cam, cj = pairs_[p].frame_cam;
+    PairState s;
+    s.key_cam = ci;
+    s.frame_cam = cj;
+    s.camj_from_cami = model_.cam_from_rig(cj, state.theta) * state.rigf_from_rigk *
+                       model_.cam_from_rig(ci, theta_kf_).inverse();
+    s.gain = state.brightness[p].x();
+    s.bias = state.brightness[p].y();
+    states.push_back(s);
+    jacobians.push_back(pair_jacobian(model_, ci, theta_kf_, cj, state.theta, state.rigf_from_rigk));
+    ev.points += points_.count(ci, level);
+  }
+  if (!frame_recorded_) {
+    kernels_->record_frame(stream_, frame);
+    frame_recorded_ = true;
+  }
+  const auto sums = kernels_->evaluate(stream_, points_, frame, level, states, bright,
+                                       options_.huber_k * options_.noise_sigma, nullptr,
+                                       &result.gpu_ms);
+  ++result.submissions;
+  ev.H = Eigen::MatrixXd::Zero(n, n);
+  ev.g = Eigen::VectorXd::Zero(n);
+  for (size_t p = 0; p < pairs_.size(); ++p) {
+    const PairSystem sys = unpack_pair_sums(sums[p], bright);
+    add_pair_system(sys, jacobians[p], bright ? 6 + k + 2 * static_cast<int>(p) : -1, ev.H, ev.g);
+    ev.energy += sys.energy;
+    ev.count += sys.count;
+  }
+  return ev;
+}
+
+TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk_guess,
+                           const Eigen::VectorXd& theta_guess) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!has_keyframe_) throw Error("Tracker::track: no keyframe set");
+  const int k = model_.num_params();
+  if (theta_guess.size() != k)
+    throw Error("Tracker::track: theta guess has " + std::to_string(theta_guess.size()) +
+                " value(s), the rig model " + model_.name() + " has " + std::to_string(k));
+  const bool bright = options_.estimate_brightness;
+  const int np = static_cast<int>(pairs_.size());
+  const int n = 6 + k + (bright ? 2 * np : 0);
+  TrackResult result;
+  result.pairs = pairs_;
+  frame_recorded_ = false;
+
+  State state{rigf_from_rigk_guess, theta_guess, brightness_};
+  if (!bright) state.brightness.assign(np, Eigen::Vector2d(1.0, 0.0));
+  const int levels = std::min({options_.levels, frame.num_levels(), points_.num_levels()});
+  Evaluation last;
+  for (int level = levels - 1; level >= options_.finest_level; --level) {
+    Evaluation cur = evaluate(frame, level, state, result);
+    double lambda = options_.initial_lambda;
+    int it = 0;
+    while (it < options_.max_iterations && cur.count > 0) {
+      ++it;
+      Eigen::MatrixXd A = cur.H;
+      const double scale = std::max(1e-12, A.diagonal().maxCoeff());
+      for (int i = 0; i < n; ++i) A(i, i) = A(i, i) * (1.0 + lambda) + 1e-9 * scale;
+      const Eigen::VectorXd delta = A.ldlt().solve(-cur.g);
+      if (!delta.allFinite()) break;
+      State cand = state;
+      cand.rigf_from_rigk = normalized(se3_exp(delta.head<6>()) * state.rigf_from_rigk);
+      if (k > 0) cand.theta += delta.segment(6, k);
+      if (bright)
+        for (int p = 0; p < np; ++p) cand.brightness[p] += delta.segment<2>(6 + k + 2 * p);
+      Evaluation next = evaluate(frame, level, cand, result);
+      const double e_cur = cur.energy / cur.count;
+      const double e_next = next.count > 0 ? next.energy / next.count
+                                           : std::numeric_limits<double>::infinity();
+      if (e_next < e_cur) {
+        state = cand;
+        cur = std::move(next);
+        lambda = lambda / options_.lambda_down;
+        if (1.0 - e_next / e_cur < options_.convergence_eps ||
+            delta.lpNorm<Eigen::Infinity>() < options_.min_step)
+          break;
+      } else {
+        if (delta.lpNorm<Eigen::Infinity>() < options_.min_step) break;
+        lambda = lambda > 0 ? lambda * options_.lambda_up : 1e-6;
+        if (lambda > options_.max_lambda) break;
+      }
+    }
+    result.iterations += it;
+    result.iterations_per_level.insert(result.iterations_per_level.begin(), it);
+    last = std::move(cur);
+  }
+
+  result.rigf_from_rigk = state.rigf_from_rigk;
+  result.theta_optimized = state.theta;
+  result.brightness = state.brightness;
+  result.valid_share = last.points > 0 ? last.count / last.points : 0.0;
+  result.residual_rms = last.count > 0 ? std::sqrt(last.energy / last.count)
+                                       : std::numeric_limits<double>::infinity();
+  const bool finite = state.rigf_from_rigk.matrix().allFinite() && state.theta.allFinite();
+  if (finite && last.count > 0 && result.valid_share >= options_.ok_valid_share &&
+      result.residual_rms <= options_.ok_rms)
+    result.status = TrackStatus::kOk;
+  else if (finite && last.count > 0 && result.valid_share >= options_.weak_valid_share &&
+           result.residual_rms <= options_.weak_rms)
+    result.status = TrackStatus::kWeak;
+  else
+    result.status = TrackStatus::kLost;
+  result.theta = state.theta;
+  if (options_.apply_post_step && result.status != TrackStatus::kLost) model_.post_step(result.theta);
+  if (result.status != TrackStatus::kLost && bright) brightness_ = state.brightness;
+  result.wall_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+}  // namespace flexvo

@@ -1,0 +1,144 @@
+// Recording and read-back of the tracking kernels.
+#include "vo/tracker_kernels.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "runtime/error.h"
+
+namespace flexvo {
+namespace {
+
+vk::KernelSpec spec(const char* name, uint32_t buffers, uint32_t push, uint32_t workgroup) {
+  vk::KernelSpec s;
+  s.name = name;
+  s.num_buffers = buffers;
+  s.push_constant_bytes = push;
+  s.local_size = {workgroup, 1, 1};
+  return s;
+}
+
+}  // namespace
+
+gpu::TrackPair make_track_pair(const PairState& pair, const PinholeLevel& k, uint32_t image_offset,
+                               uint32_t point_offset, uint32_t point_count) {
+  gpu::TrackPair p{};
+  const Eigen::Matrix3d R = pair.camj_from_cami.linear();
+  const Eigen::Vector3d t = pair.camj_from_cami.translation();
+  float* r = &p.r00;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) r[3 * i + j] = static_cast<float>(R(i, j));
+  p.t0 = static_cast<float>(t.x());
+  p.t1 = static_cast<float>(t.y());
+  p.t2 = static_cast<float>(t.z());
+  p.fx = static_cast<float>(k.fx);
+  p.fy = static_cast<float>(k.fy);
+  p.cx = static_cast<float>(k.cx);
+  p.cy = static_cast<float>(k.cy);
+  p.gain = static_cast<float>(pair.gain);
+  p.bias = static_cast<float>(pair.bias);
+  p.width = k.width;
+  p.height = k.height;
+  p.image_offset = image_offset;
+  p.point_offset = point_offset;
+  p.point_count = point_count;
+  return p;
+}
+
+TrackKernels::TrackKernels(vk::Context& ctx, int workgroup_size, int points_per_invocation)
+    : ctx_(ctx),
+      workgroup_(static_cast<uint32_t>(workgroup_size)),
+      per_invocation_(static_cast<uint32_t>(points_per_invocation)) {
+  const uint32_t rp = sizeof(gpu::TrackResidualParams), dp = sizeof(gpu::TrackReduceParams);
+  residual_pose_ = vk::Kernel(ctx, spec("track_residual_pose", 6, rp, workgroup_));
+  residual_bright_ = vk::Kernel(ctx, spec("track_residual", 6, rp, workgroup_));
+  reduce_pose_ = vk::Kernel(ctx, spec("track_reduce_pose", 3, dp, workgroup_));
+  reduce_bright_ = vk::Kernel(ctx, spec("track_reduce", 3, dp, workgroup_));
+  debug_ = vk::Buffer(ctx, 16);
+}
+
+void TrackKernels::ensure(vk::Buffer& buffer, size_t bytes) {
+  bytes = std::max<size_t>(bytes, 16);
+  if (!buffer || buffer.size() < bytes) buffer = vk::Buffer(ctx_, bytes + bytes / 4);
+}
+
+void TrackKernels::record_frame(vk::Stream& stream, const GpuFrame& frame) {
+  frame_base_.clear();
+  uint32_t total = 0;
+  std::vector<uint32_t> pixels;
+  for (int c = 0; c < frame.num_cameras(); ++c) {
+    const auto& pyr = frame.pyramid(c);
+    frame_base_.push_back(total);
+    pixels.push_back(pyr.offsets.back() + pyr.sizes.back().width * pyr.sizes.back().height);
+    total += pixels.back();
+  }
+  ensure(frame_intensity_, size_t(total) * sizeof(float));
+  ensure(frame_gradient_, size_t(total) * 2 * sizeof(float));
+  for (int c = 0; c < frame.num_cameras(); ++c) {
+    stream.copy(frame.pyramid(c).intensity, frame_intensity_, size_t(pixels[c]) * sizeof(float),
+                0, size_t(frame_base_[c]) * sizeof(float));
+    stream.copy(frame.pyramid(c).gradient, frame_gradient_,
+                size_t(pixels[c]) * 2 * sizeof(float), 0,
+                size_t(frame_base_[c]) * 2 * sizeof(float));
+  }
+}
+
+std::vector<PairSums> TrackKernels::evaluate(vk::Stream& stream, const KeyframePoints& points,
+                                             const GpuFrame& frame, int level,
+                                             const std::vector<PairState>& pairs, bool brightness,
+                                             double huber_threshold, std::vector<float>* debug,
+                                             double* gpu_ms) {
+  if (static_cast<int>(frame_base_.size()) != frame.num_cameras())
+    throw Error("TrackKernels::evaluate: record_frame() was not called for this frame");
+  std::vector<PairSums> out(pairs.size());
+  for (auto& s : out) s.fill(0.0);
+  if (pairs.empty()) return out;
+  const uint32_t per_group = workgroup_ * per_invocation_;
+  std::vector<gpu::TrackPair> records;
+  uint32_t partial = 0, debug_records = 0, max_groups = 0;
+  for (const auto& pr : pairs) {
+    const auto& pyr = frame.pyramid(pr.frame_cam);
+    gpu::TrackPair rec = make_track_pair(
+        pr, frame.intrinsics(pr.frame_cam)[level], frame_base_[pr.frame_cam] + pyr.offsets[level],
+        points.offset(pr.key_cam, level), points.count(pr.key_cam, level));
+    const uint32_t groups = (rec.point_count + per_group - 1) / per_group;
+    rec.partial_offset = partial;
+    rec.debug_offset = debug_records;
+    partial += groups;
+    debug_records += rec.point_count;
+    max_groups = std::max(max_groups, groups);
+    records.push_back(rec);
+  }
+  const int width = brightness ? kTrackWidthBright : kTrackWidthPose;
+  ensure(pairs_, records.size() * sizeof(gpu::TrackPair));
+  pairs_.upload(records.data(), records.size() * sizeof(gpu::TrackPair));
+  ensure(partials_, size_t(std::max<uint32_t>(partial, 1)) * width * sizeof(float));
+  ensure(sums_, pairs.size() * width * sizeof(float));
+  if (debug) ensure(debug_, size_t(std::max<uint32_t>(debug_records, 1)) * kTrackDebugWidth * 4);
+
+  gpu::TrackResidualParams rp{static_cast<uint32_t>(pairs.size()), per_invocation_,
+                              static_cast<float>(huber_threshold), debug ? 1u : 0u};
+  gpu::TrackReduceParams dp{static_cast<uint32_t>(pairs.size()), per_group};
+  stream.begin_stage("track_residual");
+  if (max_groups > 0)
+    stream.dispatch(brightness ? residual_bright_ : residual_pose_,
+                    {&points.buffer(), &frame_intensity_, &frame_gradient_, &pairs_, &partials_,
+                     &debug_},
+                    rp, {max_groups, static_cast<uint32_t>(pairs.size()), 1});
+  stream.dispatch(brightness ? reduce_bright_ : reduce_pose_, {&pairs_, &partials_, &sums_}, dp,
+                  {static_cast<uint32_t>(pairs.size()), 1, 1});
+  stream.end_stage();
+  stream.submit_and_wait();
+  if (gpu_ms)
+    for (const auto& t : stream.stage_times())
+      if (std::isfinite(t.gpu_ms)) *gpu_ms += t.gpu_ms;
+
+  const auto sums = sums_.download_vector<float>(pairs.size() * width);
+  for (size_t p = 0; p < pairs.size(); ++p)
+    for (int c = 0; c < width; ++c) out[p][c] = sums[p * width + c];
+  if (debug) *debug = debug_.download_vector<float>(size_t(debug_records) * kTrackDebugWidth);
+  return out;
+}
+
+}  // namespace flexvo
