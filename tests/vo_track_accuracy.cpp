@@ -1,0 +1,215 @@
+// Tracking with true depth on small in-process renders of the synthetic presets' scenes (the
+// `flexvo synth` renderer, scaled-down images, few frames): rigid stereo accuracy, flexible
+// stereo with stereo3 vs rigid, exposure steps with and without brightness estimation, and
+// convergence from a perturbed start. Errors are frame-to-keyframe.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <random>
+
+#include "rigs/rig_model.h"
+#include "rigs/se3.h"
+#include "support/test_support.h"
+#include "vo/frame.h"
+#include "vo/synth_motion.h"
+#include "vo/synth_render.h"
+#include "vo/synth_scene.h"
+#include "vo/tracker.h"
+
+namespace flexvo {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+struct SceneSpec {
+  std::string name;
+  int width, height;
+  double hfov_deg, baseline_m;
+  std::string flex_model;  // ground truth: "rigid", "stereo3", "free_rotation"
+  double flex_deg, flex_deg_per_g;
+  int frames;              // rendered frames 0..frames-1
+  synth::PathSpec path;
+  double fx_override = 0;  // kitti-like: fx of the scaled camera
+};
+
+struct Sequence {
+  Rig rig;
+  std::vector<Eigen::Isometry3d> world_from_rig;
+  std::vector<Eigen::VectorXd> theta;              // ground-truth rig parameters
+  std::vector<std::vector<cv::Mat>> intensity;     // CV_32F per camera
+  std::vector<std::vector<cv::Mat>> inv_depth;     // CV_32F per camera
+};
+
+Rig stereo_rig(const SceneSpec& s) {
+  Rig rig;
+  rig.rig_frame = "rig";
+  for (int i = 0; i < 2; ++i) {
+    CameraCalibration c;
+    c.name = "cam" + std::to_string(i);
+    c.width = s.width;
+    c.height = s.height;
+    c.fx = c.fy = s.fx_override > 0 ? s.fx_override
+                                    : 0.5 * s.width / std::tan(0.5 * s.hfov_deg * kDeg);
+    c.cx = 0.5 * (s.width - 1);
+    c.cy = 0.5 * (s.height - 1);
+    c.rig_from_cam.translation() = Eigen::Vector3d(i * s.baseline_m, 0, 0);
+    rig.cameras.push_back(c);
+  }
+  return rig;
+}
+
+const Sequence& sequence(const SceneSpec& s) {
+  static std::map<std::string, Sequence> cache;  // renders are shared by the tests of a binary
+  auto it = cache.find(s.name);
+  if (it != cache.end()) return it->second;
+  Sequence seq;
+  seq.rig = stereo_rig(s);
+  const synth::Path path(s.path);
+  const Eigen::Vector4d e = path.extent(s.frames);
+  const synth::Scene scene = synth::make_street_scene(3, e[0] - 80, e[2] + 120, e[1] - 40, e[3] + 40);
+  auto model = make_rig_model(s.flex_model, seq.rig);
+  const synth::Flex flex({s.flex_model, s.flex_deg, s.flex_deg_per_g}, model->param_names(), 5);
+  for (int k = 0; k < s.frames; ++k) {
+    const Eigen::Isometry3d scene_from_rig = path.scene_from_rig(k);
+    const Eigen::VectorXd theta = flex.theta(k / s.path.fps, path.rig_acceleration(k));
+    seq.world_from_rig.push_back(scene_from_rig);
+    seq.theta.push_back(theta);
+    std::vector<cv::Mat> ims, depths;
+    for (int c = 0; c < seq.rig.num_cameras(); ++c) {
+      const auto& cal = seq.rig.cameras[c];
+      synth::PinholeView view;
+      view.width = cal.width;
+      view.height = cal.height;
+      view.fx = cal.fx;
+      view.fy = cal.fy;
+      view.cx = cal.cx;
+      view.cy = cal.cy;
+      view.world_from_cam = scene_from_rig * model->cam_from_rig(c, theta).inverse();
+      cv::Mat im, d;
+      synth::render_view(scene, view, im, d, 0);
+      ims.push_back(im);
+      depths.push_back(d);
+    }
+    seq.intensity.push_back(ims);
+    seq.inv_depth.push_back(depths);
+  }
+  return cache.emplace(s.name, std::move(seq)).first->second;
+}
+
+// Stereo 1241x376 at half size (fx 718.9 / 2), 0.54 m baseline, rigid, 10 Hz city drive.
+SceneSpec kitti_like() {
+  return {"kitti-like", 620, 188, 0, 0.54, "rigid", 0, 0, 7,
+          {synth::PathKind::kCityTurns, 10, 2.8, 0, 1.65}, 718.856 / 2};
+}
+// paper-720p at half size: 640x360, 90 deg, 0.4 m, symmetric stereo3 flex of 0.56 deg.
+SceneSpec paper_720p() {
+  return {"paper-720p", 640, 360, 90, 0.4, "stereo3", 0.56, 0.56, 9,
+          {synth::PathKind::kStreetWeave, 30, 5.0, 0, 1.6}};
+}
+
+cv::Mat to_u8(const cv::Mat& f, double gain = 1, double offset = 0) {
+  cv::Mat out;
+  f.convertTo(out, CV_8U, gain, offset);  // saturating, rounded
+  return out;
+}
+
+struct Errors {
+  std::vector<double> rot_deg, trans_mm;
+  std::vector<Eigen::VectorXd> theta_err_deg;  // estimated - true
+  std::vector<TrackResult> results;
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? NAN : v[v.size() / 2];
+}
+double rms(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x * x;
+  return v.empty() ? NAN : std::sqrt(s / v.size());
+}
+
+struct RunSpec {
+  std::string model = "rigid";
+  std::string pairs = "all";
+  bool brightness = true;
+  // Gain/offset applied to every frame after the keyframe, per camera.
+  std::vector<Eigen::Vector2d> exposure;
+  Eigen::Isometry3d start_offset = Eigen::Isometry3d::Identity();  // applied to the GT start
+  bool start_from_truth = false;
+};
+
+// Keyframe = frame 0 with true depth and true rig parameters (as the model can express them);
+// frames 1.. tracked against it, each starting from the previous result.
+Errors run(const Sequence& seq, const RunSpec& r, int first = 1, int last = -1) {
+  auto& ctx = test::context();
+  vk::ImageOps ops(ctx);
+  vk::Stream stream(ctx);
+  auto model = make_rig_model(r.model, seq.rig);
+  TrackerOptions opt;
+  opt.tracking_pairs = r.pairs;
+  opt.estimate_brightness = r.brightness;
+  opt.levels = 4;
+  Tracker tracker(ctx, seq.rig, *model, opt);
+  const int levels = 4;
+  GpuFrame kf(ctx, ops, seq.rig, levels), fr(ctx, ops, seq.rig, levels);
+  std::vector<cv::Mat> kf_images;
+  for (const auto& im : seq.intensity[0]) kf_images.push_back(to_u8(im));
+  kf.upload_and_record(stream, kf_images);
+  stream.submit_and_wait();
+  const Eigen::VectorXd theta_kf =
+      model->num_params() == seq.theta[0].size() ? seq.theta[0] : model->rest_params();
+  tracker.set_keyframe(kf, seq.inv_depth[0], theta_kf);
+  Errors e;
+  Eigen::Isometry3d guess = Eigen::Isometry3d::Identity();
+  Eigen::VectorXd theta = theta_kf;
+  if (last < 0) last = static_cast<int>(seq.world_from_rig.size()) - 1;
+  for (int f = first; f <= last; ++f) {
+    std::vector<cv::Mat> ims;
+    for (int c = 0; c < seq.rig.num_cameras(); ++c) {
+      const Eigen::Vector2d x = r.exposure.empty() ? Eigen::Vector2d(1, 0) : r.exposure[c];
+      ims.push_back(to_u8(seq.intensity[f][c], x(0), x(1)));
+    }
+    fr.upload_and_record(stream, ims);
+    stream.submit_and_wait();
+    const Eigen::Isometry3d truth = seq.world_from_rig[f].inverse() * seq.world_from_rig[0];
+    if (r.start_from_truth) guess = r.start_offset * truth;
+    const TrackResult res = tracker.track(fr, guess, theta);
+    const Eigen::Isometry3d err = res.rigf_from_rigk * truth.inverse();
+    e.rot_deg.push_back(Eigen::AngleAxisd(err.linear()).angle() / kDeg);
+    e.trans_mm.push_back(err.translation().norm() * 1e3);
+    if (res.theta_optimized.size() == seq.theta[f].size())
+      e.theta_err_deg.push_back((res.theta_optimized - seq.theta[f]) / kDeg);
+    e.results.push_back(res);
+    guess = res.rigf_from_rigk;
+    theta = res.theta;
+  }
+  EXPECT_EQ(ctx.validation_message_count(), 0u);
+  return e;
+}
+
+void print(const char* what, const Errors& e) {
+  std::printf("[ track ] %-34s median rot %.4f deg trans %.3f mm | rms rot %.4f deg trans %.3f mm"
+              " | iters %d valid %.2f rms %.2f %s\n",
+              what, median(e.rot_deg), median(e.trans_mm), rms(e.rot_deg), rms(e.trans_mm),
+              e.results.back().iterations, e.results.back().valid_share,
+              e.results.back().residual_rms, track_status_name(e.results.back().status));
+}
+
+TEST(TrackAccuracy, KittiLikeRigidStereo) {
+  const Sequence& seq = sequence(kitti_like());
+  for (const char* pairs : {"L2L", "all"}) {
+    RunSpec r;
+    r.pairs = pairs;
+    const Errors e = run(seq, r);
+    print((std::string("kitti-like rigid ") + pairs).c_str(), e);
+    EXPECT_LE(median(e.rot_deg), 0.02);
+    EXPECT_LE(median(e.trans_mm), 2.0);
+    for (const auto& res : e.results) EXPECT_EQ(res.status, TrackStatus::kOk);
+  }
+}
+
+}  // namespace
+}  // namespace flexvo
