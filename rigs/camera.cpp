@@ -95,8 +95,8 @@ bool EquidistantCamera::project(const Eigen::Vector3d& p, Eigen::Vector2d* uv,
   const double s = theta_d / rho;
   *uv = Eigen::Vector2d(k.fx() * s * x + k.cx(), k.fy() * s * y + k.cy());
   if (J) {
-    const double dtd = 1.0 + t2 * (3.0 * k_[0] + t2 * (5.0 * k_[1] + t2 * (7.0 * k_[2] +
-                                                                           9.0 * t2 * k_[3])));
+    const double dtd =
+        1.0 + t2 * (3.0 * k_[0] + t2 * (5.0 * k_[1] + t2 * (7.0 * k_[2] + 9.0 * t2 * k_[3])));
     const double n2 = rho2 + z * z;
     // d theta / d (x, y, z)
     const Eigen::Vector3d dtheta(z * x / (rho * n2), z * y / (rho * n2), -rho / n2);
@@ -193,7 +193,8 @@ Undistorter::Undistorter(const CameraCalibration& calibration, const Undistorter
   }
   if (!(x_max > x_min && y_max > y_min))
     throw Error("camera " + calibration.name + ": expected a usable undistorted area, found none");
-  double s = std::max(w / ((x_max - x_min) * calibration.fx), h / ((y_max - y_min) * calibration.fy));
+  double s =
+      std::max(w / ((x_max - x_min) * calibration.fx), h / ((y_max - y_min) * calibration.fy));
   for (int attempt = 0; attempt < 200; ++attempt, s *= 1.005) {
     target_.fx = s * calibration.fx;
     target_.fy = s * calibration.fy;

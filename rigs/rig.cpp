@@ -46,8 +46,9 @@ RigFormat parse_rig_format(const std::string& name) {
   if (name == "kitti") return RigFormat::kKitti;
   if (name == "euroc") return RigFormat::kEuroc;
   if (name == "middlebury") return RigFormat::kMiddlebury;
-  throw Error("rig format: expected one of auto, flexvo, kalibr, kitti, euroc, middlebury, found '" +
-              name + "'");
+  throw Error(
+      "rig format: expected one of auto, flexvo, kalibr, kitti, euroc, middlebury, found '" + name +
+      "'");
 }
 
 namespace {
@@ -77,11 +78,11 @@ void Rig::validate(const std::string& source) const {
     if (!names.insert(c.name).second)
       fail(source, at + ".name", "a name no other camera has", "a second '" + c.name + "'");
     if (c.width <= 0) fail(source, at + ".width", "a positive integer", std::to_string(c.width));
-    if (c.height <= 0)
-      fail(source, at + ".height", "a positive integer", std::to_string(c.height));
+    if (c.height <= 0) fail(source, at + ".height", "a positive integer", std::to_string(c.height));
     const std::pair<const char*, double> focal[] = {{"fx", c.fx}, {"fy", c.fy}};
     for (const auto& [field, v] : focal)
-      if (!std::isfinite(v) || v <= 0.0) fail(source, at + "." + field, "a positive number", num(v));
+      if (!std::isfinite(v) || v <= 0.0)
+        fail(source, at + "." + field, "a positive number", num(v));
     const std::pair<const char*, double> centre[] = {{"cx", c.cx}, {"cy", c.cy}};
     for (const auto& [field, v] : centre)
       if (!std::isfinite(v)) fail(source, at + "." + field, "a finite number", num(v));
@@ -89,8 +90,7 @@ void Rig::validate(const std::string& source) const {
     switch (c.model) {
       case CameraModel::kPinhole:
         if (nd != 0)
-          fail(source, at + ".distortion", "no coefficients for model pinhole",
-               std::to_string(nd));
+          fail(source, at + ".distortion", "no coefficients for model pinhole", std::to_string(nd));
         break;
       case CameraModel::kRadTan:
         if (nd != 4 && nd != 5)

@@ -300,15 +300,15 @@ Rig load_flexvo(const fs::path& path) {
     cal.cy = y.number(y.require(c, "cy", at, "a number"), at + ".cy");
     if (c["distortion"] || cal.model != CameraModel::kPinhole) {
       const YAML::Node d = y.require(c, "distortion", at, distortion_what(cal.model));
-      cal.distortion = y.numbers(d, at + ".distortion", distortion_sizes(cal.model),
-                                 distortion_what(cal.model));
+      cal.distortion =
+          y.numbers(d, at + ".distortion", distortion_sizes(cal.model), distortion_what(cal.model));
     }
     const std::string pf = at + ".rig_from_cam";
     const YAML::Node p =
         y.require(c, "rig_from_cam", at, "a 4x4 matrix or {translation, quaternion}");
     if (p.IsMap()) {
-      const std::vector<double> t = y.numbers(
-          y.require(p, "translation", pf, "3 numbers"), pf + ".translation", {3}, "3 numbers");
+      const std::vector<double> t = y.numbers(y.require(p, "translation", pf, "3 numbers"),
+                                              pf + ".translation", {3}, "3 numbers");
       const std::vector<double> q =
           y.numbers(y.require(p, "quaternion", pf, "4 numbers [w, x, y, z]"), pf + ".quaternion",
                     {4}, "4 numbers [w, x, y, z]");
@@ -345,9 +345,8 @@ Rig load_kalibr(const fs::path& path) {
     const std::string model =
         y.text(y.require(c, "camera_model", at, "pinhole"), at + ".camera_model");
     if (model != "pinhole") y.fail(at + ".camera_model", "pinhole", "'" + model + "'");
-    const std::vector<double> k =
-        y.numbers(y.require(c, "intrinsics", at, "[fu, fv, pu, pv]"), at + ".intrinsics", {4},
-                  "4 numbers [fu, fv, pu, pv]");
+    const std::vector<double> k = y.numbers(y.require(c, "intrinsics", at, "[fu, fv, pu, pv]"),
+                                            at + ".intrinsics", {4}, "4 numbers [fu, fv, pu, pv]");
     cal.fx = k[0];
     cal.fy = k[1];
     cal.cx = k[2];
@@ -380,8 +379,8 @@ Rig load_kalibr(const fs::path& path) {
                                  distortion_what(cal.model));
     if (i > 0) {
       const std::string tf = at + ".T_cn_cnm1";
-      const Eigen::Isometry3d cn_from_prev = y.pose_from_matrix(
-          y.matrix4(y.require(c, "T_cn_cnm1", at, "a 4x4 matrix"), tf), tf);
+      const Eigen::Isometry3d cn_from_prev =
+          y.pose_from_matrix(y.matrix4(y.require(c, "T_cn_cnm1", at, "a 4x4 matrix"), tf), tf);
       rig_from_prev = rig_from_prev * cn_from_prev.inverse();
     }
     cal.rig_from_cam = rig_from_prev;
@@ -449,8 +448,9 @@ Rig load_kitti(const fs::path& path) {
       for (int c = 0; c < 4; ++c) P(r, c) = v[4 * r + c];
     const Eigen::Matrix3d K = P.leftCols<3>();
     if (K(0, 0) <= 0 || K(1, 1) <= 0)
-      throw Error(file + ": " + field + ": expected positive focal lengths P[0][0], P[1][1], found " +
-                  num(K(0, 0)) + ", " + num(K(1, 1)));
+      throw Error(file + ": " + field +
+                  ": expected positive focal lengths P[0][0], P[1][1], found " + num(K(0, 0)) +
+                  ", " + num(K(1, 1)));
     const double tol = 1e-9 * K(0, 0);
     if (std::abs(K(0, 1)) > tol || std::abs(K(1, 0)) > tol || std::abs(K(2, 0)) > 1e-9 ||
         std::abs(K(2, 1)) > 1e-9 || std::abs(K(2, 2) - 1.0) > 1e-9)
@@ -506,15 +506,14 @@ CameraCalibration load_euroc_camera(const fs::path& path, int index) {
     const int cols = y.positive_int(y.require(tbs, "cols", "T_BS", "4"), "T_BS.cols");
     if (rows != 4 || cols != 4)
       y.fail("T_BS", "rows: 4, cols: 4", std::to_string(rows) + "x" + std::to_string(cols));
-    cal.rig_from_cam =
-        y.pose_from_matrix(y.matrix4(y.require(tbs, "data", "T_BS", "16 numbers"), "T_BS.data"),
-                           "T_BS.data");
+    cal.rig_from_cam = y.pose_from_matrix(
+        y.matrix4(y.require(tbs, "data", "T_BS", "16 numbers"), "T_BS.data"), "T_BS.data");
   } else {
     cal.rig_from_cam = y.pose_from_matrix(y.matrix4(tbs, "T_BS"), "T_BS");
   }
   const std::vector<double> k =
-      y.numbers(y.require(root, "intrinsics", "(top level)", "[fu, fv, cu, cv]"), "intrinsics",
-                {4}, "4 numbers [fu, fv, cu, cv]");
+      y.numbers(y.require(root, "intrinsics", "(top level)", "[fu, fv, cu, cv]"), "intrinsics", {4},
+                "4 numbers [fu, fv, cu, cv]");
   for (int j = 0; j < 2; ++j)
     if (k[j] <= 0)
       y.fail("intrinsics[" + std::to_string(j) + "]", "a positive focal length", num(k[j]));
@@ -523,8 +522,8 @@ CameraCalibration load_euroc_camera(const fs::path& path, int index) {
   cal.cx = k[2];
   cal.cy = k[3];
   const std::vector<double> res =
-      y.numbers(y.require(root, "resolution", "(top level)", "[width, height]"), "resolution",
-                {2}, "2 numbers [width, height]");
+      y.numbers(y.require(root, "resolution", "(top level)", "[width, height]"), "resolution", {2},
+                "2 numbers [width, height]");
   for (int j = 0; j < 2; ++j)
     if (res[j] <= 0 || res[j] != std::floor(res[j]))
       y.fail("resolution[" + std::to_string(j) + "]", "a positive integer", num(res[j]));
@@ -557,9 +556,10 @@ Rig load_euroc(const std::vector<fs::path>& paths) {
     CameraCalibration cal = load_euroc_camera(paths[i], static_cast<int>(i));
     for (size_t j = 0; j < rig.cameras.size(); ++j)
       if (rig.cameras[j].name == cal.name)
-        throw Error(paths[i].string() + ": camera name (its folder): expected a name no other "
-                    "camera has, found '" + cal.name + "', also the name of " +
-                    paths[j].string());
+        throw Error(paths[i].string() +
+                    ": camera name (its folder): expected a name no other "
+                    "camera has, found '" +
+                    cal.name + "', also the name of " + paths[j].string());
     rig.cameras.push_back(cal);
     source += (i ? " + " : "") + paths[i].string();
   }
@@ -579,12 +579,14 @@ Rig load_middlebury(const fs::path& path) {
     if (eq == std::string::npos) continue;
     std::string key = line.substr(0, eq), value = line.substr(eq + 1);
     key.erase(std::remove_if(key.begin(), key.end(), ::isspace), key.end());
-    while (!value.empty() && std::isspace(static_cast<unsigned char>(value.back()))) value.pop_back();
+    while (!value.empty() && std::isspace(static_cast<unsigned char>(value.back())))
+      value.pop_back();
     kv[key] = value;
   }
   auto get = [&](const std::string& key, const std::string& expected) {
     const auto it = kv.find(key);
-    if (it == kv.end()) throw Error(file + ": " + key + ": expected " + expected + ", found nothing (missing key)");
+    if (it == kv.end())
+      throw Error(file + ": " + key + ": expected " + expected + ", found nothing (missing key)");
     return it->second;
   };
   auto scalar = [&](const std::string& key, bool positive) {
@@ -592,8 +594,10 @@ Rig load_middlebury(const fs::path& path) {
     const std::string s = get(key, expected);
     char* end = nullptr;
     const double v = std::strtod(s.c_str(), &end);
-    const bool whole = !s.empty() && std::all_of(static_cast<const char*>(end), s.c_str() + s.size(),
-                                                  [](char ch) { return std::isspace(static_cast<unsigned char>(ch)) != 0; });
+    const bool whole =
+        !s.empty() && std::all_of(static_cast<const char*>(end), s.c_str() + s.size(), [](char ch) {
+          return std::isspace(static_cast<unsigned char>(ch)) != 0;
+        });
     if (!whole) throw Error(file + ": " + key + ": expected " + expected + ", found '" + s + "'");
     if (!std::isfinite(v) || (positive && v <= 0))
       throw Error(file + ": " + key + ": expected " + expected + ", found " + s);
@@ -661,10 +665,12 @@ Rig load_middlebury(const fs::path& path) {
 RigFormat detect_rig_format(const fs::path& path) {
   const std::string text = read_text(path);
   if (std::regex_search(text, std::regex("(^|\n)P[0-9]:"))) return RigFormat::kKitti;
-  if (std::regex_search(text, std::regex("(^|\n)\\s*cam0\\s*=\\s*\\["))) return RigFormat::kMiddlebury;
+  if (std::regex_search(text, std::regex("(^|\n)\\s*cam0\\s*=\\s*\\[")))
+    return RigFormat::kMiddlebury;
   if (text.rfind("%YAML:1.0", 0) == 0 || std::regex_search(text, std::regex("(^|\n)T_BS\\s*:")))
     return RigFormat::kEuroc;
-  if (std::regex_search(text, std::regex("(^|\n)(flexvo_rig|cameras)\\s*:"))) return RigFormat::kFlexvo;
+  if (std::regex_search(text, std::regex("(^|\n)(flexvo_rig|cameras)\\s*:")))
+    return RigFormat::kFlexvo;
   if (std::regex_search(text, std::regex("(^|\n)cam0\\s*:"))) return RigFormat::kKalibr;
   throw Error(path.string() +
               ": expected a rig calibration (flexvo YAML, Kalibr camchain, KITTI calib.txt, "
@@ -683,14 +689,16 @@ Rig load_rig(const std::vector<fs::path>& paths, RigFormat format) {
       format = RigFormat::kEuroc;
       for (const fs::path& p : paths)
         if (detect_rig_format(p) != RigFormat::kEuroc)
-          throw Error(p.string() + ": expected an EuRoC sensor.yaml (several files form one rig "
+          throw Error(p.string() +
+                      ": expected an EuRoC sensor.yaml (several files form one rig "
                       "only in that format), found another format");
     } else {
       format = detect_rig_format(paths[0]);
     }
   }
   if (format != RigFormat::kEuroc && paths.size() != 1)
-    throw Error(paths[1].string() + ": expected one calibration file for this format (only "
+    throw Error(paths[1].string() +
+                ": expected one calibration file for this format (only "
                 "EuRoC rigs are given as one file per camera), found " +
                 std::to_string(paths.size()) + " files");
   switch (format) {
@@ -760,7 +768,8 @@ void save_kitti_calib(const Rig& rig, const fs::path& path) {
     const Eigen::Vector3d t = cam0_from_cam.translation();
     if ((cam0_from_cam.linear() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-9 ||
         std::abs(t.y()) > 1e-9 || std::abs(t.z()) > 1e-9)
-      throw Error(at + ".rig_from_cam: expected a camera parallel to camera 0 and displaced only "
+      throw Error(at +
+                  ".rig_from_cam: expected a camera parallel to camera 0 and displaced only "
                   "along x (KITTI's rectified layout), found another pose");
     s << "P" << k << ":";
     const double row[12] = {c.fx, 0, c.cx, -c.fx * t.x(), 0, c.fy, c.cy, 0, 0, 0, 1, 0};

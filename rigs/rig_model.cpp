@@ -194,8 +194,8 @@ std::unique_ptr<RigModel> make_rig_model(const std::string& name, const Rig& rig
     }
     return std::make_unique<FreeRotationModel>(rig);
   }
-  throw Error("rig model: expected one of rigid, stereo5, stereo3, free_rotation, found '" +
-              name + "'");
+  throw Error("rig model: expected one of rigid, stereo5, stereo3, free_rotation, found '" + name +
+              "'");
 }
 
 Mat6X pair_jacobian(const RigModel& model, int cam_i, const Eigen::VectorXd& theta_i, int cam_j,

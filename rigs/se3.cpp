@@ -47,7 +47,7 @@ Eigen::Matrix3d so3_exp(const Eigen::Vector3d& w) {
 Eigen::Vector3d so3_log(const Eigen::Matrix3d& R) {
   // vee(R - R^T) = 2 sin(theta) n; trace(R) = 1 + 2 cos(theta).
   const Eigen::Vector3d s(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
-  const double sin2 = s.norm();  // 2 sin(theta)
+  const double sin2 = s.norm();         // 2 sin(theta)
   const double cos2 = R.trace() - 1.0;  // 2 cos(theta)
   const double theta = std::atan2(sin2, cos2);
   if (theta < 1e-4) {

@@ -44,14 +44,13 @@ TEST(CliRig, MiddleburyBaselineAndConvert) {
   EXPECT_NE(out.find("cam0 - cam1: 0.193 m"), std::string::npos) << out;
   const auto tmp = test::temp_dir("cli_rig_convert");
   const std::string yaml = (tmp / "rig.yaml").string();
-  ASSERT_EQ(test::run_command(cli() + " rig convert " + (dir / "calib.txt").string() + " --out " +
-                                  yaml, &out),
+  ASSERT_EQ(test::run_command(
+                cli() + " rig convert " + (dir / "calib.txt").string() + " --out " + yaml, &out),
             0)
       << out;
   ASSERT_EQ(test::run_command(cli() + " rig show " + yaml + " --format flexvo --json", &out), 0)
       << out;
-  EXPECT_NEAR(nlohmann::json::parse(out)["distances"][0]["metres"].get<double>(), 0.193001,
-              1e-12);
+  EXPECT_NEAR(nlohmann::json::parse(out)["distances"][0]["metres"].get<double>(), 0.193001, 1e-12);
 }
 
 TEST(CliRig, BadInputExitsWithMessage) {

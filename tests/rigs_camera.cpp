@@ -102,9 +102,9 @@ TEST(Camera, AgreesWithOpenCv) {
       cv::projectPoints(obj, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, c.distortion, ref);
     } else {
       std::vector<cv::Point3d> o = obj;
-      cv::fisheye::projectPoints(o, ref, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K,
-                                 cv::Vec4d(c.distortion[0], c.distortion[1], c.distortion[2],
-                                           c.distortion[3]));
+      cv::fisheye::projectPoints(
+          o, ref, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K,
+          cv::Vec4d(c.distortion[0], c.distortion[1], c.distortion[2], c.distortion[3]));
     }
     const Camera cam = make_camera(c);
     for (size_t i = 0; i < obj.size(); ++i) {

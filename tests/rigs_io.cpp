@@ -260,9 +260,10 @@ TEST_F(RigBadInput, WrongMatrixSize) {
 }
 
 TEST_F(RigBadInput, RotationNotOrthonormal) {
-  EXPECT_EQ(error_of(replaced(kRigYaml, "[1, 0, 0, 0,  0, 1, 0, 0", "[1, 0.001, 0, 0,  0, 1, 0, 0")),
-            "rig.yaml: cameras[0].rig_from_cam: expected a rotation in the top-left 3x3 "
-            "(max|R^T R - I| <= 1e-06, det +1), found max|R^T R - I| = 0.001, det 1");
+  EXPECT_EQ(
+      error_of(replaced(kRigYaml, "[1, 0, 0, 0,  0, 1, 0, 0", "[1, 0.001, 0, 0,  0, 1, 0, 0")),
+      "rig.yaml: cameras[0].rig_from_cam: expected a rotation in the top-left 3x3 "
+      "(max|R^T R - I| <= 1e-06, det +1), found max|R^T R - I| = 0.001, det 1");
   // Within the stated tolerance it loads (and is re-orthonormalised).
   EXPECT_EQ(error_of(replaced(kRigYaml, "[1, 0, 0, 0,  0, 1, 0, 0", "[1, 4e-7, 0, 0,  0, 1, 0, 0")),
             "message does not start with the path: no error");
@@ -378,15 +379,18 @@ distortion_coefficients: [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]
             "1e-06, det +1), found max|R^T R - I| = 0.5, det 1");
   EXPECT_EQ(error_of(replaced(body, "rows: 4", "rows: 3"), "sensor.yaml"),
             "sensor.yaml: T_BS: expected rows: 4, cols: 4, found 3x4");
-  EXPECT_EQ(error_of(replaced(body, "distortion_model: radial-tangential", "distortion_model: "
-                                                                           "kb4"),
+  EXPECT_EQ(error_of(replaced(body, "distortion_model: radial-tangential",
+                              "distortion_model: "
+                              "kb4"),
                      "sensor.yaml"),
             "sensor.yaml: distortion_model: expected one of radial-tangential, equidistant, none, "
             "found 'kb4'");
   // Two files from the same folder give two cameras of one name.
   EXPECT_EQ(load_error({good, good}),
-            good.string() + ": camera name (its folder): expected a name no other camera has, "
-                            "found 'cam0', also the name of " + good.string());
+            good.string() +
+                ": camera name (its folder): expected a name no other camera has, "
+                "found 'cam0', also the name of " +
+                good.string());
 }
 
 TEST_F(RigBadInput, Kalibr) {
@@ -406,12 +410,14 @@ TEST_F(RigBadInput, Kalibr) {
 
 TEST_F(RigBadInput, SeveralFilesOnlyForEuroc) {
   const fs::path a = write(dir_, "a.yaml", kRigYaml);
-  EXPECT_EQ(load_error({a, a}), a.string() + ": expected an EuRoC sensor.yaml (several files "
-                                             "form one rig only in that format), found another "
-                                             "format");
+  EXPECT_EQ(load_error({a, a}), a.string() +
+                                    ": expected an EuRoC sensor.yaml (several files "
+                                    "form one rig only in that format), found another "
+                                    "format");
   EXPECT_EQ(load_error({a, a}, RigFormat::kFlexvo),
-            a.string() + ": expected one calibration file for this format (only EuRoC rigs are "
-                         "given as one file per camera), found 2 files");
+            a.string() +
+                ": expected one calibration file for this format (only EuRoC rigs are "
+                "given as one file per camera), found 2 files");
 }
 
 }  // namespace

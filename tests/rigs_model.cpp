@@ -186,10 +186,13 @@ TEST(RigModel, PairJacobianMatchesCentralDifferences) {
           for (int p = 0; p < 6 + k; ++p) {
             Vec6 dz = Vec6::Zero();
             Eigen::VectorXd dt = Eigen::VectorXd::Zero(k);
-            if (p < 6) dz[p] = h; else dt[p - 6] = h;
-            const Vec6 num = (se3_log(pose(dz, theta_j + dt) * inv) -
-                              se3_log(pose(-dz, theta_j - dt) * inv)) /
-                             (2 * h);
+            if (p < 6)
+              dz[p] = h;
+            else
+              dt[p - 6] = h;
+            const Vec6 num =
+                (se3_log(pose(dz, theta_j + dt) * inv) - se3_log(pose(-dz, theta_j - dt) * inv)) /
+                (2 * h);
             EXPECT_LT((A.col(p) - num).cwiseAbs().maxCoeff(), 1e-7)
                 << name << " pair " << ci << "->" << cj << " column " << p;
           }

@@ -23,16 +23,15 @@ Vec6 random_xi(std::mt19937& rng, double angle) {
   return xi;
 }
 
-const double kAngles[] = {0.0, 1e-10, 1e-7, 1e-4, 0.01, 0.0499, 0.0501, 0.3, 1.5, 3.0,
-                          M_PI - 1e-3, M_PI - 1e-6, M_PI - 1e-9};
+const double kAngles[] = {0.0, 1e-10, 1e-7, 1e-4,        0.01,        0.0499,     0.0501,
+                          0.3, 1.5,   3.0,  M_PI - 1e-3, M_PI - 1e-6, M_PI - 1e-9};
 
 TEST(Se3, So3ExpMatchesAngleAxis) {
   std::mt19937 rng(1);
   for (double a : kAngles) {
     const Eigen::Vector3d w = axis_angle(rng, a);
-    const Eigen::Matrix3d ref =
-        a == 0.0 ? Eigen::Matrix3d::Identity()
-                 : Eigen::AngleAxisd(a, w.normalized()).toRotationMatrix();
+    const Eigen::Matrix3d ref = a == 0.0 ? Eigen::Matrix3d::Identity()
+                                         : Eigen::AngleAxisd(a, w.normalized()).toRotationMatrix();
     EXPECT_LT((so3_exp(w) - ref).cwiseAbs().maxCoeff(), 1e-14) << "angle " << a;
   }
 }

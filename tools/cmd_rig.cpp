@@ -51,20 +51,26 @@ void show(const RigArgs& a) {
       nlohmann::json pose = nlohmann::json::array();
       for (int r = 0; r < 4; ++r) pose.push_back({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
       const Eigen::Vector3d t = c.rig_from_cam.translation();
-      out["cameras"].push_back({{"name", c.name}, {"model", camera_model_name(c.model)},
-                                {"width", c.width}, {"height", c.height}, {"fx", c.fx},
-                                {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy},
-                                {"distortion", c.distortion}, {"rig_from_cam", pose},
+      out["cameras"].push_back({{"name", c.name},
+                                {"model", camera_model_name(c.model)},
+                                {"width", c.width},
+                                {"height", c.height},
+                                {"fx", c.fx},
+                                {"fy", c.fy},
+                                {"cx", c.cx},
+                                {"cy", c.cy},
+                                {"distortion", c.distortion},
+                                {"rig_from_cam", pose},
                                 {"centre_m", {t.x(), t.y(), t.z()}}});
     }
     out["distances"] = nlohmann::json::array();
     for (int i = 0; i < n; ++i)
       for (int j = i + 1; j < n; ++j)
-        out["distances"].push_back(
-            {{"a", rig.cameras[i].name}, {"b", rig.cameras[j].name},
-             {"metres", (rig.cameras[i].rig_from_cam.translation() -
-                         rig.cameras[j].rig_from_cam.translation())
-                            .norm()}});
+        out["distances"].push_back({{"a", rig.cameras[i].name},
+                                    {"b", rig.cameras[j].name},
+                                    {"metres", (rig.cameras[i].rig_from_cam.translation() -
+                                                rig.cameras[j].rig_from_cam.translation())
+                                                   .norm()}});
     std::cout << out.dump(2) << "\n";
     return;
   }
@@ -72,8 +78,8 @@ void show(const RigArgs& a) {
             << rig_format_name(format) << ", rig frame " << rig.rig_frame << "\n";
   for (const CameraCalibration& c : rig.cameras) {
     std::cout << "  " << c.name << ": " << camera_model_name(c.model) << " " << c.width << "x"
-              << c.height << "  fx " << fmt("%.4f", c.fx) << " fy " << fmt("%.4f", c.fy)
-              << " cx " << fmt("%.4f", c.cx) << " cy " << fmt("%.4f", c.cy) << "\n";
+              << c.height << "  fx " << fmt("%.4f", c.fx) << " fy " << fmt("%.4f", c.fy) << " cx "
+              << fmt("%.4f", c.cx) << " cy " << fmt("%.4f", c.cy) << "\n";
     std::cout << "    distortion:";
     if (c.distortion.empty()) std::cout << " none";
     for (double d : c.distortion) std::cout << " " << fmt("%.6g", d);
