@@ -238,6 +238,17 @@ bool interpolate_pose(const std::vector<StampedPose>& traj, int64_t t, int64_t m
     *pose = it->pose;
     return true;
   }
+  // Text files round timestamps (TUM: often 10 us): a pose that close counts as exact, which
+  // also covers the first and last frames just outside the ground truth's range.
+  constexpr int64_t kSnapNs = 100'000;
+  if (it != traj.end() && it->timestamp_ns - t <= kSnapNs && (it == traj.begin() || t - (it - 1)->timestamp_ns > kSnapNs)) {
+    *pose = it->pose;
+    return true;
+  }
+  if (it != traj.begin() && t - (it - 1)->timestamp_ns <= kSnapNs && it == traj.end()) {
+    *pose = (it - 1)->pose;
+    return true;
+  }
   if (it == traj.begin() || it == traj.end()) return false;
   const StampedPose& b = *it;
   const StampedPose& a = *(it - 1);

@@ -36,7 +36,8 @@ void write_kitti_poses(const std::filesystem::path& path, const std::vector<Eige
 void write_tum_trajectory(const std::filesystem::path& path, const std::vector<StampedPose>& poses);
 
 // Pose at `timestamp_ns` by linear/slerp interpolation between the two neighbours when both lie
-// within `max_gap_ns` of each other; false when the trajectory does not cover the time.
+// within `max_gap_ns` of each other (a pose within 0.1 ms is taken as it is, so rounded text
+// timestamps still cover the first and last frames); false when the time is not covered.
 bool interpolate_pose(const std::vector<StampedPose>& trajectory, int64_t timestamp_ns,
                       int64_t max_gap_ns, Eigen::Isometry3d* pose);
 

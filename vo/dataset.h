@@ -1,0 +1,76 @@
+// Datasets: one interface over KITTI odometry, EuRoC ASL, the synthetic layout of
+// `flexvo synth` (vo/SYNTH_LAYOUT.md) and Middlebury 2014 pairs. A dataset yields frame bundles
+// (one image per camera, camera order as in the rig) and, where present, ground truth.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "rigs/rig.h"
+
+namespace flexvo {
+
+enum class DatasetFormat { kAuto, kKitti, kEuroc, kSynth, kMiddlebury };
+
+// "auto", "kitti", "euroc", "synth", "middlebury"; throws flexvo::Error on other names.
+DatasetFormat parse_dataset_format(const std::string& name);
+const char* dataset_format_name(DatasetFormat format);
+// Judged from the folder's contents; throws flexvo::Error naming the folder when no layout fits.
+DatasetFormat detect_dataset_format(const std::filesystem::path& root);
+
+struct FrameBundle {
+  int64_t timestamp_ns = 0;
+  int index = 0;
+  std::vector<cv::Mat> images;  // CV_8UC1, one per camera in rig order
+};
+
+struct DatasetOptions {
+  // Ground-truth poses from this file (KITTI 3x4, TUM or EuRoC CSV, by content) instead of the
+  // dataset's own (KITTI/synth: poses.txt; EuRoC: groundtruth_tum.txt or
+  // mav0/state_groundtruth_estimate0/data.csv).
+  std::filesystem::path gt_poses;
+  // EuRoC: images of different cameras belong to one bundle when their timestamps differ by
+  // at most this much.
+  int64_t max_time_diff_ns = 2'000'000;
+  // Warnings (documented skips); default: "warning: ..." on stderr.
+  std::function<void(const std::string&)> warn;
+};
+
+class Dataset {
+ public:
+  virtual ~Dataset() = default;
+  virtual DatasetFormat format() const = 0;
+  virtual const std::filesystem::path& root() const = 0;
+  virtual const Rig& rig() const = 0;
+  virtual size_t size() const = 0;
+  virtual int64_t timestamp_ns(size_t i) const = 0;
+  // Reads the images of bundle i. Throws flexvo::Error naming the file when an image is
+  // unreadable or its size differs from the calibration.
+  virtual FrameBundle frame(size_t i) const = 0;
+
+  virtual bool has_gt_poses() const { return false; }
+  virtual Eigen::Isometry3d gt_world_from_rig(size_t i) const;
+  // Ground-truth rig parameters (radians) in the parameterisation of gt_rig_model().
+  virtual bool has_gt_rig_params() const { return false; }
+  virtual std::string gt_rig_model() const { return "rigid"; }
+  virtual Eigen::VectorXd gt_rig_params(size_t i) const;
+  // Ground-truth cam_from_rig per bundle (the flexed rig); defaults to the calibration.
+  virtual bool has_gt_cam_from_rig() const { return false; }
+  virtual Eigen::Isometry3d gt_cam_from_rig(size_t i, int cam) const;
+  // Inverse depth (1/z, 1/m, NaN where unknown) of camera `cam` in bundle i, CV_32FC1; an
+  // empty Mat for cameras without ground truth (Middlebury: only camera 0).
+  virtual bool has_gt_depth() const { return false; }
+  virtual cv::Mat gt_inverse_depth(size_t i, int cam) const;
+};
+
+std::unique_ptr<Dataset> open_dataset(const std::filesystem::path& root,
+                                      DatasetFormat format = DatasetFormat::kAuto,
+                                      const DatasetOptions& options = {});
+
+}  // namespace flexvo
