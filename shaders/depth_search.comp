@@ -39,9 +39,10 @@ bool inside(vec2 q, float margin, DepthCamera c) {
          q.y <= float(c.height) - 1.0 - margin;
 }
 
-void emit(uint o, int status, float idepth, float var, float disp) {
-  obs[o] = DepthObs(idepth, var, disp, status);
+void emit(uint o, int status, float idepth, float var, float position, int best) {
+  obs[o] = DepthObs(idepth, var, position, status, best);
 }
+void reject(uint o, int status) { emit(o, status, depth_nan(), depth_nan(), 0.0, -1); }
 
 void main() {
   const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y, z = gl_GlobalInvocationID.z;
@@ -52,7 +53,7 @@ void main() {
   if (x >= ci.width || y >= ci.height) return;
   const uint o = pr.obs_offset + y * ci.width + x;
   const DepthState s = states[ci.offset + y * ci.width + x];
-  if (s.blacklist > p.max_blacklist) { emit(o, FLEXVO_OBS_SKIPPED, depth_nan(), depth_nan(), 0.0); return; }
+  if (s.blacklist > p.max_blacklist) { reject(o, FLEXVO_OBS_SKIPPED); return; }
 
   const mat3 R = transpose(mat3(pr.r00, pr.r01, pr.r02, pr.r10, pr.r11, pr.r12, pr.r20, pr.r21,
                                 pr.r22));  // mat3() takes columns; the pair stores rows
@@ -76,7 +77,7 @@ void main() {
   } else if (a.z < kMinZ) {
     hi = lo - 1.0;
   }
-  if (!(hi > lo)) { emit(o, FLEXVO_OBS_OUT_OF_IMAGE, depth_nan(), depth_nan(), 0.0); return; }
+  if (!(hi > lo)) { reject(o, FLEXVO_OBS_OUT_OF_IMAGE); return; }
 
   const vec2 pa = depth_project(a + lo * t, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
   const vec2 pb = depth_project(a + hi * t, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
@@ -87,7 +88,7 @@ void main() {
   const vec2 dmid = vec2(pr.fxj * (t.x * qm.z - qm.x * t.z), pr.fyj * (t.y * qm.z - qm.y * t.z)) /
                     (qm.z * qm.z);
   if (length(dmid) * (p.max_idepth - p.min_idepth) < 0.5) {
-    emit(o, FLEXVO_OBS_SKIPPED, depth_nan(), depth_nan(), 0.0);  // no baseline: the line has no extent
+    reject(o, FLEXVO_OBS_SKIPPED);  // no baseline: the line has no extent
     return;
   }
   const vec2 ej = normalize(dmid);
@@ -111,15 +112,16 @@ void main() {
       s1 = min(s1, u1);
     }
   }
-  if (!(s1 >= s0)) { emit(o, FLEXVO_OBS_OUT_OF_IMAGE, depth_nan(), depth_nan(), 0.0); return; }
+  if (!(s1 >= s0)) { reject(o, FLEXVO_OBS_OUT_OF_IMAGE); return; }
   const vec2 start = pa + s0 * ej;
-  const int steps = min(int(floor(s1 - s0)) + 1, int(p.max_steps));
+  // The small epsilon keeps exact integer lengths (pure stereo) away from the floor boundary.
+  const int steps = min(int(floor(s1 - s0 + 1e-3)) + 1, int(p.max_steps));
 
   // Keyframe direction that corresponds to ej: the image of ej in the keyframe at the same
   // depth, from the epipole geometry (the line through the pixel and the epipole).
   const vec3 c = -(transpose(R) * t);  // frame camera centre in keyframe coordinates
   vec2 ei = vec2(pr.fxi * c.x - c.z * (pix.x - pr.cxi), pr.fyi * c.y - c.z * (pix.y - pr.cyi));
-  if (length(ei) < 1e-12) { emit(o, FLEXVO_OBS_SKIPPED, depth_nan(), depth_nan(), 0.0); return; }
+  if (length(ei) < 1e-12) { reject(o, FLEXVO_OBS_SKIPPED); return; }
   ei = normalize(ei);
   {
     const vec2 pix2 = pix + ei;
@@ -130,9 +132,9 @@ void main() {
   }
   const vec2 g = key_g[ci.offset + y * ci.width + x];
   const float ge = dot(g, ei);
-  if (abs(ge) < p.min_epl_grad) { emit(o, FLEXVO_OBS_SKIPPED, depth_nan(), depth_nan(), 0.0); return; }
+  if (abs(ge) < p.min_epl_grad) { reject(o, FLEXVO_OBS_SKIPPED); return; }
   if (!inside(pix - 2.0 * ei, 0.0, ci) || !inside(pix + 2.0 * ei, 0.0, ci)) {
-    emit(o, FLEXVO_OBS_OUT_OF_IMAGE, depth_nan(), depth_nan(), 0.0);
+    reject(o, FLEXVO_OBS_OUT_OF_IMAGE);
     return;
   }
   float ref[5];
@@ -168,9 +170,12 @@ void main() {
     lag1 = e;
     for (int k = 0; k < 4; ++k) win[k] = win[k + 1];
   }
-  if (best > p.max_ssd) { emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), float(ib)); return; }
+  if (best > p.max_ssd) {
+    emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), s0 + float(ib), ib);
+    return;
+  }
   if (min(left, right) < p.ambiguity * best) {
-    emit(o, FLEXVO_OBS_AMBIGUOUS, depth_nan(), depth_nan(), float(ib));
+    emit(o, FLEXVO_OBS_AMBIGUOUS, depth_nan(), depth_nan(), s0 + float(ib), ib);
     return;
   }
   // Parabola through the best and its neighbours.
@@ -190,12 +195,15 @@ void main() {
     rho = (a.y - v * a.z) / (v * t.z - t.y);
   }
   const vec3 q = a + rho * t;
-  if (!(rho > 0.0) || q.z <= 0.0) { emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), disp); return; }
+  if (!(rho > 0.0) || q.z <= 0.0) {
+    emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), disp + s0, ib);
+    return;
+  }
   const vec2 dq = vec2(pr.fxj * (t.x * q.z - q.x * t.z), pr.fyj * (t.y * q.z - q.y * t.z)) /
                   (q.z * q.z);
   // Disparity variance: photometric (noise of both images over the gradient along the line)
   // plus geometric (pose error, large when the gradient is orthogonal to the line); converted
   // to inverse depth with (d rho / d disparity)^2.
   const float disp_var = (2.0 * p.noise_var + p.pose_var_px * dot(g, g)) / (ge * ge);
-  emit(o, FLEXVO_OBS_OK, rho, disp_var / dot(dq, dq), disp + s0);
+  emit(o, FLEXVO_OBS_OK, rho, disp_var / dot(dq, dq), disp + s0, ib);
 }

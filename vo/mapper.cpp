@@ -14,7 +14,7 @@
 namespace flexvo {
 
 static_assert(sizeof(gpu::DepthState) == 16);
-static_assert(sizeof(gpu::DepthObs) == 16);
+static_assert(sizeof(gpu::DepthObs) == 20);
 static_assert(sizeof(gpu::DepthCamera) == 16);
 static_assert(sizeof(gpu::DepthPair) == 96);
 static_assert(sizeof(gpu::DepthSearchParams) == 64);

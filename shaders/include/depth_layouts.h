@@ -21,8 +21,10 @@ struct DepthState {
 struct DepthObs {
   float idepth;
   float var;
-  float disparity_px;  // subpixel position along the search line (px from its start)
-  int status;          // kObs* below
+  float position_px;  // subpixel match along the line, px from the projection of the range's
+                      // smallest inverse depth
+  int status;         // FLEXVO_OBS_* below
+  int best;           // argmin sample along the clipped segment (-1: none)
 };
 
 #define FLEXVO_OBS_OK 0

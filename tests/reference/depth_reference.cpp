@@ -1,0 +1,350 @@
+// CPU references of the depth kernels in double precision. They follow the paper's steps
+// directly (all SSDs stored, then argmin and runner-up) rather than the kernels' streaming form.
+#include "reference/depth_reference.h"
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace flexvo::reference {
+namespace {
+
+using Vec2 = Eigen::Vector2d;
+using Vec3 = Eigen::Vector3d;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+double bilinear(const std::vector<float>& img, const gpu::DepthCamera& c, Vec2 pos) {
+  const int x0 = std::clamp(int(std::floor(pos.x())), 0, std::max(int(c.width) - 2, 0));
+  const int y0 = std::clamp(int(std::floor(pos.y())), 0, std::max(int(c.height) - 2, 0));
+  const double ax = pos.x() - x0, ay = pos.y() - y0;
+  auto at = [&](int x, int y) { return double(img[c.offset + size_t(y) * c.width + x]); };
+  const double top = at(x0, y0) * (1 - ax) + at(x0 + 1, y0) * ax;
+  const double bottom = at(x0, y0 + 1) * (1 - ax) + at(x0 + 1, y0 + 1) * ax;
+  return top * (1 - ay) + bottom * ay;
+}
+
+bool inside(Vec2 q, double margin, const gpu::DepthCamera& c) {
+  return q.x() >= margin && q.y() >= margin && q.x() <= c.width - 1.0 - margin &&
+         q.y() <= c.height - 1.0 - margin;
+}
+
+Vec2 project(const Vec3& q, double fx, double fy, double cx, double cy) {
+  return {fx * q.x() / q.z() + cx, fy * q.y() / q.z() + cy};
+}
+
+// d(projection of a + rho t) / d rho.
+Vec2 line_derivative(const Vec3& q, const Vec3& t, double fx, double fy) {
+  return Vec2(fx * (t.x() * q.z() - q.x() * t.z()), fy * (t.y() * q.z() - q.y() * t.z())) /
+         (q.z() * q.z());
+}
+
+SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& p,
+                          const gpu::DepthPair& pr, int x, int y) {
+  SearchResult r;
+  const auto& ci = (*in.cams)[pr.key_cam];
+  const auto& cj = (*in.cams)[pr.frame_cam];
+  const auto& s = (*in.state)[ci.offset + size_t(y) * ci.width + x];
+  if (s.blacklist > p.max_blacklist) return r;
+  Eigen::Matrix3d R;
+  R << pr.r00, pr.r01, pr.r02, pr.r10, pr.r11, pr.r12, pr.r20, pr.r21, pr.r22;
+  const Vec3 t(pr.t0, pr.t1, pr.t2);
+  const Vec2 pix(x, y);
+  const Vec3 ray((x - double(pr.cxi)) / pr.fxi, (y - double(pr.cyi)) / pr.fyi, 1.0);
+  const Vec3 a = R * ray;
+
+  double lo = p.min_idepth, hi = p.max_idepth;
+  if (s.validity > 0) {
+    const double k = double(p.prior_sigmas) * std::sqrt(double(s.var));
+    lo = std::max(double(s.idepth) - k, double(p.min_idepth));
+    hi = std::min(double(s.idepth) + k, double(p.max_idepth));
+  }
+  const double min_z = 1e-3;
+  if (std::abs(t.z()) > 1e-12) {
+    const double r0 = (min_z - a.z()) / t.z();
+    if (t.z() > 0) lo = std::max(lo, r0);
+    else hi = std::min(hi, r0);
+  } else if (a.z() < min_z) {
+    hi = lo - 1;
+  }
+  if (!(hi > lo)) {
+    r.status = FLEXVO_OBS_OUT_OF_IMAGE;
+    return r;
+  }
+  const Vec2 pa = project(a + lo * t, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
+  const Vec2 pb = project(a + hi * t, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
+  const double mid = 0.5 * (lo + hi);
+  const Vec3 qm = a + mid * t;
+  const Vec2 dmid = line_derivative(qm, t, pr.fxj, pr.fyj);
+  if (dmid.norm() * (double(p.max_idepth) - p.min_idepth) < 0.5) return r;  // no baseline
+  const Vec2 ej = dmid.normalized();
+  double s0 = 0, s1 = (pb - pa).dot(ej);
+  if (s1 < p.min_search_px) {
+    const double pad = 0.5 * (p.min_search_px - s1);
+    s0 -= pad;
+    s1 += pad;
+  }
+  const double m = 2.0;
+  const Vec2 lim_lo(m, m), lim_hi(cj.width - 1.0 - m, cj.height - 1.0 - m);
+  for (int k = 0; k < 2; ++k) {
+    if (std::abs(ej[k]) < 1e-9) {
+      if (pa[k] < lim_lo[k] || pa[k] > lim_hi[k]) s1 = s0 - 1;
+    } else {
+      double u0 = (lim_lo[k] - pa[k]) / ej[k], u1 = (lim_hi[k] - pa[k]) / ej[k];
+      if (u0 > u1) std::swap(u0, u1);
+      s0 = std::max(s0, u0);
+      s1 = std::min(s1, u1);
+    }
+  }
+  if (!(s1 >= s0)) {
+    r.status = FLEXVO_OBS_OUT_OF_IMAGE;
+    return r;
+  }
+  const Vec2 start = pa + s0 * ej;
+  const int steps = std::min(int(std::floor(s1 - s0 + 1e-3)) + 1, int(p.max_steps));
+  r.steps = steps;
+
+  // Keyframe line direction: through the pixel and the epipole, oriented like ej.
+  const Vec3 c = -(R.transpose() * t);
+  Vec2 ei(pr.fxi * c.x() - c.z() * (x - double(pr.cxi)),
+          pr.fyi * c.y() - c.z() * (y - double(pr.cyi)));
+  if (ei.norm() < 1e-12) return r;
+  ei.normalize();
+  {
+    const Vec2 pix2 = pix + ei;
+    const Vec3 ray2((pix2.x() - pr.cxi) / pr.fxi, (pix2.y() - pr.cyi) / pr.fyi, 1.0);
+    const Vec2 q1 = project(qm, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
+    const Vec2 q2 = project(R * ray2 + mid * t, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
+    if ((q2 - q1).dot(ej) < 0) ei = -ei;
+  }
+  const size_t gi = 2 * (ci.offset + size_t(y) * ci.width + x);
+  const Vec2 g((*in.key_gradient)[gi], (*in.key_gradient)[gi + 1]);
+  const double ge = g.dot(ei);
+  if (std::abs(ge) < p.min_epl_grad) return r;
+  if (!inside(pix - 2 * ei, 0, ci) || !inside(pix + 2 * ei, 0, ci)) {
+    r.status = FLEXVO_OBS_OUT_OF_IMAGE;
+    return r;
+  }
+  double ref[5];
+  for (int k = 0; k < 5; ++k) ref[k] = bilinear(*in.key_intensity, ci, pix + (k - 2) * ei);
+  std::vector<double> ssd(steps);
+  for (int i = 0; i < steps; ++i) {
+    double e = 0;
+    for (int k = 0; k < 5; ++k) {
+      const double d = bilinear(*in.frame_intensity, cj, start + double(i + k - 2) * ej) - ref[k];
+      e += d * d;
+    }
+    ssd[i] = e;
+  }
+  int ib = 0;
+  for (int i = 1; i < steps; ++i)
+    if (ssd[i] < ssd[ib]) ib = i;
+  double second = kInf, runner_up = kInf;
+  for (int i = 0; i < steps; ++i) {
+    if (i != ib) runner_up = std::min(runner_up, ssd[i]);
+    if (std::abs(i - ib) > 1) second = std::min(second, ssd[i]);
+  }
+  r.best = ib;
+  r.best_ssd = ssd[ib];
+  r.runner_up = runner_up;
+  r.position = s0 + ib;
+  if (ssd[ib] > p.max_ssd) {
+    r.status = FLEXVO_OBS_BAD_MATCH;
+    return r;
+  }
+  if (second < p.ambiguity * ssd[ib]) {
+    r.status = FLEXVO_OBS_AMBIGUOUS;
+    return r;
+  }
+  double delta = 0;
+  if (ib > 0 && ib + 1 < steps) {
+    const double den = ssd[ib - 1] - 2 * ssd[ib] + ssd[ib + 1];
+    if (den > 0) delta = std::clamp(0.5 * (ssd[ib - 1] - ssd[ib + 1]) / den, -0.5, 0.5);
+  }
+  const double disp = ib + delta;
+  const Vec2 hit = start + disp * ej;
+  double rho;
+  if (std::abs(ej.x()) >= std::abs(ej.y())) {
+    const double u = (hit.x() - pr.cxj) / pr.fxj;
+    rho = (a.x() - u * a.z()) / (u * t.z() - t.x());
+  } else {
+    const double v = (hit.y() - pr.cyj) / pr.fyj;
+    rho = (a.y() - v * a.z()) / (v * t.z() - t.y());
+  }
+  r.position = s0 + disp;
+  const Vec3 q = a + rho * t;
+  if (!(rho > 0) || q.z() <= 0) {
+    r.status = FLEXVO_OBS_BAD_MATCH;
+    return r;
+  }
+  const Vec2 dq = line_derivative(q, t, pr.fxj, pr.fyj);
+  // sigma_disparity^2 = 2 sigma_noise^2 / (g.e)^2 + sigma_pose^2 |g|^2 / (g.e)^2 (§3.1),
+  // times (d rho / d disparity)^2.
+  const double disp_var = (2.0 * p.noise_var + double(p.pose_var_px) * g.squaredNorm()) / (ge * ge);
+  r.status = FLEXVO_OBS_OK;
+  r.idepth = rho;
+  r.var = disp_var / dq.squaredNorm();
+  return r;
+}
+
+// N(x; m, v) with weight 1.
+double gauss(double x, double m, double v) {
+  return std::exp(-0.5 * (x - m) * (x - m) / v) / std::sqrt(2 * M_PI * v);
+}
+
+}  // namespace
+
+std::vector<SearchResult> depth_search(const SearchInputs& in, const gpu::DepthSearchParams& p) {
+  size_t total = 0;
+  for (const auto& pr : *in.pairs)
+    total = std::max(total, size_t(pr.obs_offset) + size_t((*in.cams)[pr.key_cam].width) *
+                                                         (*in.cams)[pr.key_cam].height);
+  std::vector<SearchResult> out(total);
+  for (uint32_t k = 0; k < p.num_pairs; ++k) {
+    const auto& pr = (*in.pairs)[k];
+    const auto& ci = (*in.cams)[pr.key_cam];
+    for (uint32_t y = 0; y < ci.height; ++y)
+      for (uint32_t x = 0; x < ci.width; ++x)
+        out[pr.obs_offset + y * ci.width + x] = search_pixel(in, p, pr, int(x), int(y));
+  }
+  return out;
+}
+
+gpu::DepthState depth_fuse_pixel(gpu::DepthState s, const std::vector<gpu::DepthObs>& obs,
+                                 const gpu::DepthFuseParams& p) {
+  if (s.blacklist > p.max_blacklist) return s;
+  const bool have_prior = s.validity > 0;
+  double d0 = s.idepth, v0 = s.var;
+  int prior_obs = -1;
+  if (!have_prior)
+    for (size_t k = 0; k < obs.size(); ++k)
+      if (obs[k].status == FLEXVO_OBS_OK && (prior_obs < 0 || obs[k].var < v0)) {
+        d0 = obs[k].idepth;
+        v0 = obs[k].var;
+        prior_obs = int(k);
+      }
+  int failed = 0, outliers = 0;
+  std::vector<double> pd, pv, pw;
+  for (size_t k = 0; k < obs.size(); ++k) {
+    if (int(k) == prior_obs) continue;
+    const auto& o = obs[k];
+    if (o.status == FLEXVO_OBS_AMBIGUOUS || o.status == FLEXVO_OBS_BAD_MATCH) ++failed;
+    if (o.status != FLEXVO_OBS_OK || (!have_prior && prior_obs < 0)) continue;
+    const double diff = o.idepth - d0;
+    if (diff * diff > double(p.outlier_sigmas) * p.outlier_sigmas * (v0 + o.var)) {
+      ++outliers;
+      continue;
+    }
+    // Product of eq. 15 written out: d, v and w = N(d; d0, v0) N(d; d1, v1) / N(d; d, v).
+    const double v = v0 * o.var / (v0 + o.var);
+    const double d = (d0 * o.var + o.idepth * v0) / (v0 + o.var);
+    pd.push_back(d);
+    pv.push_back(v);
+    pw.push_back(gauss(d, d0, v0) * gauss(d, o.idepth, o.var) / gauss(d, d, v));
+  }
+  if (!have_prior && prior_obs < 0) {
+    s.blacklist += failed;
+    return s;
+  }
+  if (!pd.empty()) {
+    // Merge of eq. 16.
+    double w = 0, d = 0, v = 0;
+    for (size_t i = 0; i < pd.size(); ++i) w += pw[i];
+    for (size_t i = 0; i < pd.size(); ++i) d += pw[i] * pd[i] / w;
+    for (size_t i = 0; i < pd.size(); ++i) v += pw[i] / w * (pv[i] + (pd[i] - d) * (pd[i] - d));
+    d0 = d;
+    v0 = v;
+  } else if (have_prior && outliers > 0) {
+    v0 *= std::pow(double(p.fail_var_factor), outliers);
+  }
+  const int base = have_prior ? s.validity : 1;
+  s.idepth = float(d0);
+  s.var = float(v0);
+  s.validity = std::min(base + int(pd.size()), p.max_validity);
+  s.blacklist += outliers + failed;
+  if (!(v0 <= p.max_var) || !(d0 > 0)) s.validity = 0;
+  return s;
+}
+
+std::vector<gpu::DepthState> depth_fuse(const std::vector<gpu::DepthState>& state,
+                                        const std::vector<gpu::DepthCamera>& cams,
+                                        const std::vector<gpu::DepthPair>& pairs,
+                                        const std::vector<gpu::DepthObs>& obs,
+                                        const gpu::DepthFuseParams& p) {
+  std::vector<gpu::DepthState> out = state;
+  for (uint32_t c = 0; c < cams.size(); ++c)
+    for (uint32_t i = 0; i < cams[c].width * cams[c].height; ++i) {
+      std::vector<gpu::DepthObs> mine;
+      for (uint32_t k = 0; k < p.num_pairs; ++k)
+        if (pairs[k].key_cam == c) mine.push_back(obs[pairs[k].obs_offset + i]);
+      out[cams[c].offset + i] = depth_fuse_pixel(state[cams[c].offset + i], mine, p);
+    }
+  return out;
+}
+
+std::vector<gpu::DepthState> depth_regularise(const std::vector<gpu::DepthState>& state,
+                                              const std::vector<gpu::DepthCamera>& cams,
+                                              const gpu::DepthRegulariseParams& p) {
+  std::vector<gpu::DepthState> out = state;
+  const double k2 = double(p.agree_sigmas) * p.agree_sigmas;
+  for (const auto& cam : cams)
+    for (int y = 0; y < int(cam.height); ++y)
+      for (int x = 0; x < int(cam.width); ++x) {
+        auto at = [&](int xx, int yy) -> const gpu::DepthState& {
+          return state[cam.offset + size_t(yy) * cam.width + xx];
+        };
+        gpu::DepthState s = at(x, y);
+        const int x0 = std::max(x - p.radius, 0), x1 = std::min(x + p.radius, int(cam.width) - 1);
+        const int y0 = std::max(y - p.radius, 0), y1 = std::min(y + p.radius, int(cam.height) - 1);
+        if (s.validity > 0) {
+          double sw = 1.0 / s.var, swd = s.idepth / double(s.var);
+          int support = 0;
+          for (int yy = y0; yy <= y1; ++yy)
+            for (int xx = x0; xx <= x1; ++xx) {
+              if (xx == x && yy == y) continue;
+              const auto& q = at(xx, yy);
+              if (q.validity <= 0) continue;
+              const double diff = double(q.idepth) - s.idepth;
+              if (diff * diff > k2 * (double(s.var) + q.var)) continue;
+              ++support;
+              sw += 1.0 / q.var;
+              swd += q.idepth / double(q.var);
+            }
+          if (support < p.min_support) s.validity = 0;
+          else if (p.smoothing) s.idepth = float(swd / sw);
+        } else if (p.fill_min > 0) {
+          double sw = 0, swd = 0;
+          for (int yy = y0; yy <= y1; ++yy)
+            for (int xx = x0; xx <= x1; ++xx) {
+              const auto& q = at(xx, yy);
+              if (q.validity <= 0) continue;
+              sw += 1.0 / q.var;
+              swd += q.idepth / double(q.var);
+            }
+          if (sw > 0) {
+            const double mean = swd / sw;
+            int agree = 0;
+            double sv = 0;
+            for (int yy = y0; yy <= y1; ++yy)
+              for (int xx = x0; xx <= x1; ++xx) {
+                const auto& q = at(xx, yy);
+                if (q.validity <= 0) continue;
+                const double diff = q.idepth - mean;
+                if (diff * diff > k2 * q.var) continue;
+                ++agree;
+                sv += q.var;
+              }
+            if (agree >= p.fill_min) {
+              s.idepth = float(mean);
+              s.var = float(sv / agree);
+              s.validity = 1;
+            }
+          }
+        }
+        out[cam.offset + size_t(y) * cam.width + x] = s;
+      }
+  return out;
+}
+
+}  // namespace flexvo::reference

@@ -1,0 +1,564 @@
+// Depth mapping tests: kernel parity against the CPU references, the fusion equations against
+// hand-computed values, static stereo on Middlebury 2014, propagation of true depth.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "reference/depth_reference.h"
+#include "support/test_support.h"
+#include "vo/depth_eval.h"
+#include "vo/frame.h"
+#include "vo/mapper.h"
+
+namespace flexvo {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// A scene of textured rectangles, ray cast on the CPU (exact depth, 3x3 supersampled shading).
+struct Quad {
+  Eigen::Vector3d centre, u, v;  // u, v: orthogonal unit axes in the plane
+  double half_u, half_v;
+  double cell_m;  // texture cell size
+  uint32_t seed;
+};
+
+double hash01(int64_t x, int64_t y, uint32_t seed) {
+  uint64_t h = uint64_t(x) * 0x9E3779B97F4A7C15ull ^ (uint64_t(y) + 0x632BE59BD9B4E019ull) * 0xBF58476D1CE4E5B9ull;
+  h ^= seed * 0x94D049BB133111EBull;
+  h ^= h >> 31;
+  h *= 0xD6E8FEDA5C4C6B17ull;
+  h ^= h >> 29;
+  return double(h >> 11) / double(1ull << 53);
+}
+
+// Smooth value noise, two octaves, in [0, 1].
+double texture(const Quad& q, double a, double b) {
+  double sum = 0, norm = 0, scale = 1.0 / q.cell_m, amp = 1.0;
+  for (int o = 0; o < 2; ++o) {
+    const double x = a * scale, y = b * scale;
+    const int64_t x0 = int64_t(std::floor(x)), y0 = int64_t(std::floor(y));
+    double fx = x - x0, fy = y - y0;
+    fx = fx * fx * (3 - 2 * fx);
+    fy = fy * fy * (3 - 2 * fy);
+    const uint32_t s = q.seed + 17u * o;
+    const double v = (hash01(x0, y0, s) * (1 - fx) + hash01(x0 + 1, y0, s) * fx) * (1 - fy) +
+                     (hash01(x0, y0 + 1, s) * (1 - fx) + hash01(x0 + 1, y0 + 1, s) * fx) * fy;
+    sum += amp * v;
+    norm += amp;
+    scale *= 2.7;
+    amp *= 0.5;
+  }
+  return sum / norm;
+}
+
+struct Scene {
+  std::vector<Quad> quads;
+  // Nearest hit along the ray (origin o, direction d): ray parameter and intensity.
+  bool cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double* t_out,
+            double* value) const {
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& q : quads) {
+      const Eigen::Vector3d n = q.u.cross(q.v);
+      const double den = n.dot(d);
+      if (std::abs(den) < 1e-12) continue;
+      const double t = n.dot(q.centre - o) / den;
+      if (t <= 1e-6 || t >= best) continue;
+      const Eigen::Vector3d p = o + t * d - q.centre;
+      const double a = p.dot(q.u), b = p.dot(q.v);
+      if (std::abs(a) > q.half_u || std::abs(b) > q.half_v) continue;
+      best = t;
+      if (value) *value = 25.0 + 210.0 * texture(q, a, b);
+    }
+    *t_out = best;
+    return std::isfinite(best);
+  }
+};
+
+Scene test_scene() {
+  Scene s;
+  // Back wall, a slanted side wall and a box-like occluder in front.
+  s.quads.push_back({{0, 0, 4.0}, {1, 0, 0}, {0, 1, 0}, 6, 4, 0.15, 1});
+  s.quads.push_back({{-1.2, 0, 2.8}, Eigen::Vector3d(0.5, 0, 0.866).normalized(), {0, 1, 0}, 1.0,
+                     2, 0.1, 2});
+  s.quads.push_back({{0.35, 0.1, 2.0}, {1, 0, 0}, {0, 1, 0}, 0.3, 0.25, 0.07, 3});
+  return s;
+}
+
+// Renders the image (8-bit) and true inverse depth of a pinhole camera at world_from_cam.
+void render(const Scene& scene, const CameraCalibration& cam, const Eigen::Isometry3d& world_from_cam,
+            cv::Mat* image, cv::Mat* idepth) {
+  *image = cv::Mat(cam.height, cam.width, CV_8UC1);
+  *idepth = cv::Mat(cam.height, cam.width, CV_32F);
+  const Eigen::Vector3d o = world_from_cam.translation();
+  const Eigen::Matrix3d R = world_from_cam.linear();
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      double acc = 0;
+      int n = 0;
+      for (int sy = -1; sy <= 1; ++sy)
+        for (int sx = -1; sx <= 1; ++sx) {
+          const Eigen::Vector3d ray((x + sx / 3.0 - cam.cx) / cam.fx, (y + sy / 3.0 - cam.cy) / cam.fy,
+                                    1.0);
+          double t, v = 128;
+          if (scene.cast(o, R * ray, &t, &v)) {
+            acc += v;
+            ++n;
+          }
+        }
+      image->at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(n ? acc / n : 128.0);
+      const Eigen::Vector3d ray((x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy, 1.0);
+      double t;
+      // The ray has z = 1 in the camera, so the ray parameter is the depth z.
+      idepth->at<float>(y, x) = scene.cast(o, R * ray, &t, nullptr) ? float(1.0 / t) : kNaN;
+    }
+}
+
+Rig stereo_rig(int width, int height, double f, double baseline) {
+  Rig rig;
+  for (int c = 0; c < 2; ++c) {
+    CameraCalibration cam;
+    cam.name = "cam" + std::to_string(c);
+    cam.width = width;
+    cam.height = height;
+    cam.fx = cam.fy = f;
+    cam.cx = 0.5 * (width - 1) + 0.3;
+    cam.cy = 0.5 * (height - 1) - 0.2;
+    cam.rig_from_cam.translation() = Eigen::Vector3d(c * baseline, 0, 0);
+    rig.cameras.push_back(cam);
+  }
+  return rig;
+}
+
+struct Frames {
+  std::vector<cv::Mat> images, idepth;
+};
+
+Frames render_rig(const Scene& scene, const Rig& rig, const Eigen::Isometry3d& world_from_rig) {
+  Frames f;
+  for (const auto& cam : rig.cameras) {
+    cv::Mat im, d;
+    render(scene, cam, world_from_rig * cam.rig_from_cam, &im, &d);
+    f.images.push_back(im);
+    f.idepth.push_back(d);
+  }
+  return f;
+}
+
+struct Gpu {
+  vk::Context& ctx = test::context();
+  vk::ImageOps ops{ctx};
+  std::unique_ptr<GpuFrame> frame(const Rig& rig, const std::vector<cv::Mat>& images) {
+    auto f = std::make_unique<GpuFrame>(ctx, ops, rig, 1);
+    vk::Stream s(ctx);
+    f->upload_and_record(s, images);
+    s.submit_and_wait();
+    return f;
+  }
+};
+
+std::vector<Eigen::Isometry3d> rest_poses(const Rig& rig) {
+  std::vector<Eigen::Isometry3d> out;
+  for (int c = 0; c < rig.num_cameras(); ++c) out.push_back(rig.cam_from_rig(c));
+  return out;
+}
+
+Eigen::Isometry3d moved_rig() {
+  Eigen::Isometry3d world_from_rig = Eigen::Isometry3d::Identity();
+  world_from_rig.linear() = Eigen::AngleAxisd(0.02, Eigen::Vector3d(0.2, 1, 0.1).normalized())
+                                .toRotationMatrix();
+  world_from_rig.translation() = Eigen::Vector3d(0.07, 0.015, 0.06);
+  return world_from_rig;
+}
+
+// Compares the search kernel's observations with the reference; returns OK observations.
+size_t expect_search_parity(const Mapper& mapper, bool static_stereo) {
+  const auto obs = mapper.download_observations();
+  const auto key_i = mapper.download_key_intensity();
+  const auto key_g = mapper.download_key_gradient();
+  // Static stereo reads the keyframe's own images.
+  const auto frame_i = static_stereo ? key_i : mapper.download_frame_intensity();
+  const auto state = mapper.download_state();
+  const auto pairs = mapper.last_pairs();
+  const auto& cams = mapper.cameras();
+  reference::SearchInputs in{&key_i, &key_g, &frame_i, &state, &cams, &pairs};
+  const auto ref = reference::depth_search(in, mapper.search_params());
+  EXPECT_EQ(ref.size(), obs.size());
+  size_t status_diff = 0, best_diff = 0, ties = 0, ok = 0, searched = 0, pos_bad = 0;
+  double max_pos = 0, max_rel_d = 0, max_rel_v = 0;
+  for (size_t i = 0; i < ref.size() && i < obs.size(); ++i) {
+    const auto& r = ref[i];
+    const auto& g = obs[i];
+    if (r.best >= 0) ++searched;
+    if (std::getenv("FLEXVO_DEPTH_DEBUG") && i % 5000 == 0)
+      std::printf("  obs %zu: ref status %d best %d ssd %.3f runner %.3f steps %d | gpu %d %d\n", i,
+                  r.status, r.best, r.best_ssd, r.runner_up, r.steps, g.status, g.best);
+    // A near tie of two SSDs (float vs double) may pick either sample: not a disagreement.
+    const bool tie = r.best >= 0 && r.runner_up - r.best_ssd <= 1e-4 * r.best_ssd + 1e-3;
+    if (tie) ++ties;
+    if (r.status != g.status) {
+      if (!tie) ++status_diff;
+      continue;
+    }
+    if (r.best >= 0 && r.best != g.best && !tie) {
+      ++best_diff;
+      if (std::getenv("FLEXVO_DEPTH_DEBUG"))
+        std::printf("  argmin diff at %zu: status %d ref best %d ssd %.4f runner %.4f steps %d, gpu "
+                    "best %d pos %.4f ref pos %.4f\n",
+                    i, r.status, r.best, r.best_ssd, r.runner_up, r.steps, g.best, g.position_px,
+                    r.position);
+    }
+    if (r.status != FLEXVO_OBS_OK || r.best != g.best) continue;
+    ++ok;
+    const double dp = std::abs(r.position - g.position_px);
+    max_pos = std::max(max_pos, dp);
+    if (dp > 1e-3) ++pos_bad;
+    // Relative, except near the point at infinity where 1/z itself is ~0.
+    max_rel_d = std::max(max_rel_d, std::abs(g.idepth - r.idepth) / std::max(r.idepth, 1e-2));
+    max_rel_v = std::max(max_rel_v, std::abs(g.var - r.var) / r.var);
+  }
+  std::printf("search parity: %zu searched, %zu ok, status diffs %zu, argmin diffs %zu, ties %zu, "
+              "subpixel max %.2e px (%zu > 1e-3), idepth rel %.2e, var rel %.2e\n",
+              searched, ok, status_diff, best_diff, ties, max_pos, pos_bad, max_rel_d, max_rel_v);
+  EXPECT_GT(ok, 100u);
+  // Decisions at a threshold (gradient, clipping, ambiguity ratio) may flip between float
+  // and double for a handful of pixels; argmin and subpixel must agree everywhere else.
+  EXPECT_LE(status_diff, searched / 1000 + 2);
+  EXPECT_EQ(best_diff, 0u);
+  EXPECT_LE(pos_bad, ok / 2000 + 1);
+  EXPECT_LT(max_rel_d, 1e-3);
+  return ok;
+}
+
+void expect_states_near(const std::vector<gpu::DepthState>& gpu_state,
+                        const std::vector<gpu::DepthState>& ref, double rel, const char* what) {
+  ASSERT_EQ(gpu_state.size(), ref.size());
+  size_t valid = 0, validity_diff = 0, bad = 0;
+  double max_d = 0, max_v = 0;
+  for (size_t i = 0; i < ref.size(); ++i) {
+    const auto& g = gpu_state[i];
+    const auto& r = ref[i];
+    if ((g.validity > 0) != (r.validity > 0) || g.blacklist != r.blacklist) {
+      ++validity_diff;
+      continue;
+    }
+    if (r.validity <= 0) continue;
+    ++valid;
+    const double dd = std::abs(double(g.idepth) - r.idepth) / std::abs(double(r.idepth));
+    const double dv = std::abs(double(g.var) - r.var) / std::abs(double(r.var));
+    max_d = std::max(max_d, dd);
+    max_v = std::max(max_v, dv);
+    if (dd > rel || dv > rel) ++bad;
+  }
+  std::printf("%s parity: %zu valid, %zu validity/blacklist diffs, mean rel max %.2e, var rel max "
+              "%.2e\n",
+              what, valid, validity_diff, max_d, max_v);
+  EXPECT_GT(valid, 0u);
+  EXPECT_EQ(validity_diff, 0u);
+  EXPECT_EQ(bad, 0u);
+}
+
+TEST(DepthFusion, EquationsMatchHandComputedValues) {
+  gpu::DepthFuseParams p{};
+  p.outlier_sigmas = 2;
+  p.fail_var_factor = 1.1f;
+  p.max_var = 1;
+  p.max_validity = 20;
+  p.max_blacklist = 8;
+  auto ob = [](float d, float v) { return gpu::DepthObs{d, v, 0, FLEXVO_OBS_OK, 0}; };
+  // Prior N(0.5, 0.01). Products (eq. 15) with N(0.52, 0.02) and N(0.49, 0.015):
+  //   d = (0.5*0.02 + 0.52*0.01)/0.03 = 0.506667, v = 0.0002/0.03 = 0.006667,
+  //   w = N(0.5; 0.52, 0.03) = exp(-0.0004/0.06)/sqrt(2 pi 0.03) = 2.287990;
+  //   d = (0.5*0.015 + 0.49*0.01)/0.025 = 0.496, v = 0.006, w = N(0.5; 0.49, 0.025) = 2.518091.
+  // Merge (eq. 16): d = (2.287990*0.506667 + 2.518091*0.496)/4.806081 = 0.5010780,
+  //   v = sum w_i/w (v_i + (d_i - d)^2) = 0.006345754.
+  const gpu::DepthState prior{0.5f, 0.01f, 3, 0};
+  const auto two = reference::depth_fuse_pixel(prior, {ob(0.52f, 0.02f), ob(0.49f, 0.015f)}, p);
+  EXPECT_NEAR(two.idepth, 0.5010780, 2e-7);
+  EXPECT_NEAR(two.var, 0.006345754, 2e-9);
+  EXPECT_EQ(two.validity, 5);
+  // Adding N(0.505, 0.03): product d = 0.50125, v = 0.0075, w = 1.994088; merged
+  // d = 0.5011284, v = 0.006684232.
+  const auto three = reference::depth_fuse_pixel(
+      prior, {ob(0.52f, 0.02f), ob(0.49f, 0.015f), ob(0.505f, 0.03f)}, p);
+  EXPECT_NEAR(three.idepth, 0.5011284, 2e-7);
+  EXPECT_NEAR(three.var, 0.006684232, 2e-9);
+  // New pixel: initialised from the best observation N(0.49, 0.015), fused with N(0.52, 0.02):
+  // d = 0.5028571, v = 0.008571429.
+  const auto fresh = reference::depth_fuse_pixel({0, 0, 0, 0}, {ob(0.52f, 0.02f), ob(0.49f, 0.015f)}, p);
+  EXPECT_NEAR(fresh.idepth, 0.5028571, 2e-7);
+  EXPECT_NEAR(fresh.var, 0.008571429, 2e-9);
+  EXPECT_EQ(fresh.validity, 2);
+  // An outlier against a confident prior leaves it in place and is counted.
+  const auto out = reference::depth_fuse_pixel({0.5f, 0.0001f, 10, 0}, {ob(0.8f, 0.0001f)}, p);
+  EXPECT_FLOAT_EQ(out.idepth, 0.5f);
+  EXPECT_NEAR(out.var, 0.00011, 1e-9);
+  EXPECT_EQ(out.blacklist, 1);
+
+  // The kernel on the same pixels: a 3-camera rig, camera 0 of the keyframe sees all three.
+  Rig rig = stereo_rig(4, 3, 10, 0.1);
+  rig.cameras.push_back(rig.cameras[1]);
+  MapperOptions opt;
+  opt.pairs = "0-0,0-1,0-2";
+  opt.outlier_sigmas = 2;
+  opt.fail_var_factor = 1.1;
+  opt.max_var = 1;
+  Mapper mapper(test::context(), rig, opt);
+  std::vector<MapperPair> pairs;
+  for (int j = 0; j < 3; ++j) pairs.push_back({{0, j}, Eigen::Isometry3d::Identity()});
+  mapper.search(nullptr, pairs);  // sets up the pair records
+  const size_t n = 12;  // pixels of camera 0
+  std::vector<gpu::DepthObs> obs(3 * n, gpu::DepthObs{0, 0, 0, FLEXVO_OBS_SKIPPED, -1});
+  std::vector<gpu::DepthState> state(3 * n, gpu::DepthState{0, 0, 0, 0});
+  // pixel 0: prior + two; pixel 1: prior + three; pixel 2: new pixel; pixel 3: outlier.
+  state[0] = prior;
+  obs[0] = ob(0.52f, 0.02f);
+  obs[n] = ob(0.49f, 0.015f);
+  state[1] = prior;
+  obs[1] = ob(0.52f, 0.02f);
+  obs[n + 1] = ob(0.49f, 0.015f);
+  obs[2 * n + 1] = ob(0.505f, 0.03f);
+  obs[2] = ob(0.52f, 0.02f);
+  obs[n + 2] = ob(0.49f, 0.015f);
+  state[3] = {0.5f, 0.0001f, 10, 0};
+  obs[3] = ob(0.8f, 0.0001f);
+  mapper.upload_state(state);
+  mapper.upload_observations(obs);
+  mapper.fuse();
+  const auto g = mapper.download_state();
+  EXPECT_NEAR(g[0].idepth, 0.5010780, 1e-6);
+  EXPECT_NEAR(g[0].var / 0.006345754, 1.0, 1e-5);
+  EXPECT_NEAR(g[1].idepth, 0.5011284, 1e-6);
+  EXPECT_NEAR(g[1].var / 0.006684232, 1.0, 1e-5);
+  EXPECT_NEAR(g[2].idepth, 0.5028571, 1e-6);
+  EXPECT_NEAR(g[2].var / 0.008571429, 1.0, 1e-5);
+  EXPECT_EQ(g[2].validity, 2);
+  EXPECT_FLOAT_EQ(g[3].idepth, 0.5f);
+  EXPECT_EQ(g[3].blacklist, 1);
+}
+
+TEST(DepthKernels, SearchFusionRegularisationMatchReference) {
+  Gpu gpu;
+  const Scene scene = test_scene();
+  const Rig rig = stereo_rig(157, 101, 140, 0.12);  // sizes not multiples of the workgroup
+  const Frames key = render_rig(scene, rig, Eigen::Isometry3d::Identity());
+  const Eigen::Isometry3d world_from_f = moved_rig();
+  const Frames cur = render_rig(scene, rig, world_from_f);
+  auto key_frame = gpu.frame(rig, key.images);
+  auto cur_frame = gpu.frame(rig, cur.images);
+  MapperOptions opt;
+  opt.pairs = "all+S";
+  Mapper mapper(gpu.ctx, rig, opt);
+  mapper.set_keyframe(*key_frame, rest_poses(rig));
+
+  // 1. New pixels (full range), static stereo then dynamic pairs.
+  std::vector<MapperPair> stat, dyn;
+  for (const auto& p : mapper.pairs().static_pairs)
+    stat.push_back({p, rig.cam_from_rig(p.frame_cam) * rig.cam_from_rig(p.key_cam).inverse()});
+  const Eigen::Isometry3d rigf_from_rigk = world_from_f.inverse();
+  for (const auto& p : mapper.pairs().dynamic_pairs)
+    dyn.push_back({p, rig.cam_from_rig(p.frame_cam) * rigf_from_rigk *
+                          rig.cam_from_rig(p.key_cam).inverse()});
+  mapper.search(nullptr, stat);
+  expect_search_parity(mapper, true);
+  mapper.search(cur_frame.get(), dyn);
+  expect_search_parity(mapper, false);
+  {
+    // Observations are right within their own uncertainty: the variance model (photometric +
+    // geometric disparity error) is calibrated. Small baselines at this size limit the
+    // relative accuracy, not the search.
+    const auto o = mapper.download_observations();
+    for (const auto& pr : mapper.last_pairs()) {
+      size_t n = 0, good = 0, amb = 0, bad = 0, sig2 = 0;
+      const auto& gt = key.idepth[pr.key_cam];
+      for (int y = 0; y < gt.rows; ++y)
+        for (int x = 0; x < gt.cols; ++x) {
+          const auto& ob = o[pr.obs_offset + y * gt.cols + x];
+          amb += ob.status == FLEXVO_OBS_AMBIGUOUS;
+          bad += ob.status == FLEXVO_OBS_BAD_MATCH;
+          if (ob.status != FLEXVO_OBS_OK) continue;
+          ++n;
+          good += std::abs(gt.at<float>(y, x) / ob.idepth - 1) < 0.03;
+          sig2 += std::abs(gt.at<float>(y, x) - ob.idepth) < 2 * std::sqrt(ob.var);
+        }
+      std::printf("  pair %u-%u: %zu ok, %.3f within 3%%, %.3f within 2 sigma, %zu ambiguous, %zu "
+                  "bad\n", pr.key_cam, pr.frame_cam, n, double(good) / n, double(sig2) / n, amb, bad);
+      EXPECT_GE(double(sig2) / n, 0.9);
+    }
+  }
+
+  // 2. Fusion of those observations into an empty state, then regularisation.
+  auto before = mapper.download_state();
+  auto obs = mapper.download_observations();
+  mapper.fuse();
+  auto fused = mapper.download_state();
+  expect_states_near(fused, reference::depth_fuse(before, mapper.cameras(), mapper.last_pairs(), obs,
+                                                  mapper.fuse_params()),
+                     1e-5, "fusion (new pixels)");
+  mapper.regularise();
+  const auto reg = mapper.download_state();
+  expect_states_near(reg, reference::depth_regularise(fused, mapper.cameras(),
+                                                      mapper.regularise_params()),
+                     1e-5, "regularisation");
+
+  // 3. With a prior: search in D +- 2 sigma, fusion with product-then-merge.
+  mapper.search(cur_frame.get(), dyn);
+  const size_t ok = expect_search_parity(mapper, false);
+  EXPECT_GT(ok, 1000u);
+  before = mapper.download_state();
+  obs = mapper.download_observations();
+  mapper.fuse();
+  expect_states_near(mapper.download_state(),
+                     reference::depth_fuse(before, mapper.cameras(), mapper.last_pairs(), obs,
+                                           mapper.fuse_params()),
+                     1e-5, "fusion (prior)");
+
+  // The estimates themselves are right: accuracy on this clean scene.
+  for (int c = 0; c < 2; ++c) {
+    const auto e = evaluate_depth(mapper.inverse_depth(c), key.idepth[c], key.images[c]);
+    std::printf("synthetic cam%d after 2 frames: accuracy@3/5%% %.3f/%.3f, coverage %.3f, "
+                "recall@3%% %.3f\n",
+                c, e.accuracy[2], e.accuracy[4], e.coverage, e.recall[2]);
+    EXPECT_GT(e.accuracy[4], 0.85);  // 157 px wide, 5-19 cm baselines: ~2-8 px disparity
+  }
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
+}
+
+// Middlebury 2014 calib.txt: cam0=[f 0 cx; 0 f cy; 0 0 1], doffs, baseline (mm), width, height.
+struct MiddleburyCalib {
+  double f = 0, cx0 = 0, cy0 = 0, cx1 = 0, doffs = 0, baseline_mm = 0;
+  int width = 0, height = 0;
+};
+
+MiddleburyCalib read_middlebury_calib(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  MiddleburyCalib c;
+  std::string line;
+  while (std::getline(in, line)) {
+    for (char& ch : line)
+      if (ch == '[' || ch == ']' || ch == ';' || ch == '=') ch = ' ';
+    std::istringstream ss(line);
+    std::string key;
+    ss >> key;
+    double a, b, cx, d, e, cy;
+    if (key == "cam0") ss >> a >> b >> cx >> d >> e >> cy, c.f = a, c.cx0 = cx, c.cy0 = cy;
+    if (key == "cam1") ss >> a >> b >> cx, c.cx1 = cx;
+    if (key == "doffs") ss >> c.doffs;
+    if (key == "baseline") ss >> c.baseline_mm;
+    if (key == "width") ss >> c.width;
+    if (key == "height") ss >> c.height;
+  }
+  return c;
+}
+
+// PFM (grey, "Pf"): rows stored bottom to top; a negative scale means little endian.
+cv::Mat read_pfm(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string magic;
+  int w = 0, h = 0;
+  double scale = 0;
+  in >> magic >> w >> h >> scale;
+  in.get();
+  cv::Mat out(h, w, CV_32F);
+  if (magic != "Pf" || scale >= 0) return cv::Mat();
+  for (int y = h - 1; y >= 0; --y) in.read(reinterpret_cast<char*>(out.ptr<float>(y)), w * 4);
+  return in ? out : cv::Mat();
+}
+
+TEST(DepthStaticStereo, MiddleburyMotorcycleAccuracy) {
+  FLEXVO_REQUIRE_DATA(dir, "middlebury2014_motorcycle_q");
+  Gpu gpu;
+  const auto calib = read_middlebury_calib(dir / "calib.txt");
+  ASSERT_GT(calib.f, 0);
+  std::vector<cv::Mat> images = {cv::imread((dir / "im0.png").string(), cv::IMREAD_GRAYSCALE),
+                                 cv::imread((dir / "im1.png").string(), cv::IMREAD_GRAYSCALE)};
+  ASSERT_FALSE(images[0].empty());
+  const cv::Mat disp = read_pfm(dir / "disp0GT.pfm");
+  ASSERT_FALSE(disp.empty());
+  Rig rig;
+  for (int c = 0; c < 2; ++c) {
+    CameraCalibration cam;
+    cam.name = "cam" + std::to_string(c);
+    cam.width = images[c].cols;
+    cam.height = images[c].rows;
+    cam.fx = cam.fy = calib.f;
+    cam.cx = c == 0 ? calib.cx0 : calib.cx1;
+    cam.cy = calib.cy0;
+    cam.rig_from_cam.translation() = Eigen::Vector3d(c * calib.baseline_mm / 1000.0, 0, 0);
+    rig.cameras.push_back(cam);
+  }
+  // Truth: Z = baseline * f / (d + doffs), inverse depth in 1/m.
+  cv::Mat truth(disp.size(), CV_32F);
+  for (int y = 0; y < disp.rows; ++y)
+    for (int x = 0; x < disp.cols; ++x) {
+      const float d = disp.at<float>(y, x);
+      truth.at<float>(y, x) =
+          std::isfinite(d) ? float((d + calib.doffs) / (calib.baseline_mm / 1000.0 * calib.f)) : kNaN;
+    }
+  auto frame = gpu.frame(rig, images);
+  MapperOptions opt;
+  opt.pairs = "L2L+S";
+  Mapper mapper(gpu.ctx, rig, opt);
+  mapper.initialise(*frame, rest_poses(rig));
+  const auto e = evaluate_depth(mapper.inverse_depth(0), truth, images[0]);
+  std::printf("Middlebury motorcycle static stereo: accuracy@1/3/5%% %.3f/%.3f/%.3f, coverage %.3f, "
+              "recall@3%% %.3f (%zu estimates)\n",
+              e.accuracy[0], e.accuracy[2], e.accuracy[4], e.coverage, e.recall[2], e.estimates);
+  for (const auto& t : mapper.stage_times()) std::printf("  %s %.1f ms\n", t.name.c_str(), t.gpu_ms);
+  EXPECT_GE(e.accuracy[2], 0.85);
+  EXPECT_GT(e.coverage, 0.2);
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
+}
+
+TEST(DepthPropagation, TrueDepthOverFiveFrames) {
+  Gpu gpu;
+  const Scene scene = test_scene();
+  const Rig rig = stereo_rig(160, 120, 150, 0.12);
+  MapperOptions opt;
+  opt.pairs = "intra";
+  Mapper mapper(gpu.ctx, rig, opt);
+  const Frames first = render_rig(scene, rig, Eigen::Isometry3d::Identity());
+  std::vector<cv::Mat> var;
+  for (const auto& d : first.idepth) var.push_back(cv::Mat(d.size(), CV_32F, cv::Scalar(1e-6)));
+  mapper.set_depth(first.idepth, var);
+  // The new keyframe is 5 frames on (4 cm right, 5 cm forward, 0.6 deg yaw per frame): the
+  // occluder uncovers background on one side and hides it on the other.
+  const int k = 5;
+  Eigen::Isometry3d world_from_rig = Eigen::Isometry3d::Identity();
+  world_from_rig.translation() = Eigen::Vector3d(0.04 * k, -0.01 * k, 0.05 * k);
+  world_from_rig.linear() =
+      Eigen::AngleAxisd(-0.01 * k, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  mapper.propagate(world_from_rig.inverse(), rest_poses(rig));
+  const Frames last = render_rig(scene, rig, world_from_rig);
+  for (int c = 0; c < 2; ++c) {
+    const cv::Mat est = mapper.inverse_depth(c);
+    size_t n = 0, good = 0, truth_known = 0, far_off = 0;
+    for (int y = 0; y < est.rows; ++y)
+      for (int x = 0; x < est.cols; ++x) {
+        const float g = last.idepth[c].at<float>(y, x), d = est.at<float>(y, x);
+        if (std::isfinite(g)) ++truth_known;
+        if (!std::isfinite(d) || !std::isfinite(g)) continue;
+        ++n;
+        if (std::abs(g / d - 1.0) <= 0.01) ++good;
+        if (std::abs(g / d - 1.0) > 0.1) ++far_off;  // a surviving occluded point
+      }
+    std::printf("propagation cam%d: %zu propagated (%.2f of the image), %.4f within 1%%, %zu off "
+                "by > 10%%\n", c, n, double(n) / truth_known, double(good) / n, far_off);
+    EXPECT_LE(far_off, n / 500);
+    EXPECT_GT(n, truth_known / 2);
+    EXPECT_GE(double(good) / n, 0.95);
+  }
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
+}
+
+}  // namespace
+}  // namespace flexvo
