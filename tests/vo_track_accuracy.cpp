@@ -211,5 +211,86 @@ TEST(TrackAccuracy, KittiLikeRigidStereo) {
   }
 }
 
+TEST(TrackAccuracy, Paper720pFlexibleStereo3VsRigid) {
+  const Sequence& seq = sequence(paper_720p());
+  RunSpec flex;
+  flex.model = "stereo3";
+  const Errors ef = run(seq, flex);
+  RunSpec rigid;
+  rigid.model = "rigid";
+  const Errors er = run(seq, rigid);
+  print("paper-720p stereo3 all", ef);
+  print("paper-720p rigid all", er);
+  std::vector<double> roll, pan, tilt;
+  for (const auto& t : ef.theta_err_deg) {
+    roll.push_back(t(0));
+    pan.push_back(t(1));
+    tilt.push_back(t(2));
+  }
+  double flex_max = 0;
+  for (const auto& t : seq.theta) flex_max = std::max(flex_max, t.cwiseAbs().maxCoeff() / kDeg);
+  std::printf("[ track ] paper-720p stereo3 rig parameter rms error: roll %.4f pan %.4f tilt %.4f "
+              "deg (true flex up to %.3f deg)\n", rms(roll), rms(pan), rms(tilt), flex_max);
+  EXPECT_LE(rms(roll), 0.02);
+  EXPECT_LE(rms(tilt), 0.02);
+  EXPECT_LE(rms(pan), 0.05);
+  // Rig pose error: rigid at least 3x worse (rotation and translation RMS).
+  std::printf("[ track ] paper-720p rigid / stereo3 pose error ratio: rot %.1fx trans %.1fx\n",
+              rms(er.rot_deg) / rms(ef.rot_deg), rms(er.trans_mm) / rms(ef.trans_mm));
+  EXPECT_GE(rms(er.rot_deg), 3.0 * rms(ef.rot_deg));
+  EXPECT_GE(rms(er.trans_mm), 3.0 * rms(ef.trans_mm));
+}
+
+TEST(TrackAccuracy, ExposureStepWithBrightnessEstimation) {
+  const Sequence& seq = sequence(kitti_like());
+  RunSpec base;
+  const Errors e0 = run(seq, base);
+  RunSpec step;
+  // Steps that keep most pixels unsaturated (a clipped pixel breaks the affine model).
+  step.exposure = {Eigen::Vector2d(0.85, 12.0), Eigen::Vector2d(1.1, -18.0)};
+  const Errors e1 = run(seq, step);
+  RunSpec off = step;
+  off.brightness = false;
+  const Errors e2 = run(seq, off);
+  print("kitti-like no exposure change", e0);
+  print("kitti-like exposure step, estimated", e1);
+  print("kitti-like exposure step, not estimated", e2);
+  const double r0 = rms(e0.rot_deg), t0 = rms(e0.trans_mm);
+  EXPECT_LE(rms(e1.rot_deg), 1.5 * std::max(r0, 0.002));
+  EXPECT_LE(rms(e1.trans_mm), 1.5 * std::max(t0, 0.2));
+  // Without brightness estimation the same step hurts clearly.
+  EXPECT_GT(std::max(rms(e2.rot_deg) / r0, rms(e2.trans_mm) / t0), 2.0);
+  // Recovered (a, b) of pair 0-0 is the step of camera 0 (keyframe unchanged).
+  const Eigen::Vector2d ab = e1.results.back().brightness[0];
+  std::printf("[ track ] pair 0-0 brightness estimate a %.4f b %.3f (true 0.85, 12)\n", ab(0),
+              ab(1));
+  // The gain comes out a few percent low: bilinear sampling at sub-pixel positions flattens the
+  // high-gradient points' contrast in the frame (not in the keyframe); b compensates, so the
+  // mapping at mid grey is right.
+  EXPECT_NEAR(ab(0), 0.85, 0.05);
+  EXPECT_NEAR(ab(0) * 128 + ab(1), 0.85 * 128 + 12, 2.5);
+}
+
+TEST(TrackAccuracy, ConvergesFrom5cmAnd2DegOff) {
+  const Sequence& seq = sequence(kitti_like());
+  RunSpec truth;
+  truth.start_from_truth = true;
+  const Errors ref = run(seq, truth, 3, 3);
+  RunSpec off = truth;
+  Vec6 xi;
+  xi.head<3>() = Eigen::Vector3d(0.03, -0.03, 0.025).normalized() * 0.05;
+  xi.tail<3>() = Eigen::Vector3d(0.5, 1.0, -0.3).normalized() * 2.0 * kDeg;
+  off.start_offset = se3_exp(xi);
+  const Errors e = run(seq, off, 3, 3);
+  print("kitti-like frame 3 from truth", ref);
+  print("kitti-like frame 3 from 5 cm / 2 deg off", e);
+  const Eigen::Isometry3d d =
+      e.results[0].rigf_from_rigk * ref.results[0].rigf_from_rigk.inverse();
+  EXPECT_LE(Eigen::AngleAxisd(d.linear()).angle() / kDeg, 0.005);
+  EXPECT_LE(d.translation().norm() * 1e3, 0.5);
+  EXPECT_LE(e.rot_deg[0], 0.02);
+  EXPECT_LE(e.trans_mm[0], 2.0);
+}
+
 }  // namespace
 }  // namespace flexvo
