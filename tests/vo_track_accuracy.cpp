@@ -32,10 +32,12 @@ struct SceneSpec {
   int frames;              // rendered frames 0..frames-1
   synth::PathSpec path;
   double fx_override = 0;  // kitti-like: fx of the scaled camera
+  bool ladybug = false;    // six cameras as a Ladybug 3 in a room instead of street stereo
 };
 
 struct Sequence {
   Rig rig;
+  std::string gt_model;
   std::vector<Eigen::Isometry3d> world_from_rig;
   std::vector<Eigen::VectorXd> theta;              // ground-truth rig parameters
   std::vector<std::vector<cv::Mat>> intensity;     // CV_32F per camera
@@ -60,15 +62,45 @@ Rig stereo_rig(const SceneSpec& s) {
   return rig;
 }
 
+// As the ladybug6 preset: five cameras around the vertical axis 72 deg apart, one looking up.
+Rig ladybug_rig(const SceneSpec& s) {
+  Rig rig;
+  rig.rig_frame = "rig";
+  for (int i = 0; i < 6; ++i) {
+    CameraCalibration c;
+    c.name = "cam" + std::to_string(i);
+    c.width = s.width;
+    c.height = s.height;
+    c.fx = c.fy = 0.5 * s.width / std::tan(0.5 * s.hfov_deg * kDeg);
+    c.cx = 0.5 * (s.width - 1);
+    c.cy = 0.5 * (s.height - 1);
+    if (i < 5) {
+      const Eigen::Matrix3d R =
+          Eigen::AngleAxisd(-72.0 * i * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix();
+      c.rig_from_cam.linear() = R;
+      c.rig_from_cam.translation() = s.baseline_m * R.col(2);
+    } else {
+      c.rig_from_cam.linear() =
+          Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+      c.rig_from_cam.translation() = Eigen::Vector3d(0, -0.05, 0);
+    }
+    rig.cameras.push_back(c);
+  }
+  return rig;
+}
+
 const Sequence& sequence(const SceneSpec& s) {
   static std::map<std::string, Sequence> cache;  // renders are shared by the tests of a binary
   auto it = cache.find(s.name);
   if (it != cache.end()) return it->second;
   Sequence seq;
-  seq.rig = stereo_rig(s);
+  seq.rig = s.ladybug ? ladybug_rig(s) : stereo_rig(s);
+  seq.gt_model = s.flex_model;
   const synth::Path path(s.path);
   const Eigen::Vector4d e = path.extent(s.frames);
-  const synth::Scene scene = synth::make_street_scene(3, e[0] - 80, e[2] + 120, e[1] - 40, e[3] + 40);
+  const synth::Scene scene =
+      s.ladybug ? synth::make_room_scene(3, 6.0, 5.0, 3.2, path.footprint(300))
+                : synth::make_street_scene(3, e[0] - 80, e[2] + 120, e[1] - 40, e[3] + 40);
   auto model = make_rig_model(s.flex_model, seq.rig);
   const synth::Flex flex({s.flex_model, s.flex_deg, s.flex_deg_per_g}, model->param_names(), 5);
   for (int k = 0; k < s.frames; ++k) {
@@ -107,6 +139,22 @@ SceneSpec kitti_like() {
 SceneSpec paper_720p() {
   return {"paper-720p", 640, 360, 90, 0.4, "stereo3", 0.56, 0.56, 9,
           {synth::PathKind::kStreetWeave, 30, 5.0, 0, 1.6}};
+}
+
+// paper-720p's drive with asymmetric flex: camera 1 turns freely (free_rotation, 0.56 deg).
+SceneSpec asymmetric_flex() {
+  SceneSpec s = paper_720p();
+  s.name = "asymmetric-flex";
+  s.flex_model = "free_rotation";
+  s.frames = 7;
+  return s;
+}
+// ladybug6 at half size: 192x256 per camera, rigid, room ellipse at 15 Hz.
+SceneSpec ladybug6() {
+  SceneSpec s{"ladybug6", 192, 256, 80, 0.06, "rigid", 0, 0, 6,
+              {synth::PathKind::kRoomEllipse, 15, 0, 300, 1.4}};
+  s.ladybug = true;
+  return s;
 }
 
 cv::Mat to_u8(const cv::Mat& f, double gain = 1, double offset = 0) {
@@ -159,8 +207,8 @@ Errors run(const Sequence& seq, const RunSpec& r, int first = 1, int last = -1) 
   for (const auto& im : seq.intensity[0]) kf_images.push_back(to_u8(im));
   kf.upload_and_record(stream, kf_images);
   stream.submit_and_wait();
-  const Eigen::VectorXd theta_kf =
-      model->num_params() == seq.theta[0].size() ? seq.theta[0] : model->rest_params();
+  // Oracle keyframe rig parameters where the tracked model is the ground truth's.
+  const Eigen::VectorXd theta_kf = r.model == seq.gt_model ? seq.theta[0] : model->rest_params();
   tracker.set_keyframe(kf, seq.inv_depth[0], theta_kf);
   Errors e;
   Eigen::Isometry3d guess = Eigen::Isometry3d::Identity();
@@ -180,7 +228,7 @@ Errors run(const Sequence& seq, const RunSpec& r, int first = 1, int last = -1) 
     const Eigen::Isometry3d err = res.rigf_from_rigk * truth.inverse();
     e.rot_deg.push_back(Eigen::AngleAxisd(err.linear()).angle() / kDeg);
     e.trans_mm.push_back(err.translation().norm() * 1e3);
-    if (res.theta_optimized.size() == seq.theta[f].size())
+    if (r.model == seq.gt_model)
       e.theta_err_deg.push_back((res.theta_optimized - seq.theta[f]) / kDeg);
     e.results.push_back(res);
     guess = res.rigf_from_rigk;
@@ -239,6 +287,43 @@ TEST(TrackAccuracy, Paper720pFlexibleStereo3VsRigid) {
               rms(er.rot_deg) / rms(ef.rot_deg), rms(er.trans_mm) / rms(ef.trans_mm));
   EXPECT_GE(rms(er.rot_deg), 3.0 * rms(ef.rot_deg));
   EXPECT_GE(rms(er.trans_mm), 3.0 * rms(ef.trans_mm));
+}
+
+TEST(TrackAccuracy, AsymmetricFlexFreeRotationRecoversEachCamera) {
+  const Sequence& seq = sequence(asymmetric_flex());
+  RunSpec free;
+  free.model = "free_rotation";
+  const Errors ef = run(seq, free);
+  RunSpec sym;
+  sym.model = "stereo3";
+  const Errors es = run(seq, sym);
+  RunSpec rigid;
+  const Errors er = run(seq, rigid);
+  print("asymmetric flex, free_rotation all", ef);
+  print("asymmetric flex, stereo3 all (reported)", es);
+  print("asymmetric flex, rigid all (reported)", er);
+  std::vector<double> comp[3];
+  for (const auto& t : ef.theta_err_deg)
+    for (int i = 0; i < 3; ++i) comp[i].push_back(t(i));
+  std::printf("[ track ] free_rotation cam1 rotation rms error: rx %.4f ry %.4f rz %.4f deg\n",
+              rms(comp[0]), rms(comp[1]), rms(comp[2]));
+  for (int i = 0; i < 3; ++i) EXPECT_LE(rms(comp[i]), 0.03) << "component " << i;
+  EXPECT_LE(median(ef.rot_deg), 0.02);
+  EXPECT_LE(median(ef.trans_mm), 3.0);
+}
+
+TEST(TrackAccuracy, Ladybug6IntraBeatsCameraZeroAlone) {
+  const Sequence& seq = sequence(ladybug6());
+  RunSpec intra;
+  intra.pairs = "intra";
+  const Errors ei = run(seq, intra);
+  RunSpec l2l;
+  l2l.pairs = "L2L";
+  const Errors el = run(seq, l2l);
+  print("ladybug6 intra", ei);
+  print("ladybug6 L2L (camera 0 alone)", el);
+  EXPECT_LT(rms(ei.rot_deg), rms(el.rot_deg));
+  EXPECT_LT(rms(ei.trans_mm), rms(el.trans_mm));
 }
 
 TEST(TrackAccuracy, ExposureStepWithBrightnessEstimation) {
