@@ -6,16 +6,21 @@
 # CPU references of the kernels live in reference/ (double precision, written for clarity).
 find_package(GTest REQUIRED)
 
-file(GLOB FLEXVO_REFERENCE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/reference/*.cpp)
-add_library(flexvo_test_support STATIC support/test_support.cpp ${FLEXVO_REFERENCE_SOURCES})
+# Support + image references depend only on runtime and rigs, so the sanitizer build of the
+# runtime, kernel and rigs tests does not compile vo/.
+add_library(flexvo_test_support STATIC support/test_support.cpp reference/image_reference.cpp)
 target_include_directories(flexvo_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(flexvo_test_support PUBLIC flexvo GTest::gtest)
+target_link_libraries(flexvo_test_support PUBLIC flexvo_runtime flexvo_rigs GTest::gtest)
+file(GLOB FLEXVO_REFERENCE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/reference/*.cpp)
+list(REMOVE_ITEM FLEXVO_REFERENCE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/reference/image_reference.cpp)
+add_library(flexvo_test_reference STATIC ${FLEXVO_REFERENCE_SOURCES})
+target_link_libraries(flexvo_test_reference PUBLIC flexvo flexvo_test_support)
 target_compile_definitions(flexvo_test_support PUBLIC
   FLEXVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   FLEXVO_BINARY_DIR="${PROJECT_BINARY_DIR}"
   FLEXVO_CLI="$<IF:$<TARGET_EXISTS:flexvo_cli>,$<TARGET_FILE:flexvo_cli>,flexvo>")
 
-function(flexvo_test_binary name labels timeout)
+function(flexvo_test_binary name labels timeout libs)
   set(sources)
   foreach(prefix IN LISTS ARGN)
     file(GLOB s CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${prefix}_*.cpp)
@@ -25,16 +30,16 @@ function(flexvo_test_binary name labels timeout)
     return()
   endif()
   add_executable(${name} ${sources})
-  target_link_libraries(${name} PRIVATE flexvo_test_support nlohmann_json::nlohmann_json yaml-cpp)
+  target_link_libraries(${name} PRIVATE ${libs} flexvo_test_support nlohmann_json::nlohmann_json yaml-cpp)
   add_test(NAME ${name} COMMAND ${name} --gtest_brief=1)
   set_tests_properties(${name} PROPERTIES LABELS "${labels}" TIMEOUT ${timeout})
 endfunction()
 
-flexvo_test_binary(flexvo_test_runtime "runtime;kernels" 600 runtime kernels)
-flexvo_test_binary(flexvo_test_rigs "rigs" 300 rigs)
-flexvo_test_binary(flexvo_test_vo "vo" 900 vo)
+flexvo_test_binary(flexvo_test_runtime "runtime;kernels" 600 "flexvo_runtime" runtime kernels)
+flexvo_test_binary(flexvo_test_rigs "rigs" 300 "flexvo_rigs" rigs)
+flexvo_test_binary(flexvo_test_vo "vo" 900 "flexvo_test_reference;flexvo" vo)
 if(TARGET flexvo_cli)
-  flexvo_test_binary(flexvo_test_cli "cli" 600 cli)
+  flexvo_test_binary(flexvo_test_cli "cli" 600 "flexvo" cli)
   if(TARGET flexvo_test_cli)
     add_dependencies(flexvo_test_cli flexvo_cli)
   endif()

@@ -9,5 +9,7 @@ void register_devices(CLI::App& app);
 void register_bench(CLI::App& app);
 void register_rig(CLI::App& app);
 void register_synth(CLI::App& app);
+void register_run(CLI::App& app);
+void register_eval(CLI::App& app);
 
 }  // namespace flexvo::cli

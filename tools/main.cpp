@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
   flexvo::cli::register_bench(app);
   flexvo::cli::register_rig(app);
   flexvo::cli::register_synth(app);
+  flexvo::cli::register_run(app);
+  flexvo::cli::register_eval(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

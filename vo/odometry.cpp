@@ -1,0 +1,343 @@
+// The odometry pipeline of DESIGN.md: initialise from static stereo, track every frame against
+// the keyframe, then either refine the keyframe's depth or propagate it to a new keyframe.
+#include "vo/odometry.h"
+
+#include <chrono>
+#include <cmath>
+#include <random>
+
+#include "rigs/se3.h"
+#include "runtime/error.h"
+#include "runtime/image_ops.h"
+#include "runtime/stream.h"
+#include "vo/frame.h"
+
+namespace flexvo {
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+bool finite_pose(const Eigen::Isometry3d& T) { return T.matrix().allFinite(); }
+
+std::string resolve_rig_model(const std::string& name, int cameras) {
+  if (name != "auto") return name;
+  return cameras == 2 ? "stereo3" : "rigid";
+}
+
+}  // namespace
+
+const char* odometry_status_name(OdometryStatus s) {
+  switch (s) {
+    case OdometryStatus::kInitialising: return "initialising";
+    case OdometryStatus::kOk: return "ok";
+    case OdometryStatus::kWeak: return "weak";
+    case OdometryStatus::kLost: return "lost";
+    case OdometryStatus::kReinitialised: return "reinitialised";
+  }
+  return "?";
+}
+
+struct Odometry::Impl {
+  Impl(vk::Context& c, const Rig& r, const OdometryOptions& o, RigModel& m, OdometryObserver* obs)
+      : ctx(c), rig(r), options(o), model(m), observer(obs), ops(c),
+        frame(c, ops, rig, o.pyramid_levels), stream(c),
+        tracker(c, rig, m, tracker_options(o, r.num_cameras())),
+        mapper(c, rig, mapper_options(o, r.num_cameras())), rng(o.seed) {}
+
+  static std::string pairs_spec(const OdometryOptions& o, int n) {
+    if (o.pairs != "auto") return o.pairs;
+    return n > 1 ? "all+S" : "L2L";
+  }
+  static TrackerOptions tracker_options(const OdometryOptions& o, int n) {
+    TrackerOptions t = o.tracker;
+    std::string spec = o.tracking_pairs.empty() ? pairs_spec(o, n) : o.tracking_pairs;
+    t.tracking_pairs = spec;
+    t.levels = std::min(t.levels, o.pyramid_levels);
+    return t;
+  }
+  static MapperOptions mapper_options(const OdometryOptions& o, int n) {
+    MapperOptions m = o.mapper;
+    m.pairs = o.mapping_pairs.empty() ? pairs_spec(o, n) : o.mapping_pairs;
+    return m;
+  }
+
+  std::vector<Eigen::Isometry3d> cam_from_rig(const Eigen::VectorXd& theta) const {
+    std::vector<Eigen::Isometry3d> out;
+    for (int c = 0; c < rig.num_cameras(); ++c) out.push_back(model.cam_from_rig(c, theta));
+    return out;
+  }
+
+  std::vector<cv::Mat> mapper_depth() const {
+    std::vector<cv::Mat> d;
+    for (int c = 0; c < rig.num_cameras(); ++c) d.push_back(mapper.inverse_depth(c));
+    return d;
+  }
+
+  double mean_inverse_depth(const std::vector<cv::Mat>& depth) const {
+    double sum = 0;
+    size_t n = 0;
+    for (const auto& m : depth)
+      for (int y = 0; y < m.rows; ++y)
+        for (int x = 0; x < m.cols; ++x) {
+          const float v = m.at<float>(y, x);
+          if (std::isfinite(v) && v > 0) {
+            sum += v;
+            ++n;
+          }
+        }
+    return n ? sum / double(n) : 1.0;
+  }
+
+  // One-camera rigs (or no static pairs): random inverse depth around 1 with high variance on
+  // textured pixels, as LSD-SLAM initialises; the scale is then arbitrary.
+  void random_initialise() {
+    std::vector<cv::Mat> d, v;
+    std::uniform_real_distribution<float> u(0.5f, 1.5f);
+    for (const auto& cam : rig.cameras) {
+      cv::Mat dm(cam.height, cam.width, CV_32F, cv::Scalar(NAN));
+      cv::Mat vm(cam.height, cam.width, CV_32F, cv::Scalar(NAN));
+      for (int y = 0; y < cam.height; ++y)
+        for (int x = 0; x < cam.width; ++x) {
+          dm.at<float>(y, x) = u(rng);
+          vm.at<float>(y, x) = 0.25f;
+        }
+      d.push_back(dm);
+      v.push_back(vm);
+    }
+    mapper.set_depth(d, v);
+  }
+
+  void make_first_keyframe(const Eigen::VectorXd& theta, const FrameOracle* oracle) {
+    const auto cfr = cam_from_rig(theta);
+    if (oracle && !oracle->inverse_depth.empty()) {
+      mapper.set_keyframe(frame, cfr);
+      set_oracle_depth(oracle->inverse_depth);
+    } else if (mapper.pairs().static_pairs.empty()) {
+      mapper.set_keyframe(frame, cfr);
+      random_initialise();
+    } else {
+      mapper.initialise(frame, cfr);
+    }
+  }
+
+  void set_oracle_depth(const std::vector<cv::Mat>& depth) {
+    std::vector<cv::Mat> var;
+    for (const auto& d : depth) {
+      cv::Mat v(d.size(), CV_32F);
+      for (int y = 0; y < d.rows; ++y)
+        for (int x = 0; x < d.cols; ++x) {
+          const float z = d.at<float>(y, x);
+          v.at<float>(y, x) = std::isfinite(z) ? 1e-8f : NAN;
+        }
+      var.push_back(v);
+    }
+    mapper.set_depth(depth, var);
+  }
+
+  void emit_keyframe() {
+    if (!observer || !has_keyframe) return;
+    KeyframeEvent e = pending;
+    for (int c = 0; c < rig.num_cameras(); ++c) {
+      e.inverse_depth.push_back(mapper.inverse_depth(c));
+      e.variance.push_back(mapper.variance(c));
+    }
+    observer->on_keyframe(e);
+  }
+
+  void start_keyframe(const FrameBundle& bundle, const Eigen::Isometry3d& world_from_rig,
+                      const Eigen::VectorXd& theta, int id) {
+    const auto depth = mapper_depth();
+    tracker.set_keyframe(frame, depth, theta);
+    mean_idepth = mean_inverse_depth(depth);
+    world_from_kf = world_from_rig;
+    theta_kf = theta;
+    frames_since_kf = 0;
+    has_keyframe = true;
+    pending = KeyframeEvent{};
+    pending.id = id;
+    pending.frame_index = bundle.index;
+    pending.timestamp_ns = bundle.timestamp_ns;
+    pending.world_from_rig = world_from_rig;
+    pending.rig_params = theta;
+    pending.cam_from_rig = cam_from_rig(theta);
+    for (const auto& im : bundle.images) pending.images.push_back(im.clone());
+  }
+
+  vk::Context& ctx;
+  Rig rig;
+  OdometryOptions options;
+  RigModel& model;
+  OdometryObserver* observer;
+  vk::ImageOps ops;
+  GpuFrame frame;
+  vk::Stream stream;
+  Tracker tracker;
+  Mapper mapper;
+  std::mt19937 rng;
+
+  bool has_keyframe = false;
+  bool initialised = false;
+  KeyframeEvent pending;
+  Eigen::Isometry3d world_from_kf = Eigen::Isometry3d::Identity();
+  Eigen::VectorXd theta_kf, theta_prev;
+  Eigen::Isometry3d world_prev = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d world_prev2 = Eigen::Isometry3d::Identity();
+  int frames_tracked = 0;
+  int frames_since_kf = 0;
+  double mean_idepth = 1.0;
+  int64_t last_timestamp = 0;
+  int keyframe_id = -1;
+};
+
+Odometry::Odometry(vk::Context& ctx, const Rig& rig, const OdometryOptions& options,
+                   OdometryObserver* observer)
+    : options_(options) {
+  rig.validate("rig");
+  options_.validate();
+  RigModelOptions mo;
+  mo.pan_lambda = options_.pan_lambda;
+  model_ = make_rig_model(resolve_rig_model(options_.rig_model, rig.num_cameras()), rig, mo);
+  // Pair lists are checked against the rig here, so a bad one fails before any frame.
+  const auto spec = Impl::pairs_spec(options_, rig.num_cameras());
+  parse_pairs(options_.tracking_pairs.empty() ? spec : options_.tracking_pairs, rig.num_cameras(),
+              "tracking_pairs");
+  parse_pairs(options_.mapping_pairs.empty() ? spec : options_.mapping_pairs, rig.num_cameras(),
+              "mapping_pairs");
+  impl_ = std::make_unique<Impl>(ctx, rig, options_, *model_, observer);
+  impl_->theta_prev = model_->rest_params();
+  impl_->theta_kf = impl_->theta_prev;
+}
+
+Odometry::~Odometry() = default;
+
+void Odometry::finish() {
+  impl_->emit_keyframe();
+  impl_->has_keyframe = false;
+}
+
+OdometryResult Odometry::track(const FrameBundle& bundle, const FrameOracle* oracle) {
+  auto& s = *impl_;
+  const auto t_start = std::chrono::steady_clock::now();
+  if (s.initialised && bundle.timestamp_ns <= s.last_timestamp)
+    throw Error("frame " + std::to_string(bundle.index) + ": timestamp " +
+                std::to_string(bundle.timestamp_ns) + " ns is not after the previous frame's " +
+                std::to_string(s.last_timestamp) + " ns (frames must arrive in time order)");
+  OdometryResult r;
+  r.timestamp_ns = bundle.timestamp_ns;
+
+  auto t0 = std::chrono::steady_clock::now();
+  s.frame.upload_and_record(s.stream, bundle.images);
+  s.stream.submit_and_wait();
+  r.times.ms["upload"] = ms_since(t0);
+
+  const bool oracle_pose = oracle && oracle->world_from_rig;
+  const bool oracle_theta = oracle && oracle->rig_params;
+
+  if (!s.initialised) {
+    Eigen::Isometry3d world_from_rig =
+        oracle_pose ? *oracle->world_from_rig : Eigen::Isometry3d::Identity();
+    Eigen::VectorXd theta = oracle_theta ? *oracle->rig_params : model_->rest_params();
+    t0 = std::chrono::steady_clock::now();
+    s.make_first_keyframe(theta, oracle);
+    s.start_keyframe(bundle, world_from_rig, theta, ++s.keyframe_id);
+    r.times.ms["map"] = ms_since(t0);
+    ++keyframe_count_;
+    s.initialised = true;
+    s.world_prev = s.world_prev2 = world_from_rig;
+    s.theta_prev = theta;
+    s.last_timestamp = bundle.timestamp_ns;
+    r.status = OdometryStatus::kInitialising;
+    r.world_from_rig = world_from_rig;
+    r.rig_params = theta;
+    r.is_keyframe = true;
+    r.keyframe_id = s.keyframe_id;
+    r.valid_share = 1.0;
+    r.total_ms = ms_since(t_start);
+    if (s.observer) s.observer->on_frame(r);
+    return r;
+  }
+
+  // Track (or take the oracle's pose).
+  Eigen::Isometry3d world_from_rig;
+  Eigen::VectorXd theta;
+  Eigen::Isometry3d rigf_from_rigk;
+  bool lost = false;
+  t0 = std::chrono::steady_clock::now();
+  if (oracle_pose) {
+    world_from_rig = *oracle->world_from_rig;
+    theta = oracle_theta ? *oracle->rig_params : s.theta_prev;
+    rigf_from_rigk = world_from_rig.inverse() * s.world_from_kf;
+    r.valid_share = 1.0;
+    r.status = OdometryStatus::kOk;
+  } else {
+    const Eigen::Isometry3d guess =
+        constant_velocity_guess(s.world_prev2, s.world_prev, s.world_from_kf);
+    const auto tr = s.tracker.track(s.frame, guess, s.theta_prev);
+    rigf_from_rigk = tr.rigf_from_rigk;
+    theta = oracle_theta ? *oracle->rig_params : tr.theta;
+    r.iterations = tr.iterations;
+    r.residual_rms = tr.residual_rms;
+    r.valid_share = tr.valid_share;
+    r.brightness = tr.brightness;
+    lost = tr.status == TrackStatus::kLost || !finite_pose(tr.rigf_from_rigk) || !theta.allFinite();
+    r.status = tr.status == TrackStatus::kWeak ? OdometryStatus::kWeak : OdometryStatus::kOk;
+    if (lost) {
+      // Never return a NaN pose: continue from the constant-velocity prediction.
+      rigf_from_rigk = guess;
+      theta = s.theta_prev;
+    }
+    world_from_rig = normalized(s.world_from_kf * rigf_from_rigk.inverse());
+  }
+  r.times.ms["track"] = ms_since(t0);
+  ++s.frames_since_kf;
+
+  t0 = std::chrono::steady_clock::now();
+  if (lost) {
+    // Re-initialise from static stereo (or random depth) at the current frame.
+    s.emit_keyframe();
+    s.make_first_keyframe(theta, nullptr);
+    s.start_keyframe(bundle, world_from_rig, theta, ++s.keyframe_id);
+    ++keyframe_count_;
+    r.status = OdometryStatus::kReinitialised;
+    r.is_keyframe = true;
+  } else {
+    const Eigen::Isometry3d& T = rigf_from_rigk;
+    const double dist = T.translation().norm() * s.mean_idepth;
+    const double angle = Eigen::AngleAxisd(T.rotation()).angle() * 180.0 / M_PI;
+    const bool new_kf = dist > options_.keyframe.distance ||
+                        angle > options_.keyframe.angle_deg ||
+                        r.valid_share < options_.keyframe.min_valid_share ||
+                        s.frames_since_kf >= options_.keyframe.max_frames;
+    const auto cfr = s.cam_from_rig(theta);
+    if (new_kf) {
+      s.emit_keyframe();
+      if (oracle && !oracle->inverse_depth.empty()) {
+        s.mapper.set_keyframe(s.frame, cfr);
+        s.set_oracle_depth(oracle->inverse_depth);
+      } else {
+        s.mapper.propagate_to(s.frame, rigf_from_rigk, cfr);
+      }
+      s.start_keyframe(bundle, world_from_rig, theta, ++s.keyframe_id);
+      ++keyframe_count_;
+      r.is_keyframe = true;
+    } else if (!(oracle && !oracle->inverse_depth.empty())) {
+      s.mapper.update(s.frame, rigf_from_rigk, cfr);
+    }
+  }
+  r.times.ms["map"] = ms_since(t0);
+
+  s.world_prev2 = s.world_prev;
+  s.world_prev = world_from_rig;
+  s.theta_prev = theta;
+  s.last_timestamp = bundle.timestamp_ns;
+  r.world_from_rig = world_from_rig;
+  r.rig_params = theta;
+  r.keyframe_id = s.keyframe_id;
+  r.total_ms = ms_since(t_start);
+  if (s.observer) s.observer->on_frame(r);
+  return r;
+}
+
+}  // namespace flexvo

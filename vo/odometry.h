@@ -1,0 +1,147 @@
+// The odometry facade: static-stereo initialisation, tracking against the keyframe, keyframe
+// decision, depth update or propagation plus static stereo (DESIGN.md, "Data flow").
+//
+// Threading contract: an Odometry is used from one thread at a time (track() is synchronous:
+// it returns once the GPU work of the frame is done). Observer hooks are called on that thread,
+// from inside track(); the maps they receive are copies the observer may keep. Several
+// Odometry objects may live on one vk::Context only if each is driven from its own thread and
+// the context's queue is not shared concurrently (use one context per thread to be safe).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "rigs/rig.h"
+#include "rigs/rig_model.h"
+#include "runtime/context.h"
+#include "vo/dataset.h"
+#include "vo/mapper.h"
+#include "vo/track_options.h"
+#include "vo/tracker.h"
+
+namespace flexvo {
+
+struct KeyframeOptions {
+  // New keyframe when |translation since the keyframe| * mean keyframe inverse depth exceeds
+  // `distance` (LSD-SLAM's scale-free distance), when the rotation exceeds `angle_deg`, when
+  // the share of valid tracked points falls below `min_valid_share`, or after `max_frames`.
+  double distance = 0.12;
+  double angle_deg = 8.0;
+  double min_valid_share = 0.5;
+  int max_frames = 30;
+};
+
+struct OdometryOptions {
+  // Rig model (§3.3): rigid, stereo5, stereo3, free_rotation; "auto" = stereo3 for two
+  // cameras, rigid otherwise.
+  std::string rig_model = "auto";
+  double pan_lambda = 0.1;  // stereo3's pan low-pass (eqs. 8-10)
+  // Camera pairs (DESIGN.md presets or lists). `pairs` sets tracking and mapping at once
+  // ("all+S": track and map all pairs, static stereo at keyframes); tracking_pairs /
+  // mapping_pairs override it when not empty.
+  std::string pairs = "auto";  // auto: all+S for several cameras, L2L for one
+  std::string tracking_pairs;
+  std::string mapping_pairs;
+  int pyramid_levels = 5;
+  KeyframeOptions keyframe;
+  TrackerOptions tracker;
+  MapperOptions mapper;
+  // Seed of the random initial depth of one-camera rigs.
+  uint32_t seed = 1;
+
+  // Throws flexvo::Error naming `source` and the first bad field.
+  void validate(const std::string& source = "options") const;
+  // Reads a YAML file (keys as printed by print()); unknown keys and out-of-range values are
+  // errors naming the file and the key.
+  static OdometryOptions from_yaml(const std::filesystem::path& path);
+  // Applies one "key=value" (dotted keys, e.g. tracker.huber_k=2).
+  void set(const std::string& key, const std::string& value, const std::string& source);
+  // Every option as used, one "key: value" per line.
+  void print(std::ostream& out) const;
+};
+
+enum class OdometryStatus { kInitialising, kOk, kWeak, kLost, kReinitialised };
+const char* odometry_status_name(OdometryStatus status);
+
+struct StageTimes {
+  std::map<std::string, double> ms;  // wall ms per stage: upload, track, map, keyframe
+};
+
+struct OdometryResult {
+  OdometryStatus status = OdometryStatus::kInitialising;
+  int64_t timestamp_ns = 0;
+  Eigen::Isometry3d world_from_rig = Eigen::Isometry3d::Identity();
+  Eigen::VectorXd rig_params;                // radians, in the rig model's parameterisation
+  std::vector<Eigen::Vector2d> brightness;   // (a, b) per tracked pair
+  bool is_keyframe = false;
+  int keyframe_id = -1;                      // index of the keyframe tracked against
+  int iterations = 0;
+  double residual_rms = 0;
+  double valid_share = 0;
+  StageTimes times;
+  double total_ms = 0;
+};
+
+struct KeyframeEvent {
+  int id = 0;
+  int frame_index = 0;
+  int64_t timestamp_ns = 0;
+  Eigen::Isometry3d world_from_rig;
+  Eigen::VectorXd rig_params;
+  std::vector<Eigen::Isometry3d> cam_from_rig;
+  std::vector<cv::Mat> images;         // CV_8UC1 per camera
+  std::vector<cv::Mat> inverse_depth;  // CV_32F per camera, NaN where none
+  std::vector<cv::Mat> variance;       // CV_32F per camera, NaN where none
+};
+
+// No-op hooks; a SLAM back end or viewer overrides what it needs.
+class OdometryObserver {
+ public:
+  virtual ~OdometryObserver() = default;
+  // A keyframe is finished (its depth will no longer change): called when the next keyframe
+  // replaces it, and by finish() for the last one.
+  virtual void on_keyframe(const KeyframeEvent&) {}
+  virtual void on_frame(const OdometryResult&) {}
+};
+
+// Ground truth the evaluation modes feed in (oracle runs): any field left empty is estimated.
+struct FrameOracle {
+  std::optional<Eigen::Isometry3d> world_from_rig;
+  std::optional<Eigen::VectorXd> rig_params;
+  std::vector<cv::Mat> inverse_depth;  // per camera, used when a keyframe is made
+};
+
+class Odometry {
+ public:
+  Odometry(vk::Context& ctx, const Rig& rig, const OdometryOptions& options,
+           OdometryObserver* observer = nullptr);
+  ~Odometry();
+
+  // Processes one bundle (one CV_8UC1 image per camera, timestamps increasing). Throws
+  // flexvo::Error for images that do not match the calibration or timestamps out of order.
+  OdometryResult track(const FrameBundle& bundle, const FrameOracle* oracle = nullptr);
+  // Hands the current keyframe to the observer.
+  void finish();
+
+  const RigModel& rig_model() const { return *model_; }
+  const OdometryOptions& options() const { return options_; }
+  int keyframe_count() const { return keyframe_count_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  OdometryOptions options_;
+  std::unique_ptr<RigModel> model_;
+  int keyframe_count_ = 0;
+};
+
+}  // namespace flexvo

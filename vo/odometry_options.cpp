@@ -1,0 +1,230 @@
+// OdometryOptions: one table of every option (key, field, check), used to load YAML, apply
+// overrides, validate and print, so the four can never disagree.
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <iomanip>
+#include <sstream>
+#include <variant>
+
+#include "runtime/error.h"
+#include "vo/odometry.h"
+
+namespace flexvo {
+namespace {
+
+using FieldPtr = std::variant<double*, int*, bool*, std::string*, uint32_t*>;
+
+struct Field {
+  std::string key;
+  FieldPtr ptr;
+  // Empty when fine, else "expected ...".
+  std::function<std::string(const OdometryOptions&)> check;
+};
+
+std::string positive(double v) { return v > 0 && std::isfinite(v) ? "" : "expected a positive number"; }
+std::string share(double v) { return v >= 0 && v <= 1 ? "" : "expected a number in [0, 1]"; }
+
+std::vector<Field> fields(OdometryOptions& o) {
+  auto& t = o.tracker;
+  auto& m = o.mapper;
+  auto& k = o.keyframe;
+  std::vector<Field> f = {
+      {"rig_model", &o.rig_model,
+       [](const OdometryOptions& x) {
+         for (const char* n : {"auto", "rigid", "stereo5", "stereo3", "free_rotation"})
+           if (x.rig_model == n) return std::string();
+         return std::string("expected one of auto, rigid, stereo5, stereo3, free_rotation");
+       }},
+      {"pan_lambda", &o.pan_lambda, [](const OdometryOptions& x) { return share(x.pan_lambda); }},
+      {"pairs", &o.pairs, nullptr},
+      {"tracking_pairs", &o.tracking_pairs, nullptr},
+      {"mapping_pairs", &o.mapping_pairs, nullptr},
+      {"pyramid_levels", &o.pyramid_levels,
+       [](const OdometryOptions& x) {
+         return x.pyramid_levels >= 1 && x.pyramid_levels <= 8 ? "" : "expected an integer in [1, 8]";
+       }},
+      {"seed", &o.seed, nullptr},
+      {"keyframe.distance", &k.distance, [](const OdometryOptions& x) { return positive(x.keyframe.distance); }},
+      {"keyframe.angle_deg", &k.angle_deg, [](const OdometryOptions& x) { return positive(x.keyframe.angle_deg); }},
+      {"keyframe.min_valid_share", &k.min_valid_share,
+       [](const OdometryOptions& x) { return share(x.keyframe.min_valid_share); }},
+      {"keyframe.max_frames", &k.max_frames,
+       [](const OdometryOptions& x) { return x.keyframe.max_frames >= 1 ? "" : "expected an integer >= 1"; }},
+      {"tracker.points.block_size", &t.points.block_size, nullptr},
+      {"tracker.points.gradient_offset", &t.points.gradient_offset, nullptr},
+      {"tracker.points.min_gradient", &t.points.min_gradient, nullptr},
+      {"tracker.points.keep_block_best", &t.points.keep_block_best, nullptr},
+      {"tracker.points.max_depth_spread", &t.points.max_depth_spread, nullptr},
+      {"tracker.levels", &t.levels, nullptr},
+      {"tracker.finest_level", &t.finest_level, nullptr},
+      {"tracker.max_iterations", &t.max_iterations, nullptr},
+      {"tracker.convergence_eps", &t.convergence_eps, nullptr},
+      {"tracker.min_step", &t.min_step, nullptr},
+      {"tracker.initial_lambda", &t.initial_lambda, nullptr},
+      {"tracker.lambda_down", &t.lambda_down, nullptr},
+      {"tracker.lambda_up", &t.lambda_up, nullptr},
+      {"tracker.max_lambda", &t.max_lambda, nullptr},
+      {"tracker.noise_sigma", &t.noise_sigma, nullptr},
+      {"tracker.huber_k", &t.huber_k, nullptr},
+      {"tracker.estimate_brightness", &t.estimate_brightness, nullptr},
+      {"tracker.apply_post_step", &t.apply_post_step, nullptr},
+      {"tracker.ok_valid_share", &t.ok_valid_share, nullptr},
+      {"tracker.weak_valid_share", &t.weak_valid_share, nullptr},
+      {"tracker.ok_rms", &t.ok_rms, nullptr},
+      {"tracker.weak_rms", &t.weak_rms, nullptr},
+      {"tracker.workgroup_size", &t.workgroup_size, nullptr},
+      {"tracker.points_per_invocation", &t.points_per_invocation, nullptr},
+      {"mapper.min_idepth", &m.min_idepth, nullptr},
+      {"mapper.max_idepth", &m.max_idepth, nullptr},
+      {"mapper.prior_sigmas", &m.prior_sigmas, nullptr},
+      {"mapper.min_search_px", &m.min_search_px, nullptr},
+      {"mapper.max_search_steps", &m.max_search_steps, nullptr},
+      {"mapper.min_epl_gradient", &m.min_epl_gradient, nullptr},
+      {"mapper.image_noise_sigma", &m.image_noise_sigma, nullptr},
+      {"mapper.pose_sigma_px", &m.pose_sigma_px, nullptr},
+      {"mapper.max_ssd", &m.max_ssd, nullptr},
+      {"mapper.ambiguity", &m.ambiguity, nullptr},
+      {"mapper.outlier_sigmas", &m.outlier_sigmas, nullptr},
+      {"mapper.fail_var_factor", &m.fail_var_factor, nullptr},
+      {"mapper.max_var", &m.max_var, nullptr},
+      {"mapper.max_validity", &m.max_validity, nullptr},
+      {"mapper.max_blacklist", &m.max_blacklist, nullptr},
+      {"mapper.regularise_radius", &m.regularise_radius, nullptr},
+      {"mapper.agree_sigmas", &m.agree_sigmas, nullptr},
+      {"mapper.min_support", &m.min_support, nullptr},
+      {"mapper.fill_min", &m.fill_min, nullptr},
+      {"mapper.smoothing", &m.smoothing, nullptr},
+      {"mapper.propagation_rel_sigma", &m.propagation_rel_sigma, nullptr},
+      {"mapper.occlusion_margin", &m.occlusion_margin, nullptr},
+  };
+  return f;
+}
+
+std::string to_text(const FieldPtr& p) {
+  std::ostringstream s;
+  std::visit(
+      [&](auto* v) {
+        using T = std::remove_pointer_t<decltype(v)>;
+        if constexpr (std::is_same_v<T, bool>) s << (*v ? "true" : "false");
+        else if constexpr (std::is_same_v<T, std::string>) s << '"' << *v << '"';
+        else s << *v;
+      },
+      p);
+  return s.str();
+}
+
+void assign(const FieldPtr& p, const std::string& value, const std::string& where) {
+  std::visit(
+      [&](auto* v) {
+        using T = std::remove_pointer_t<decltype(v)>;
+        if constexpr (std::is_same_v<T, std::string>) {
+          *v = value;
+        } else if constexpr (std::is_same_v<T, bool>) {
+          if (value == "true" || value == "1" || value == "yes") *v = true;
+          else if (value == "false" || value == "0" || value == "no") *v = false;
+          else throw Error(where + ": expected true or false, found '" + value + "'");
+        } else {
+          std::istringstream in(value);
+          T parsed{};
+          in >> parsed;
+          if (!in || !(in >> std::ws).eof())
+            throw Error(where + ": expected " +
+                        (std::is_floating_point_v<T> ? std::string("a number")
+                                                     : std::string("an integer")) +
+                        ", found '" + value + "'");
+          if constexpr (std::is_floating_point_v<T>)
+            if (!std::isfinite(parsed)) throw Error(where + ": expected a finite number, found '" + value + "'");
+          if constexpr (std::is_same_v<T, uint32_t>)
+            if (value.find('-') != std::string::npos)
+              throw Error(where + ": expected a non-negative integer, found '" + value + "'");
+          *v = parsed;
+        }
+      },
+      p);
+}
+
+void walk(const YAML::Node& node, const std::string& prefix, OdometryOptions& o,
+          const std::string& file) {
+  if (!node.IsMap())
+    throw Error(file + ": " + (prefix.empty() ? std::string("top level") : prefix) +
+                ": expected a mapping of option names to values");
+  auto table = fields(o);
+  for (const auto& kv : node) {
+    const std::string key = prefix + kv.first.as<std::string>();
+    if (kv.second.IsMap()) {
+      walk(kv.second, key + ".", o, file);
+      continue;
+    }
+    bool found = false;
+    for (const auto& f : table)
+      if (f.key == key) {
+        if (!kv.second.IsScalar())
+          throw Error(file + ": " + key + ": expected a single value");
+        assign(f.ptr, kv.second.Scalar(), file + ": " + key);
+        found = true;
+      }
+    if (!found) {
+      // Name a close sibling to help with typos.
+      std::string hint;
+      const auto dot = key.rfind('.');
+      const std::string group = dot == std::string::npos ? "" : key.substr(0, dot + 1);
+      for (const auto& f : table)
+        if (f.key.rfind(group, 0) == 0 && (group.size() || f.key.find('.') == std::string::npos))
+          hint += (hint.empty() ? "" : ", ") + f.key.substr(group.size());
+      throw Error(file + ": unknown option '" + key + "'" +
+                  (hint.empty() ? "" : " (known" + (group.empty() ? std::string("") : " in " + group) +
+                                           ": " + hint + ")"));
+    }
+  }
+}
+
+}  // namespace
+
+void OdometryOptions::validate(const std::string& source) const {
+  auto copy = *this;
+  for (const auto& f : fields(copy))
+    if (f.check) {
+      const std::string e = f.check(*this);
+      if (!e.empty()) throw Error(source + ": " + f.key + ": " + e + ", found " + to_text(f.ptr));
+    }
+  if (auto e = tracker.validate(); !e.empty()) throw Error(source + ": tracker." + e);
+  try {
+    mapper.validate();
+  } catch (const Error& e) {
+    throw Error(source + ": " + e.what());
+  }
+}
+
+OdometryOptions OdometryOptions::from_yaml(const std::filesystem::path& path) {
+  OdometryOptions o;
+  if (!std::filesystem::exists(path)) throw Error(path.string() + ": config file not found");
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path.string());
+  } catch (const YAML::Exception& e) {
+    throw Error(path.string() + ": not valid YAML: " + e.what());
+  }
+  if (!root.IsNull()) walk(root, "", o, path.string());
+  o.validate(path.string());
+  return o;
+}
+
+void OdometryOptions::set(const std::string& key, const std::string& value,
+                          const std::string& source) {
+  for (const auto& f : fields(*this))
+    if (f.key == key) {
+      assign(f.ptr, value, source + ": " + key);
+      return;
+    }
+  throw Error(source + ": unknown option '" + key + "'");
+}
+
+void OdometryOptions::print(std::ostream& out) const {
+  auto copy = *this;
+  for (const auto& f : fields(copy)) out << f.key << ": " << to_text(f.ptr) << "\n";
+}
+
+}  // namespace flexvo
