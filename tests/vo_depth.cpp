@@ -15,9 +15,11 @@
 
 #include "reference/depth_reference.h"
 #include "support/test_support.h"
+#include "vo/dataset.h"
 #include "vo/depth_eval.h"
 #include "vo/frame.h"
 #include "vo/mapper.h"
+#include "vo/synth.h"
 
 namespace flexvo {
 namespace {
@@ -558,6 +560,71 @@ TEST(DepthPropagation, TrueDepthOverFiveFrames) {
     EXPECT_GE(double(good) / n, 0.95);
   }
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
+}
+
+}  // namespace
+}  // namespace flexvo
+
+namespace flexvo {
+namespace {
+
+// paper-720p (reduced size): one keyframe, static stereo then the dynamic updates of the
+// following frames, with true poses and either the true (flexed) rig or the rig at rest.
+DepthEval run_synth_keyframe(const Dataset& data, bool true_rig, int frames) {
+  Gpu gpu;
+  const Rig& rig = data.rig();
+  auto cam_from_rig = [&](size_t i) {
+    std::vector<Eigen::Isometry3d> out;
+    for (int c = 0; c < rig.num_cameras(); ++c)
+      out.push_back(true_rig ? data.gt_cam_from_rig(i, c) : rig.cam_from_rig(c));
+    return out;
+  };
+  MapperOptions opt;
+  opt.pairs = "all+S";
+  Mapper mapper(gpu.ctx, rig, opt);
+  const auto key = data.frame(0);
+  auto key_frame = gpu.frame(rig, key.images);
+  mapper.initialise(*key_frame, cam_from_rig(0));
+  for (int i = 1; i < frames; ++i) {
+    auto f = gpu.frame(rig, data.frame(i).images);
+    mapper.update(*f, data.gt_world_from_rig(i).inverse() * data.gt_world_from_rig(0),
+                  cam_from_rig(i));
+  }
+  std::vector<DepthEval> evals;
+  for (int c = 0; c < rig.num_cameras(); ++c)
+    evals.push_back(evaluate_depth(mapper.inverse_depth(c), data.gt_inverse_depth(0, c),
+                                   key.images[c]));
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
+  return combine(evals);
+}
+
+TEST(DepthSynthetic, Paper720pTrueRigBeatsRigAtRest) {
+  const auto dir = test::temp_dir("depth_paper720p");
+  synth::SynthOptions so;
+  so.preset = "paper-720p";
+  so.frames = 6;
+  so.width = 640;
+  so.height = 360;
+  synth::write_sequence(so, dir);
+  const auto data = open_dataset(dir);
+  ASSERT_TRUE(data->has_gt_depth() && data->has_gt_cam_from_rig() && data->has_gt_poses());
+  if (std::getenv("FLEXVO_DEPTH_DEBUG"))
+    for (int n = 1; n <= 6; ++n) {
+      const auto e = run_synth_keyframe(*data, true, n);
+      std::printf("  %d frames: recall@3%% %.3f accuracy@3%% %.3f coverage %.3f\n", n, e.recall[2],
+                  e.accuracy[2], e.coverage);
+    }
+  const DepthEval flex = run_synth_keyframe(*data, true, 6);
+  const DepthEval rest = run_synth_keyframe(*data, false, 6);
+  std::printf("paper-720p at 640x360, 6 frames: recall@3%% true rig %.3f (accuracy@3%% %.3f, "
+              "coverage %.3f), rig at rest %.3f (accuracy@3%% %.3f, coverage %.3f)\n",
+              flex.recall[2], flex.accuracy[2], flex.coverage, rest.recall[2], rest.accuracy[2],
+              rest.coverage);
+  // The target is recall@3% >= 0.85 at 1280x720 over a whole keyframe; this reduced run
+  // (half size, 6 frames) reaches ~0.58 and is still rising with every frame. What it pins
+  // down: the rigid assumption on flexing data is far worse (the paper: 85.9% vs 49.4%).
+  EXPECT_GE(flex.recall[2], 0.5);
+  EXPECT_GT(flex.recall[2], rest.recall[2] + 0.2);
 }
 
 }  // namespace
