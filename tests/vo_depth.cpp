@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "reference/depth_reference.h"
+#include "runtime/error.h"
 #include "support/test_support.h"
 #include "vo/dataset.h"
 #include "vo/depth_eval.h"
@@ -625,6 +626,53 @@ TEST(DepthSynthetic, Paper720pTrueRigBeatsRigAtRest) {
   // down: the rigid assumption on flexing data is far worse (the paper: 85.9% vs 49.4%).
   EXPECT_GE(flex.recall[2], 0.5);
   EXPECT_GT(flex.recall[2], rest.recall[2] + 0.2);
+}
+
+}  // namespace
+}  // namespace flexvo
+
+namespace flexvo {
+namespace {
+
+TEST(DepthMapper, OptionsValidateNamesTheField) {
+  MapperOptions opt;
+  EXPECT_NO_THROW(opt.validate());
+  opt.max_idepth = -1;
+  try {
+    opt.validate();
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("max_idepth"), std::string::npos) << e.what();
+  }
+  opt = MapperOptions{};
+  opt.fill_min = 100;
+  EXPECT_THROW(opt.validate(), Error);
+}
+
+TEST(DepthMapper, InitialisePropagateToNewKeyframe) {
+  Gpu gpu;
+  const Scene scene = test_scene();
+  const Rig rig = stereo_rig(160, 120, 150, 0.2);
+  MapperOptions opt;
+  opt.pairs = "all+S";
+  Mapper mapper(gpu.ctx, rig, opt);
+  const Frames first = render_rig(scene, rig, Eigen::Isometry3d::Identity());
+  auto f0 = gpu.frame(rig, first.images);
+  mapper.initialise(*f0, rest_poses(rig));
+  const auto e0 = evaluate_depth(mapper.inverse_depth(0), first.idepth[0], first.images[0]);
+  const Eigen::Isometry3d world_from_rig = moved_rig();
+  const Frames next = render_rig(scene, rig, world_from_rig);
+  auto f1 = gpu.frame(rig, next.images);
+  mapper.propagate_to(*f1, world_from_rig.inverse(), rest_poses(rig));
+  const auto e1 = evaluate_depth(mapper.inverse_depth(0), next.idepth[0], next.images[0]);
+  std::printf("initialise: accuracy@5%% %.3f coverage %.3f; new keyframe (propagated + static "
+              "stereo): accuracy@5%% %.3f coverage %.3f\n",
+              e0.accuracy[4], e0.coverage, e1.accuracy[4], e1.coverage);
+  for (const auto& t : mapper.stage_times()) std::printf("  %s %.2f ms\n", t.name.c_str(), t.gpu_ms);
+  EXPECT_GT(e0.accuracy[4], 0.8);
+  EXPECT_GT(e1.accuracy[4], 0.8);
+  EXPECT_GE(e1.coverage, 0.9 * e0.coverage);  // propagation keeps what static stereo found
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
 }
 
 }  // namespace
