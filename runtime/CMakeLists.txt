@@ -11,4 +11,6 @@ add_dependencies(flexvo_runtime flexvo_shaders)
 set_target_properties(flexvo_runtime PROPERTIES EXPORT_NAME runtime)
 install(TARGETS flexvo_runtime EXPORT flexvoTargets)
 install(FILES ${FLEXVO_RUNTIME_HEADERS} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/flexvo/runtime)
-install(FILES ${PROJECT_SOURCE_DIR}/shaders/include/layouts.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/flexvo)
+# Layout headers shared by GLSL and C++ (layouts.h, track_layouts.h, depth_layouts.h, ...).
+file(GLOB FLEXVO_LAYOUT_HEADERS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/shaders/include/*.h)
+install(FILES ${FLEXVO_LAYOUT_HEADERS} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/flexvo)
