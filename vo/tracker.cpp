@@ -95,6 +95,7 @@ Tracker::Evaluation Tracker::evaluate(const GpuFrame& frame, int level, const St
                                        options_.huber_k * options_.noise_sigma, nullptr,
                                        &result.gpu_ms);
   ++result.submissions;
+  result.points_evaluated += ev.points;
   ev.H = Eigen::MatrixXd::Zero(n, n);
   ev.g = Eigen::VectorXd::Zero(n);
   for (size_t p = 0; p < pairs_.size(); ++p) {

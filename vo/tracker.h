@@ -42,7 +42,8 @@ struct TrackResult {
   TrackStatus status = TrackStatus::kLost;
   double gpu_ms = 0;   // sum of the GPU stage times (NaN-free; 0 without timestamps)
   double wall_ms = 0;  // wall time of track()
-  int submissions = 0;
+  int submissions = 0;         // one per LM evaluation (all pairs of a level in each)
+  double points_evaluated = 0;  // keyframe points warped over all submissions (all pairs)
 };
 
 // Constant-velocity guess of rignext_from_rigk: the motion from prev2 to prev repeats once.
