@@ -1,0 +1,205 @@
+// Tracker API and building blocks: option validation, bad input with field-naming errors,
+// adaptive point selection in weak texture, inverse depth pooling, one submission per LM
+// evaluation and bit-identical repeats (deterministic reductions).
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <limits>
+
+#include "rigs/rig_model.h"
+#include "rigs/se3.h"
+#include "runtime/error.h"
+#include "support/test_support.h"
+#include "vo/frame.h"
+#include "vo/point_select.h"
+#include "vo/tracker.h"
+
+namespace flexvo {
+namespace {
+
+Rig small_stereo(int w, int h) {
+  Rig rig;
+  for (int i = 0; i < 2; ++i) {
+    CameraCalibration c;
+    c.name = "cam" + std::to_string(i);
+    c.width = w;
+    c.height = h;
+    c.fx = c.fy = 0.8 * w;
+    c.cx = 0.5 * (w - 1);
+    c.cy = 0.5 * (h - 1);
+    c.rig_from_cam.translation() = Eigen::Vector3d(0.3 * i, 0, 0);
+    rig.cameras.push_back(c);
+  }
+  return rig;
+}
+
+cv::Mat blurred_noise(int w, int h, uint64_t seed, double lo = 0, double hi = 255) {
+  cv::Mat f(h, w, CV_32F);
+  cv::RNG rng(seed);
+  rng.fill(f, cv::RNG::UNIFORM, 0.0, 1.0);
+  cv::GaussianBlur(f, f, cv::Size(0, 0), 1.5);
+  cv::normalize(f, f, lo, hi, cv::NORM_MINMAX);
+  return f;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(TrackOptions, DefaultsValidAndBadFieldsNamed) {
+  EXPECT_EQ(TrackerOptions{}.validate(), "");
+  TrackerOptions o;
+  o.finest_level = 7;
+  EXPECT_NE(o.validate().find("finest_level"), std::string::npos);
+  o = {};
+  o.workgroup_size = 96;
+  EXPECT_NE(o.validate().find("workgroup_size"), std::string::npos);
+  o = {};
+  o.noise_sigma = 0;
+  EXPECT_NE(o.validate().find("noise_sigma"), std::string::npos);
+  o = {};
+  o.points.block_size = 1;
+  EXPECT_NE(o.validate().find("points.block_size"), std::string::npos);
+  o = {};
+  o.weak_valid_share = 0.9;
+  EXPECT_NE(o.validate().find("valid_share"), std::string::npos);
+}
+
+TEST(TrackPointSelect, AdaptiveThresholdKeepsWeakTexture) {
+  const int w = 128, h = 64;
+  // Left half strong texture (0..255), right half weak texture (100..112).
+  cv::Mat img(h, w, CV_32F);
+  blurred_noise(w / 2, h, 1).copyTo(img(cv::Rect(0, 0, w / 2, h)));
+  blurred_noise(w / 2, h, 2, 100, 112).copyTo(img(cv::Rect(w / 2, 0, w / 2, h)));
+  std::vector<float> grad(2 * size_t(w) * h, 0.0f);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const int x0 = std::max(x - 1, 0), x1 = std::min(x + 1, w - 1);
+      const int y0 = std::max(y - 1, 0), y1 = std::min(y + 1, h - 1);
+      grad[2 * (y * w + x)] = (img.at<float>(y, x1) - img.at<float>(y, x0)) / (x1 - x0);
+      grad[2 * (y * w + x) + 1] = (img.at<float>(y1, x) - img.at<float>(y0, x)) / (y1 - y0);
+    }
+  cv::Mat depth(h, w, CV_32F, cv::Scalar(0.5f));
+  PointSelectOptions opt;
+  opt.min_gradient = 1.0;
+  const auto pts = select_points(img.ptr<float>(), grad.data(), w, h, depth, opt);
+  int left = 0, right = 0;
+  for (const auto& p : pts) {
+    (p.x < w / 2 ? left : right)++;
+    EXPECT_GE(p.x, 1);
+    EXPECT_LE(p.x, w - 2);
+    EXPECT_GE(p.y, 1);
+    EXPECT_LE(p.y, h - 2);
+    EXPECT_FLOAT_EQ(p.intensity, img.at<float>(int(p.y), int(p.x)));
+  }
+  std::printf("[ points ] strong half %d, weak half %d of %d pixels each\n", left, right,
+              w * h / 2);
+  // The weak half's gradients (~2) are far below the strong half's median + offset, so a global
+  // threshold would leave it empty; the per-block threshold still gives every weak block its
+  // strongest pixels (4 x 4 blocks of 16 px in the weak half).
+  EXPECT_GT(left, w * h / 40);
+  EXPECT_GE(right, 16);
+  EXPECT_LT(left + right, w * h / 2);  // semi-dense, not dense
+  // No depth, no point.
+  cv::Mat none(h, w, CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  EXPECT_TRUE(select_points(img.ptr<float>(), grad.data(), w, h, none, opt).empty());
+}
+
+TEST(TrackPointSelect, PoolInverseDepthMeansAndRejectsEdges) {
+  cv::Mat d(4, 6, CV_32F, cv::Scalar(0.5f));
+  d.at<float>(0, 0) = 0.4f;           // block (0,0): mean of 0.4, 0.5, 0.5, 0.5 but spread 0.1/0.5
+  d.at<float>(0, 2) = NAN;            // block (1,0): 3 valid, mean 0.5
+  d.at<float>(2, 4) = 2.0f;           // block (2,1): depth edge
+  const cv::Mat p = pool_inverse_depth(d, 0.25);
+  ASSERT_EQ(p.cols, 3);
+  ASSERT_EQ(p.rows, 2);
+  EXPECT_NEAR(p.at<float>(0, 0), 0.475f, 1e-6);
+  EXPECT_NEAR(p.at<float>(0, 1), 0.5f, 1e-6);
+  EXPECT_TRUE(std::isnan(p.at<float>(1, 2)));
+}
+
+TEST(TrackerApi, BadInputNamesTheProblem) {
+  auto& ctx = test::context();
+  const Rig rig = small_stereo(96, 72);
+  auto model = make_rig_model("stereo3", rig);
+  TrackerOptions o;
+  o.tracking_pairs = "0-2";
+  EXPECT_NE(error_of([&] { Tracker t(ctx, rig, *model, o); }).find("tracking_pairs"),
+            std::string::npos);
+  o = {};
+  o.max_iterations = 0;
+  EXPECT_NE(error_of([&] { Tracker t(ctx, rig, *model, o); }).find("max_iterations"),
+            std::string::npos);
+  Tracker tracker(ctx, rig, *model, {});
+  vk::ImageOps ops(ctx);
+  GpuFrame kf(ctx, ops, rig, 3);
+  EXPECT_NE(error_of([&] { tracker.track(kf, Eigen::Isometry3d::Identity(), model->rest_params()); })
+                .find("no keyframe"),
+            std::string::npos);
+  const cv::Mat depth(72, 96, CV_32F, cv::Scalar(0.5f));
+  EXPECT_NE(error_of([&] { tracker.set_keyframe(kf, {depth}, model->rest_params()); })
+                .find("1 map(s) for a rig of 2"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] {
+              tracker.set_keyframe(kf, {depth, cv::Mat(10, 10, CV_32F)}, model->rest_params());
+            }).find("camera 1"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { tracker.set_keyframe(kf, {depth, depth}, Eigen::VectorXd(2)); })
+                .find("theta"),
+            std::string::npos);
+  EXPECT_EQ(ctx.validation_message_count(), 0u);
+}
+
+TEST(TrackerApi, OneSubmissionPerEvaluationAndDeterministic) {
+  auto& ctx = test::context();
+  const int w = 160, h = 120;
+  const Rig rig = small_stereo(w, h);
+  auto model = make_rig_model("stereo3", rig);
+  vk::ImageOps ops(ctx);
+  vk::Stream stream(ctx);
+  GpuFrame kf(ctx, ops, rig, 4);
+  std::vector<cv::Mat> ims;
+  for (int c = 0; c < 2; ++c) {
+    cv::Mat u8;
+    blurred_noise(w, h, 5 + c).convertTo(u8, CV_8U);
+    ims.push_back(u8);
+  }
+  kf.upload_and_record(stream, ims);
+  stream.submit_and_wait();
+  const cv::Mat depth(h, w, CV_32F, cv::Scalar(0.4f));
+  TrackerOptions opt;
+  opt.levels = 3;
+  opt.tracking_pairs = "intra";  // the two noise images are not views of one scene
+  opt.apply_post_step = false;
+  Tracker tracker(ctx, rig, *model, opt);
+  tracker.set_keyframe(kf, {depth, depth}, model->rest_params());
+  Vec6 xi;
+  xi << 0.01, 0.005, -0.01, 0.004, -0.003, 0.002;
+  const TrackResult a = tracker.track(kf, se3_exp(xi), model->rest_params());
+  tracker.set_keyframe(kf, {depth, depth}, model->rest_params());  // resets brightness
+  const TrackResult b = tracker.track(kf, se3_exp(xi), model->rest_params());
+  // Every LM evaluation (all pairs of a level) is one submission; one initial per level.
+  EXPECT_EQ(a.submissions, a.iterations + 3);
+  EXPECT_EQ(a.iterations_per_level.size(), 3u);
+  // Tracking the keyframe against itself comes back to identity.
+  EXPECT_LT(se3_log(a.rigf_from_rigk).norm(), 1e-4);
+  EXPECT_LT(a.theta_optimized.norm(), 1e-4);
+  EXPECT_EQ(a.status, TrackStatus::kOk);
+  EXPECT_GT(a.valid_share, 0.9);
+  EXPECT_LT(a.residual_rms, 0.5);
+  // Deterministic reductions: bit-identical repeats.
+  EXPECT_EQ(a.rigf_from_rigk.matrix(), b.rigf_from_rigk.matrix());
+  EXPECT_EQ(a.theta_optimized, b.theta_optimized);
+  EXPECT_EQ(a.iterations, b.iterations);
+  EXPECT_EQ(ctx.validation_message_count(), 0u);
+}
+
+}  // namespace
+}  // namespace flexvo
