@@ -22,10 +22,10 @@ def load(path):
 
 
 def top_view_axes(xyz):
-    """Two axes to plot: x-z for camera-style frames (y down, the smallest extent), otherwise
-    the plane of the two largest extents."""
+    """Two axes to plot: x-z for camera-style frames (y down: the smallest extent, or under
+    10% of the largest, as on a straight drive), otherwise the plane of the two largest."""
     extents = [max(p[k] for p in xyz) - min(p[k] for p in xyz) for k in range(3)]
-    if extents[1] <= min(extents[0], extents[2]):
+    if extents[1] <= min(extents[0], extents[2]) or extents[1] <= 0.1 * max(extents):
         return 0, 2
     order = sorted(range(3), key=lambda k: -extents[k])
     return tuple(sorted(order[:2]))
@@ -121,8 +121,9 @@ def plot_depth_roc(depth, out):
     ax.axvline(3, color="grey", lw=0.8, ls=":")
     ax.set_xlabel("relative depth error threshold [%]")
     ax.set_ylabel("share within threshold [%]")
-    ax.set_xlim(1, 10)
-    ax.set_ylim(0, 100)
+    ax.set_xlim(0.7, 10.3)  # room for the markers at the ends
+    ax.set_ylim(0, 103)
+    ax.set_xticks(xs)
     ax.set_title("Depth ROC: recall@3%% = %.1f %%, coverage %.1f %%" % (
         depth["recall"]["3"] * 100, depth.get("coverage", math.nan) * 100))
     ax.grid(True, alpha=0.3)
