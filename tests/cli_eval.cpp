@@ -1,0 +1,258 @@
+// `flexvo eval --gt --est` end to end on trajectories written here with known errors, and bad
+// input (missing file, corrupt line, mismatched lengths, unknown options) naming the culprit.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "rigs/rig_model.h"
+#include "support/test_support.h"
+#include "vo/dataset.h"
+#include "vo/eval.h"
+#include "vo/pfm.h"
+#include "vo/trajectory_io.h"
+
+namespace flexvo {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string cli() { return test::cli_path().string(); }
+
+// A closed loop in the x-z plane (camera-style: y down), radius 5 m, 200 frames at 10 Hz.
+std::vector<StampedPose> loop_trajectory() {
+  std::vector<StampedPose> poses;
+  const int n = 201;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * M_PI * i / (n - 1);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::AngleAxisd(-a, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    T.translation() = Eigen::Vector3d(5 * std::cos(a), 0.3 * std::sin(3 * a), 5 * std::sin(a));
+    poses.push_back({1'000'000'000LL + i * 100'000'000LL, T});
+  }
+  return poses;
+}
+
+// The same trajectory in another world frame, positions off by +-`offset` along the world y
+// axis (alternating, so no rigid motion can remove it).
+std::vector<StampedPose> moved_with_offset(const std::vector<StampedPose>& gt, double offset,
+                                           double scale = 1.0) {
+  Eigen::Isometry3d other_from_world = Eigen::Isometry3d::Identity();
+  other_from_world.linear() =
+      Eigen::AngleAxisd(0.8, Eigen::Vector3d(1, 2, -1).normalized()).toRotationMatrix();
+  other_from_world.translation() = Eigen::Vector3d(3, -1, 7);
+  std::vector<StampedPose> est;
+  for (size_t i = 0; i < gt.size(); ++i) {
+    Eigen::Isometry3d T = gt[i].pose;
+    T.translation().y() += i % 2 ? offset : -offset;
+    T = other_from_world * T;
+    T.translation() *= scale;
+    est.push_back({gt[i].timestamp_ns, T});
+  }
+  return est;
+}
+
+std::vector<Eigen::Isometry3d> poses_only(const std::vector<StampedPose>& p) {
+  std::vector<Eigen::Isometry3d> out;
+  for (const auto& s : p) out.push_back(s.pose);
+  return out;
+}
+
+nlohmann::json read_json(const fs::path& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+TEST(CliEval, TumFilesGiveKnownFigures) {
+  const auto dir = test::temp_dir("cli_eval_tum");
+  const auto gt = loop_trajectory();
+  write_tum_trajectory(dir / "gt.txt", gt);
+  write_tum_trajectory(dir / "est.txt", moved_with_offset(gt, 0.05));
+  std::string out;
+  ASSERT_EQ(test::run_command(cli() + " eval --gt " + (dir / "gt.txt").string() + " --est " +
+                                  (dir / "est.txt").string() + " --format tum --json " +
+                                  (dir / "e.json").string(),
+                              &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("ATE RMSE"), std::string::npos) << out;
+  const auto j = read_json(dir / "e.json");
+  EXPECT_EQ(j["alignment"], "se3");
+  EXPECT_EQ(j["frames_matched"], 201);
+  EXPECT_NEAR(j["ate_rmse_m"].get<double>(), 0.05, 0.002);
+  // Frame to frame the offset flips: every relative motion is 0.1 m off.
+  EXPECT_NEAR(j["rpe_trans_rmse_m"].get<double>(), 0.1, 0.002);
+  EXPECT_NEAR(j["path_length_m"].get<double>(), 2 * M_PI * 5, 0.5);
+  EXPECT_TRUE(j["is_loop"].get<bool>());
+  ASSERT_FALSE(j["loop_gap_percent"].is_null());
+  EXPECT_LT(j["loop_gap_percent"].get<double>(), 0.01);  // both ends carry the same offset
+  EXPECT_FALSE(j["kitti"]["t_err_percent"].is_null());
+}
+
+TEST(CliEval, Sim3RemovesAMonocularScale) {
+  const auto dir = test::temp_dir("cli_eval_sim3");
+  const auto gt = loop_trajectory();
+  write_tum_trajectory(dir / "gt.txt", gt);
+  write_tum_trajectory(dir / "est.txt", moved_with_offset(gt, 0.0, 0.25));
+  std::string out;
+  ASSERT_EQ(test::run_command(cli() + " eval --gt " + (dir / "gt.txt").string() + " --est " +
+                                  (dir / "est.txt").string() + " --align sim3 --json " +
+                                  (dir / "e.json").string(),
+                              &out),
+            0)
+      << out;
+  const auto j = read_json(dir / "e.json");
+  EXPECT_NEAR(j["alignment_scale"].get<double>(), 4.0, 1e-6);
+  EXPECT_LT(j["ate_rmse_m"].get<double>(), 1e-6);
+  EXPECT_LT(j["rpe_trans_rmse_m"].get<double>(), 1e-6);
+}
+
+TEST(CliEval, KittiFilesPairByIndex) {
+  const auto dir = test::temp_dir("cli_eval_kitti");
+  // 300 m straight ahead at 1 m per frame, the estimate 1% long.
+  std::vector<Eigen::Isometry3d> gt, est;
+  for (int i = 0; i < 301; ++i) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(0, 0, i);
+    gt.push_back(T);
+    T.translation() *= 1.01;
+    est.push_back(T);
+  }
+  write_kitti_poses(dir / "gt.txt", gt);
+  write_kitti_poses(dir / "est.txt", est);
+  std::string out;
+  ASSERT_EQ(test::run_command(cli() + " eval --gt " + (dir / "gt.txt").string() + " --est " +
+                                  (dir / "est.txt").string() +
+                                  " --format kitti --align none --json " + (dir / "e.json").string(),
+                              &out),
+            0)
+      << out;
+  const auto j = read_json(dir / "e.json");
+  EXPECT_EQ(j["frames_matched"], 301);
+  EXPECT_NEAR(j["kitti"]["t_err_percent"].get<double>(), 1.0, 0.05);
+  EXPECT_NEAR(j["drift_percent"].get<double>(), 1.0, 1e-6);
+  EXPECT_TRUE(j["loop_gap_percent"].is_null());
+  EXPECT_NE(out.find("not a loop"), std::string::npos) << out;
+}
+
+// Runs `flexvo eval` with `args`, expects exit status 1 and every needle in the output.
+void expect_error(const std::string& args, const std::vector<std::string>& needles) {
+  std::string out;
+  EXPECT_EQ(test::run_command(cli() + " eval " + args, &out), 1) << args << "\n" << out;
+  EXPECT_NE(out.find("error: "), std::string::npos) << out;
+  for (const auto& n : needles) EXPECT_NE(out.find(n), std::string::npos) << n << " in:\n" << out;
+}
+
+TEST(CliEval, BadInputNamesFileAndField) {
+  const auto dir = test::temp_dir("cli_eval_bad");
+  const auto gt = loop_trajectory();
+  write_tum_trajectory(dir / "gt.txt", gt);
+  write_tum_trajectory(dir / "est.txt", gt);
+  const std::string g = (dir / "gt.txt").string(), e = (dir / "est.txt").string();
+
+  expect_error("--gt " + (dir / "missing.txt").string() + " --est " + e,
+               {"missing.txt", "cannot open"});
+  {
+    std::ofstream f(dir / "corrupt.txt");
+    f << "# timestamp tx ty tz qx qy qz qw\n1.0 0 0 0 0 0 0 1\n1.1 0 0 zero 0 0 0 1\n";
+  }
+  expect_error("--gt " + g + " --est " + (dir / "corrupt.txt").string(),
+               {"corrupt.txt:3", "expected a number", "zero"});
+  {
+    std::ofstream f(dir / "short_line.txt");
+    f << "1.0 0 0 0 0 0 0 1\n1.1 0 0 0 0 0 1\n";
+  }
+  expect_error("--gt " + g + " --est " + (dir / "short_line.txt").string(),
+               {"short_line.txt:2", "expected 8 values"});
+
+  std::vector<Eigen::Isometry3d> poses = poses_only(gt);
+  write_kitti_poses(dir / "gt_kitti.txt", poses);
+  poses.resize(150);
+  write_kitti_poses(dir / "est_kitti.txt", poses);
+  expect_error("--format kitti --gt " + (dir / "gt_kitti.txt").string() + " --est " +
+                   (dir / "est_kitti.txt").string(),
+               {"est_kitti.txt: 150 poses", "gt_kitti.txt has 201"});
+
+  expect_error("--format xyz --gt " + g + " --est " + e, {"--format", "'xyz'", "tum or kitti"});
+  expect_error("--align affine --gt " + g + " --est " + e, {"--align", "'affine'", "se3"});
+  expect_error("--gt " + g, {"--gt and --est"});
+  expect_error("", {"--run DIR"});
+
+  // Timestamps that never meet.
+  std::vector<StampedPose> late = gt;
+  for (auto& p : late) p.timestamp_ns += 500'000'000'000LL;
+  write_tum_trajectory(dir / "late.txt", late);
+  expect_error("--gt " + g + " --est " + (dir / "late.txt").string(),
+               {"late.txt", "gt.txt", "matching timestamps"});
+  expect_error("--run " + (dir / "no_such_run").string() + " --dataset " + dir.string(),
+               {"--run", "no_such_run", "not a folder"});
+}
+
+// A fake `flexvo run` output on a small rendered sequence: poses off by a known 2 cm, rig
+// parameters by 0.01 deg, one keyframe depth map 1% too far. eval.json must report exactly that.
+TEST(CliEval, RunFolderAgainstSyntheticTruth) {
+  const auto dir = test::temp_dir("cli_eval_run");
+  const fs::path data = dir / "data", run = dir / "run";
+  std::string out;
+  ASSERT_EQ(test::run_command(cli() + " synth --preset paper-720p --frames 8 --size 160x90 --quiet "
+                                  "--out " + data.string(), &out),
+            0)
+      << out;
+  const auto dataset = open_dataset(data);
+  ASSERT_TRUE(dataset->has_gt_poses());
+  ASSERT_TRUE(dataset->has_gt_rig_params());
+  ASSERT_TRUE(dataset->has_gt_depth());
+  fs::create_directories(run / "keyframes");
+
+  std::vector<StampedPose> est;
+  for (size_t i = 0; i < dataset->size(); ++i) {
+    Eigen::Isometry3d T = dataset->gt_world_from_rig(i);
+    T.translation().x() += i % 2 ? 0.02 : -0.02;
+    est.push_back({dataset->timestamp_ns(i), T});
+  }
+  write_tum_trajectory(run / "trajectory_tum.txt", est);
+
+  ParamTable params;
+  params.names = make_rig_model(dataset->gt_rig_model(), dataset->rig())->param_names();
+  ASSERT_FALSE(params.names.empty());
+  for (size_t i = 0; i < dataset->size(); ++i) {
+    params.timestamps_ns.push_back(dataset->timestamp_ns(i));
+    std::vector<double> row;
+    const Eigen::VectorXd theta = dataset->gt_rig_params(i);
+    for (Eigen::Index k = 0; k < theta.size(); ++k) row.push_back(theta[k] * 180 / M_PI + 0.01);
+    params.rows.push_back(row);
+  }
+  write_param_table(run / "rig_params.csv", params);
+
+  const cv::Mat truth = dataset->gt_inverse_depth(2, 0);
+  ASSERT_FALSE(truth.empty());
+  write_pfm(run / "keyframes" / "000002_cam0_invdepth.pfm", truth / 1.01);
+
+  ASSERT_EQ(test::run_command(cli() + " eval --plots --run " + run.string() + " --dataset " +
+                                  data.string(),
+                              &out),
+            0)
+      << out;
+  const auto j = read_json(run / "eval.json");
+  EXPECT_EQ(j["alignment"], "se3");  // two cameras
+  EXPECT_EQ(j["frames_matched"], 8);
+  EXPECT_NEAR(j["ate_rmse_m"].get<double>(), 0.02, 0.002);
+  for (const char* key : {"rpe_trans_rmse_m", "rpe_rot_rmse_deg", "drift_percent",
+                          "loop_gap_percent", "path_length_m", "kitti"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  ASSERT_EQ(j["rig_param_rmse_deg"].size(), params.names.size());
+  for (const auto& name : params.names)
+    EXPECT_NEAR(j["rig_param_rmse_deg"][name].get<double>(), 0.01, 1e-6) << name;
+  ASSERT_FALSE(j["depth_recall_3pct"].is_null());
+  EXPECT_GT(j["depth_recall_3pct"].get<double>(), 0.99);
+  EXPECT_TRUE(fs::exists(run / "depth_eval.json"));
+  if (out.find("cannot import matplotlib") == std::string::npos) {
+    for (const char* png : {"trajectory_top.png", "translation_error.png", "rig_params.png",
+                            "depth_roc.png"})
+      EXPECT_GT(fs::file_size(run / "plots" / png), 10000u) << png << "\n" << out;
+  }
+}
+
+}  // namespace
+}  // namespace flexvo
