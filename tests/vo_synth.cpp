@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <iterator>
 
@@ -122,24 +123,27 @@ TEST(Synth, MotionPerFrameAndLoopClosure) {
   for (const char* preset : {"paper-720p", "flex-3deg", "kitti-like", "ladybug6", "mono"}) {
     synth::SynthOptions o;
     o.preset = preset;
-    const auto plan = synth::make_plan(o);
-    // Path parameters live in the preset; reconstruct through a 1-frame write would be slow, so
-    // check via the dataset round trip of poses only on the small sequences below and here via
-    // the public plan: frames and fps.
-    EXPECT_GT(plan.fps, 5.0) << preset;
+    o.width = 16;
+    o.height = 16;
+    o.write_depth = false;
+    const fs::path dir = render(std::string("synth_motion_") + preset, o);
+    auto ds = open_dataset(dir);
+    ASSERT_GE(ds->size(), 200u) << preset;
+    double max_t = 0, max_r = 0;
+    for (size_t i = 1; i < ds->size(); ++i) {
+      const Eigen::Isometry3d d = ds->gt_world_from_rig(i - 1).inverse() * ds->gt_world_from_rig(i);
+      max_t = std::max(max_t, d.translation().norm());
+      max_r = std::max(max_r, Eigen::AngleAxisd(d.linear()).angle() * 180 / M_PI);
+    }
+    std::cout << "[" << preset << "] " << ds->size() << " frames, max per frame " << max_t << " m, "
+              << max_r << " deg\n";
+    EXPECT_LT(max_t, 0.3) << preset;
+    EXPECT_LT(max_r, 1.5) << preset;
+    EXPECT_GT(max_t, 0.01) << preset;
+    if (std::string(preset) == "flex-3deg" || std::string(preset) == "ladybug6") {
+      EXPECT_TRUE(ds->gt_world_from_rig(ds->size() - 1).isApprox(ds->gt_world_from_rig(0), 1e-12)) << preset;
+    }
   }
-  const fs::path dir = render("synth_loop", small("flex-3deg", 301, 32, 32));
-  auto ds = open_dataset(dir);
-  ASSERT_EQ(ds->size(), 301u);
-  EXPECT_TRUE(ds->gt_world_from_rig(300).isApprox(ds->gt_world_from_rig(0), 1e-12));
-  double max_t = 0, max_r = 0;
-  for (size_t i = 1; i < ds->size(); ++i) {
-    const Eigen::Isometry3d d = ds->gt_world_from_rig(i - 1).inverse() * ds->gt_world_from_rig(i);
-    max_t = std::max(max_t, d.translation().norm());
-    max_r = std::max(max_r, Eigen::AngleAxisd(d.linear()).angle() * 180 / M_PI);
-  }
-  EXPECT_LT(max_t, 0.3);
-  EXPECT_LT(max_r, 1.5);
 }
 
 TEST(Synth, RoundTripThroughReader) {
@@ -268,6 +272,24 @@ TEST(SynthGroundTruth, AsymmetricFlexIsFreeRotation) {
   EXPECT_EQ(ds->gt_rig_params(0).size(), 15);
   const WarpStats stereo = warp_error(*ds, 1, 0, 1, 1);
   EXPECT_LT(stereo.median_abs_error, 2.0);
+}
+
+// By hand on a full-size render: FLEXVO_SYNTH_CHECK_DIR=<dir> flexvo_test_vo
+// --gtest_also_run_disabled_tests --gtest_filter='*FullSizeCheck*' (prints the figures).
+TEST(SynthGroundTruth, DISABLED_FullSizeCheck) {
+  const char* env = std::getenv("FLEXVO_SYNTH_CHECK_DIR");
+  if (!env) GTEST_SKIP() << "set FLEXVO_SYNTH_CHECK_DIR";
+  auto ds = open_dataset(env);
+  const int n = ds->rig().num_cameras();
+  for (size_t i : {size_t(0), ds->size() / 2, ds->size() - 2}) {
+    const WarpStats stereo = warp_error(*ds, i, 0, i, 1 % n);
+    const WarpStats temporal = warp_error(*ds, i, 0, i + 1, 0);
+    std::cout << env << " frame " << i << ": cam0->cam1 median " << stereo.median_abs_error << " on "
+              << stereo.pixels << " px; t->t+1 median " << temporal.median_abs_error << " on "
+              << temporal.pixels << " px\n";
+    EXPECT_LT(stereo.median_abs_error, 2.0);
+    EXPECT_LT(temporal.median_abs_error, 2.0);
+  }
 }
 
 TEST(SynthBadInput, InterruptedRenderIsNotADataset) {

@@ -62,16 +62,16 @@ const std::vector<Preset>& presets() {
        {PathKind::kRoomFigure8, 30, 0, 300, 1.4}, "stereo3", 3.0, 3.0, 2, 0.25, false},
       {"kitti-like",
        "rigid stereo 1241x376 (fx 718.9), 0.54 m baseline, parallel pinholes (also writes KITTI "
-       "calib.txt; rig frame = camera 0), 300 frames at 10 Hz of a 2.8 m/s city drive with "
+       "calib.txt; rig frame = camera 0), 300 frames at 10 Hz of a 2.6 m/s city drive with "
        "90 degree turns",
        1241, 376, 81.64, 300, 10, SceneKind::kStreet,
-       {PathKind::kCityTurns, 10, 2.8, 0, 1.65}, "rigid", 0, 0, 2, 0.54, true},
+       {PathKind::kCityTurns, 10, 2.6, 0, 1.65}, "rigid", 0, 0, 2, 0.54, true},
       {"ladybug6",
        "six cameras 384x512 (80 deg HFOV) as a Ladybug 3: five around a vertical axis 72 deg "
        "apart with slightly overlapping views and one looking up, rigid, an ellipse through a "
-       "room that closes after 300 frames at 15 Hz (Fig. 11/12)",
-       384, 512, 80, 301, 15, SceneKind::kRoom,
-       {PathKind::kRoomEllipse, 15, 0, 300, 1.4}, "rigid", 0, 0, 6, 0.06, false},
+       "room that closes after 360 frames at 15 Hz (Fig. 11/12)",
+       384, 512, 80, 361, 15, SceneKind::kRoom,
+       {PathKind::kRoomEllipse, 15, 0, 360, 1.4}, "rigid", 0, 0, 6, 0.06, false},
       {"mono",
        "one camera 640x480, 90 deg HFOV, 200 frames at 30 Hz of the paper-720p street drive",
        640, 480, 90, 200, 30, SceneKind::kStreet,
