@@ -248,7 +248,8 @@ std::vector<double> kitti_segment_lengths(double path_length_m) {
   std::vector<double> lengths;
   const double base = path_length_m >= 800 ? 100.0 : largest_125_at_most(path_length_m / 8);
   if (base <= 0) return lengths;
-  for (int k = 1; k <= 8; ++k) lengths.push_back(base * k);
+  // Rounded so that 3 x 0.1 reads 0.3 in reports.
+  for (int k = 1; k <= 8; ++k) lengths.push_back(std::round(base * k * 1e9) / 1e9);
   return lengths;
 }
 
