@@ -67,6 +67,7 @@ reference::TrackCamera ref_camera(const PinholeLevel& k) { return {k.fx, k.fy, k
 struct ParityCase {
   bool brightness;
   int level;
+  const char* reduction;
 };
 
 class TrackKernelParity : public ::testing::TestWithParam<ParityCase> {};
@@ -99,7 +100,9 @@ TEST_P(TrackKernelParity, MatchesReference) {
       pairs.push_back(s);
     }
   const double huber = 6.0;
-  TrackKernels kernels(ctx, 64, 3);
+  if (std::string(pc.reduction) == "subgroup" && !ctx.info().subgroup_arithmetic)
+    GTEST_SKIP() << "no subgroup arithmetic on " << ctx.info().name;
+  TrackKernels kernels(ctx, 64, 3, pc.reduction);
   kernels.record_frame(stream, frame);
   std::vector<float> debug;
   const auto sums = kernels.evaluate(stream, points, frame, pc.level, pairs, pc.brightness, huber,
@@ -173,15 +176,19 @@ TEST_P(TrackKernelParity, MatchesReference) {
   }
   EXPECT_LE(worst_r, 2e-3);  // intensity units (of 255)
   EXPECT_LE(worst_j, 1e-4);
-  std::printf("[ parity ] level %d brightness %d: max rel err H %.2e g %.2e; per point |dr| %.2e, "
-              "|dJ|/max|J| %.2e\n",
-              pc.level, pc.brightness ? 1 : 0, worst_h, worst_g, worst_r, worst_j);
+  std::printf("[ parity ] %s level %d brightness %d: max rel err H %.2e g %.2e; "
+              "per point |dr| %.2e, |dJ|/max|J| %.2e\n",
+              pc.reduction, pc.level, pc.brightness ? 1 : 0, worst_h, worst_g, worst_r, worst_j);
   EXPECT_EQ(ctx.validation_message_count(), 0u);
 }
 
 INSTANTIATE_TEST_SUITE_P(Levels, TrackKernelParity,
-                         ::testing::Values(ParityCase{false, 0}, ParityCase{true, 0},
-                                           ParityCase{true, 1}, ParityCase{false, 2}));
+                         ::testing::Values(ParityCase{false, 0, "shared"},
+                                           ParityCase{true, 0, "shared"},
+                                           ParityCase{true, 1, "shared"},
+                                           ParityCase{false, 2, "shared"},
+                                           ParityCase{false, 0, "subgroup"},
+                                           ParityCase{true, 1, "subgroup"}));
 
 // Smooth analytic images with exact gradients, so that numeric differences of the energy see
 // exactly the gradient the Jacobian uses.

@@ -70,6 +70,9 @@ struct TrackerOptions {
   // Workgroup size of the residual kernel (power of two) and points per invocation.
   int workgroup_size = 128;
   int points_per_invocation = 4;
+  // Workgroup reduction: "auto" (subgroup where the device has subgroup arithmetic and the
+  // workgroup has <= 256 invocations, else shared memory), "subgroup", "shared".
+  std::string reduction = "auto";
 
   std::string validate() const {
     if (auto e = points.validate(); !e.empty()) return e;
@@ -90,6 +93,8 @@ struct TrackerOptions {
     if (workgroup_size < 8 || (workgroup_size & (workgroup_size - 1)) != 0)
       return "workgroup_size: must be a power of two >= 8, got " + std::to_string(workgroup_size);
     if (points_per_invocation < 1) return "points_per_invocation: must be >= 1";
+    if (reduction != "auto" && reduction != "subgroup" && reduction != "shared")
+      return "reduction: expected auto, subgroup or shared, got '" + reduction + "'";
     return {};
   }
 };

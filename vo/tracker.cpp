@@ -46,7 +46,7 @@ Tracker::Tracker(vk::Context& ctx, const Rig& rig, RigModel& model, const Tracke
       options_(checked(options)),
       pairs_(parse_pairs(options.tracking_pairs, rig.num_cameras(), "tracking_pairs").dynamic_pairs),
       kernels_(std::make_unique<TrackKernels>(ctx, options.workgroup_size,
-                                              options.points_per_invocation)),
+                                              options.points_per_invocation, options.reduction)),
       stream_(ctx) {
   if (pairs_.empty()) throw Error("tracking_pairs: '" + options.tracking_pairs + "' has no pair");
   theta_kf_ = model.rest_params();

@@ -46,15 +46,24 @@ gpu::TrackPair make_track_pair(const PairState& pair, const PinholeLevel& k, uin
   return p;
 }
 
-TrackKernels::TrackKernels(vk::Context& ctx, int workgroup_size, int points_per_invocation)
+TrackKernels::TrackKernels(vk::Context& ctx, int workgroup_size, int points_per_invocation,
+                           const std::string& reduction)
     : ctx_(ctx),
       workgroup_(static_cast<uint32_t>(workgroup_size)),
       per_invocation_(static_cast<uint32_t>(points_per_invocation)) {
+  // The subgroup variant keeps at most 64 subgroup partials: <= 256 invocations covers any
+  // subgroup size >= 4, whatever size the device reports.
+  const bool can_subgroup = ctx.info().subgroup_arithmetic && workgroup_ <= 256;
+  if (reduction == "subgroup" && !can_subgroup)
+    throw Error("reduction: 'subgroup' needs subgroup arithmetic and a workgroup of <= 256, "
+                "device " + ctx.info().name + " with workgroup " + std::to_string(workgroup_));
+  subgroup_ = reduction == "subgroup" || (reduction == "auto" && can_subgroup);
+  const std::string suffix = subgroup_ ? "_subgroup" : "";
   const uint32_t rp = sizeof(gpu::TrackResidualParams), dp = sizeof(gpu::TrackReduceParams);
-  residual_pose_ = vk::Kernel(ctx, spec("track_residual_pose", 6, rp, workgroup_));
-  residual_bright_ = vk::Kernel(ctx, spec("track_residual", 6, rp, workgroup_));
-  reduce_pose_ = vk::Kernel(ctx, spec("track_reduce_pose", 3, dp, workgroup_));
-  reduce_bright_ = vk::Kernel(ctx, spec("track_reduce", 3, dp, workgroup_));
+  residual_pose_ = vk::Kernel(ctx, spec(("track_residual_pose" + suffix).c_str(), 6, rp, workgroup_));
+  residual_bright_ = vk::Kernel(ctx, spec(("track_residual" + suffix).c_str(), 6, rp, workgroup_));
+  reduce_pose_ = vk::Kernel(ctx, spec(("track_reduce_pose" + suffix).c_str(), 3, dp, workgroup_));
+  reduce_bright_ = vk::Kernel(ctx, spec(("track_reduce" + suffix).c_str(), 3, dp, workgroup_));
   debug_ = vk::Buffer(ctx, 16);
 }
 

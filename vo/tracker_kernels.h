@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "runtime/buffer.h"
@@ -41,7 +42,11 @@ struct PairState {
 
 class TrackKernels {
  public:
-  TrackKernels(vk::Context& ctx, int workgroup_size, int points_per_invocation);
+  // reduction: "auto", "subgroup" or "shared" (see TrackerOptions::reduction). Throws
+  // flexvo::Error when "subgroup" is asked for on a device that cannot run it.
+  TrackKernels(vk::Context& ctx, int workgroup_size, int points_per_invocation,
+               const std::string& reduction = "auto");
+  bool uses_subgroups() const { return subgroup_; }
 
   // Records copies of every camera's pyramid of `frame` into the concatenated frame buffers the
   // residual kernel reads (so one dispatch serves any set of frame cameras). The next
@@ -63,6 +68,7 @@ class TrackKernels {
 
   vk::Context& ctx_;
   uint32_t workgroup_, per_invocation_;
+  bool subgroup_ = false;
   vk::Kernel residual_pose_, residual_bright_, reduce_pose_, reduce_bright_;
   vk::Buffer frame_intensity_, frame_gradient_;
   std::vector<uint32_t> frame_base_;  // first pixel of each camera in the concatenation
