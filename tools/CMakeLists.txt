@@ -7,3 +7,4 @@ target_link_libraries(flexvo_cli PRIVATE flexvo CLI11::CLI11 nlohmann_json::nloh
   yaml-cpp Threads::Threads)
 install(TARGETS flexvo_cli)
 
+install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/plot.py DESTINATION ${CMAKE_INSTALL_DATADIR}/flexvo)
