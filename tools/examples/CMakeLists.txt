@@ -1,0 +1,7 @@
+# Builds the embedding example against an installed flexvo: cmake -DCMAKE_PREFIX_PATH=<prefix>.
+cmake_minimum_required(VERSION 3.25)
+project(flexvo_example LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 20)
+find_package(flexvo REQUIRED)
+add_executable(flexvo_example minimal_odometry.cpp)
+target_link_libraries(flexvo_example PRIVATE flexvo::flexvo)
