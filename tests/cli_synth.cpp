@@ -31,16 +31,18 @@ TEST(CliSynth, Help) {
 TEST(CliSynth, SmallRenderWithProgress) {
   const fs::path dir = test::temp_dir("cli_synth_small");
   std::string out;
-  ASSERT_EQ(test::run_command(cli() + " synth --preset flex-3deg --frames 3 --size 64x64 --seed 3 --noise 1 --out " +
-                                  (dir / "seq").string(),
-                              &out),
-            0)
+  ASSERT_EQ(
+      test::run_command(
+          cli() + " synth --preset flex-3deg --frames 3 --size 64x64 --seed 3 --noise 1 --out " +
+              (dir / "seq").string(),
+          &out),
+      0)
       << out;
   EXPECT_NE(out.find("synth: frame 3/3 (100%)"), std::string::npos) << out;
   EXPECT_NE(out.find("wrote 3 frames x 2 cameras"), std::string::npos) << out;
-  for (const char* f : {"dataset.yaml", "rig.yaml", "times.txt", "poses.txt", "rig_params_gt.csv",
-                        "cam_from_rig_gt.txt", "image_0/000002.png", "image_1/000000.png",
-                        "depth_1/000002.pfm"})
+  for (const char* f :
+       {"dataset.yaml", "rig.yaml", "times.txt", "poses.txt", "rig_params_gt.csv",
+        "cam_from_rig_gt.txt", "image_0/000002.png", "image_1/000000.png", "depth_1/000002.pfm"})
     EXPECT_TRUE(fs::exists(dir / "seq" / f)) << f;
   EXPECT_FALSE(fs::exists(dir / "seq" / "calib.txt"));  // flexed cameras are not KITTI-parallel
 }
@@ -65,14 +67,18 @@ TEST(CliSynth, BadArguments) {
     EXPECT_NE(out.find("error: "), std::string::npos) << out;
     EXPECT_NE(out.find(c.message), std::string::npos) << c.args << "\n" << out;
   }
-  for (const char* d : {"a", "b", "c", "d", "e", "f", "g"}) EXPECT_FALSE(fs::exists(dir / d / "dataset.yaml"));
+  for (const char* d : {"a", "b", "c", "d", "e", "f", "g"})
+    EXPECT_FALSE(fs::exists(dir / d / "dataset.yaml"));
 }
 
 TEST(CliSynth, UnwritableOutput) {
   std::string out;
-  EXPECT_EQ(test::run_command(cli() + " synth --preset mono --frames 1 --size 32x24 --out /proc/flexvo_no", &out), 1)
+  EXPECT_EQ(test::run_command(
+                cli() + " synth --preset mono --frames 1 --size 32x24 --out /proc/flexvo_no", &out),
+            1)
       << out;
-  EXPECT_NE(out.find("error: --out: cannot create folder /proc/flexvo_no"), std::string::npos) << out;
+  EXPECT_NE(out.find("error: --out: cannot create folder /proc/flexvo_no"), std::string::npos)
+      << out;
 }
 
 }  // namespace

@@ -25,7 +25,8 @@ void expect_error(F&& f, std::initializer_list<std::string> parts) {
     ADD_FAILURE() << "expected a flexvo::Error";
   } catch (const Error& e) {
     const std::string msg = e.what();
-    for (const auto& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "message: " << msg << "\nmissing: " << p;
+    for (const auto& p : parts)
+      EXPECT_NE(msg.find(p), std::string::npos) << "message: " << msg << "\nmissing: " << p;
   }
 }
 
@@ -35,7 +36,9 @@ TEST(Dataset, KittiSequence06) {
   EXPECT_EQ(ds->format(), DatasetFormat::kKitti);
   ASSERT_EQ(ds->size(), 51u);
   ASSERT_EQ(ds->rig().num_cameras(), 2);
-  EXPECT_NEAR((ds->rig().cameras[1].rig_from_cam.translation() - ds->rig().cameras[0].rig_from_cam.translation()).norm(),
+  EXPECT_NEAR((ds->rig().cameras[1].rig_from_cam.translation() -
+               ds->rig().cameras[0].rig_from_cam.translation())
+                  .norm(),
               0.537, 1e-3);
   for (size_t i : {size_t(0), size_t(50)}) {
     const FrameBundle b = ds->frame(i);
@@ -49,7 +52,9 @@ TEST(Dataset, KittiSequence06) {
   }
   ASSERT_TRUE(ds->has_gt_poses());
   // 59.9 m mostly straight drive.
-  EXPECT_NEAR((ds->gt_world_from_rig(50).translation() - ds->gt_world_from_rig(0).translation()).norm(), 59.9, 1.0);
+  EXPECT_NEAR(
+      (ds->gt_world_from_rig(50).translation() - ds->gt_world_from_rig(0).translation()).norm(),
+      59.9, 1.0);
   EXPECT_FALSE(ds->has_gt_depth());
 }
 
@@ -70,10 +75,13 @@ TEST(Dataset, EurocStatic) {
     EXPECT_EQ(img.rows, 480);
   }
   EXPECT_EQ(ds->timestamp_ns(0), 1403715273262142976LL);
-  for (size_t i = 1; i < ds->size(); ++i) EXPECT_NEAR((ds->timestamp_ns(i) - ds->timestamp_ns(i - 1)) * 1e-9, 0.05, 1e-3);
+  for (size_t i = 1; i < ds->size(); ++i)
+    EXPECT_NEAR((ds->timestamp_ns(i) - ds->timestamp_ns(i - 1)) * 1e-9, 0.05, 1e-3);
   ASSERT_TRUE(ds->has_gt_poses());
   // The drone stands still: ground truth moves < 2 mm.
-  EXPECT_LT((ds->gt_world_from_rig(39).translation() - ds->gt_world_from_rig(0).translation()).norm(), 0.002);
+  EXPECT_LT(
+      (ds->gt_world_from_rig(39).translation() - ds->gt_world_from_rig(0).translation()).norm(),
+      0.002);
   EXPECT_NEAR(ds->gt_world_from_rig(0).translation().x(), 0.878895, 1e-4);
 }
 
@@ -137,7 +145,8 @@ TEST(TrajectoryIo, TumRoundTripAndBadLines) {
   std::vector<StampedPose> poses(3);
   for (int i = 0; i < 3; ++i) {
     poses[i].timestamp_ns = 1403715273262142976LL + i * 50'000'000LL;
-    poses[i].pose.linear() = Eigen::AngleAxisd(0.1 * i, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    poses[i].pose.linear() =
+        Eigen::AngleAxisd(0.1 * i, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
     poses[i].pose.translation() = Eigen::Vector3d(i, -2.0 * i, 0.5);
   }
   write_tum_trajectory(dir / "t.txt", poses);
@@ -153,7 +162,8 @@ TEST(TrajectoryIo, TumRoundTripAndBadLines) {
   ASSERT_EQ(kb.size(), 2u);
   EXPECT_TRUE(kb[1].isApprox(k[1], 1e-10));
   std::ofstream(dir / "bad.txt") << "1 2 3 4 5 6 7 8 9 10 11 12\n1 2 3\n";
-  expect_error([&] { read_kitti_poses(dir / "bad.txt"); }, {"bad.txt:2", "expected 12 numbers", "found 3"});
+  expect_error([&] { read_kitti_poses(dir / "bad.txt"); },
+               {"bad.txt:2", "expected 12 numbers", "found 3"});
   std::ofstream(dir / "back.txt") << "2.0 0 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n";
   expect_error([&] { read_tum_trajectory(dir / "back.txt"); }, {"back.txt:2", "backwards"});
   EXPECT_EQ(parse_seconds_ns("1403715273.262142976", "x"), 1403715273262142976LL);
@@ -163,22 +173,26 @@ TEST(TrajectoryIo, TumRoundTripAndBadLines) {
 // A tiny KITTI layout with 3 frames of 40x30 images: the base for the bad-input tests.
 fs::path make_tiny_kitti(const std::string& name) {
   const fs::path dir = test::temp_dir(name);
-  std::ofstream(dir / "calib.txt") << "P0: 50 0 19.5 0 0 50 14.5 0 0 0 1 0\nP1: 50 0 19.5 -25 0 50 14.5 0 0 0 1 0\n";
+  std::ofstream(dir / "calib.txt")
+      << "P0: 50 0 19.5 0 0 50 14.5 0 0 0 1 0\nP1: 50 0 19.5 -25 0 50 14.5 0 0 0 1 0\n";
   std::ofstream(dir / "times.txt") << "0.0\n0.1\n0.2\n";
   for (int c = 0; c < 2; ++c) {
     fs::create_directories(dir / ("image_" + std::to_string(c)));
     for (int i = 0; i < 3; ++i) {
       char name_buf[32];
       std::snprintf(name_buf, sizeof(name_buf), "%06d.png", i);
-      cv::imwrite((dir / ("image_" + std::to_string(c)) / name_buf).string(), cv::Mat(30, 40, CV_8UC1, cv::Scalar(10 * i)));
+      cv::imwrite((dir / ("image_" + std::to_string(c)) / name_buf).string(),
+                  cv::Mat(30, 40, CV_8UC1, cv::Scalar(10 * i)));
     }
   }
   return dir;
 }
 
 TEST(DatasetBadInput, MissingFolder) {
-  expect_error([] { open_dataset("/nonexistent/flexvo_data"); }, {"/nonexistent/flexvo_data", "not found"});
-  expect_error([] { open_dataset("/nonexistent/kitti", DatasetFormat::kKitti); }, {"/nonexistent/kitti", "folder not found"});
+  expect_error([] { open_dataset("/nonexistent/flexvo_data"); },
+               {"/nonexistent/flexvo_data", "not found"});
+  expect_error([] { open_dataset("/nonexistent/kitti", DatasetFormat::kKitti); },
+               {"/nonexistent/kitti", "folder not found"});
   const fs::path dir = test::temp_dir("ds_unknown");
   expect_error([&] { open_dataset(dir); }, {dir.string(), "cannot tell the dataset format"});
 }
@@ -260,7 +274,8 @@ fs::path copy_euroc(const fs::path& src, const std::string& name) {
       out << line << "\n";
       if (line[0] == '#') continue;
       const std::string file = line.substr(line.find(',') + 1);
-      fs::copy_file(src / "mav0" / ("cam" + std::to_string(c)) / "data" / file, cam / "data" / file);
+      fs::copy_file(src / "mav0" / ("cam" + std::to_string(c)) / "data" / file,
+                    cam / "data" / file);
       ++n;
     }
   }

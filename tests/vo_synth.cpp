@@ -56,8 +56,10 @@ WarpStats warp_error(const Dataset& ds, size_t i, int ci, size_t j, int cj) {
   const auto& dst_cal = ds.rig().cameras[cj];
   const cv::Mat src = ds.frame(i).images[ci], dst = ds.frame(j).images[cj];
   const cv::Mat src_inv = ds.gt_inverse_depth(i, ci), dst_inv = ds.gt_inverse_depth(j, cj);
-  const Eigen::Isometry3d world_from_src = ds.gt_world_from_rig(i) * ds.gt_cam_from_rig(i, ci).inverse();
-  const Eigen::Isometry3d world_from_dst = ds.gt_world_from_rig(j) * ds.gt_cam_from_rig(j, cj).inverse();
+  const Eigen::Isometry3d world_from_src =
+      ds.gt_world_from_rig(i) * ds.gt_cam_from_rig(i, ci).inverse();
+  const Eigen::Isometry3d world_from_dst =
+      ds.gt_world_from_rig(j) * ds.gt_cam_from_rig(j, cj).inverse();
   const Eigen::Isometry3d dst_from_src = world_from_dst.inverse() * world_from_src;
   std::vector<double> errors;
   for (int y = 0; y < src.rows; ++y)
@@ -65,13 +67,17 @@ WarpStats warp_error(const Dataset& ds, size_t i, int ci, size_t j, int cj) {
       const float inv = src_inv.at<float>(y, x);
       if (!std::isfinite(inv) || inv <= 0) continue;
       const double z = 1.0 / inv;
-      const Eigen::Vector3d p = dst_from_src * Eigen::Vector3d((x - src_cal.cx) / src_cal.fx * z,
-                                                              (y - src_cal.cy) / src_cal.fy * z, z);
+      const Eigen::Vector3d p =
+          dst_from_src *
+          Eigen::Vector3d((x - src_cal.cx) / src_cal.fx * z, (y - src_cal.cy) / src_cal.fy * z, z);
       if (p.z() <= 0.05) continue;
-      const double u = dst_cal.fx * p.x() / p.z() + dst_cal.cx, v = dst_cal.fy * p.y() / p.z() + dst_cal.cy;
+      const double u = dst_cal.fx * p.x() / p.z() + dst_cal.cx,
+                   v = dst_cal.fy * p.y() / p.z() + dst_cal.cy;
       if (u < 0 || v < 0 || u > dst.cols - 2 || v > dst.rows - 2) continue;
-      const float target_inv = dst_inv.at<float>(static_cast<int>(std::lround(v)), static_cast<int>(std::lround(u)));
-      if (!std::isfinite(target_inv) || std::abs(target_inv * p.z() - 1.0) > 0.01) continue;  // occluded
+      const float target_inv =
+          dst_inv.at<float>(static_cast<int>(std::lround(v)), static_cast<int>(std::lround(u)));
+      if (!std::isfinite(target_inv) || std::abs(target_inv * p.z() - 1.0) > 0.01)
+        continue;  // occluded
       errors.push_back(std::abs(src.at<uint8_t>(y, x) - bilinear(dst, u, v)));
     }
   WarpStats s;
@@ -141,7 +147,8 @@ TEST(Synth, MotionPerFrameAndLoopClosure) {
     EXPECT_LT(max_r, 1.5) << preset;
     EXPECT_GT(max_t, 0.01) << preset;
     if (std::string(preset) == "flex-3deg" || std::string(preset) == "ladybug6") {
-      EXPECT_TRUE(ds->gt_world_from_rig(ds->size() - 1).isApprox(ds->gt_world_from_rig(0), 1e-12)) << preset;
+      EXPECT_TRUE(ds->gt_world_from_rig(ds->size() - 1).isApprox(ds->gt_world_from_rig(0), 1e-12))
+          << preset;
     }
   }
 }
@@ -224,7 +231,8 @@ TEST(Synth, NoiseExposureVignetteChangeImages) {
   o.exposure = 0.2;
   o.vignette = 0.3;
   const fs::path noisy = render("synth_noisy", o);
-  const cv::Mat a = open_dataset(clean)->frame(0).images[0], b = open_dataset(noisy)->frame(0).images[0];
+  const cv::Mat a = open_dataset(clean)->frame(0).images[0],
+                b = open_dataset(noisy)->frame(0).images[0];
   cv::Mat diff;
   cv::absdiff(a, b, diff);
   EXPECT_GT(cv::mean(diff)[0], 1.0);
@@ -238,8 +246,8 @@ TEST(SynthGroundTruth, Paper720pStereoAndTemporal) {
   const WarpStats temporal = warp_error(*ds, 1, 0, 2, 0);
   const WarpStats cross = warp_error(*ds, 0, 1, 2, 0);
   std::cout << "[paper-720p 320x180] cam0->cam1: median " << stereo.median_abs_error << " on "
-            << stereo.pixels << " px; t->t+1: " << temporal.median_abs_error << " on " << temporal.pixels
-            << " px; cam1(t)->cam0(t+2): " << cross.median_abs_error << "\n";
+            << stereo.pixels << " px; t->t+1: " << temporal.median_abs_error << " on "
+            << temporal.pixels << " px; cam1(t)->cam0(t+2): " << cross.median_abs_error << "\n";
   EXPECT_GT(stereo.pixels, 320 * 180 / 3);
   EXPECT_LT(stereo.median_abs_error, 2.0);
   EXPECT_GT(temporal.pixels, 320 * 180 / 3);
@@ -254,8 +262,8 @@ TEST(SynthGroundTruth, Ladybug6NeighboursAndTemporal) {
   const WarpStats temporal = warp_error(*ds, 0, 0, 1, 0);
   const WarpStats up = warp_error(*ds, 0, 5, 1, 5);
   std::cout << "[ladybug6 192x256] cam0->cam1: median " << stereo.median_abs_error << " on "
-            << stereo.pixels << " px; t->t+1: " << temporal.median_abs_error << " on " << temporal.pixels
-            << " px; up camera t->t+1: " << up.median_abs_error << "\n";
+            << stereo.pixels << " px; t->t+1: " << temporal.median_abs_error << " on "
+            << temporal.pixels << " px; up camera t->t+1: " << up.median_abs_error << "\n";
   EXPECT_GT(stereo.pixels, 500);  // slight overlap only
   EXPECT_LT(stereo.median_abs_error, 2.0);
   EXPECT_GT(temporal.pixels, 192 * 256 / 2);
@@ -284,9 +292,9 @@ TEST(SynthGroundTruth, DISABLED_FullSizeCheck) {
   for (size_t i : {size_t(0), ds->size() / 2, ds->size() - 2}) {
     const WarpStats stereo = warp_error(*ds, i, 0, i, 1 % n);
     const WarpStats temporal = warp_error(*ds, i, 0, i + 1, 0);
-    std::cout << env << " frame " << i << ": cam0->cam1 median " << stereo.median_abs_error << " on "
-              << stereo.pixels << " px; t->t+1 median " << temporal.median_abs_error << " on "
-              << temporal.pixels << " px\n";
+    std::cout << env << " frame " << i << ": cam0->cam1 median " << stereo.median_abs_error
+              << " on " << stereo.pixels << " px; t->t+1 median " << temporal.median_abs_error
+              << " on " << temporal.pixels << " px\n";
     EXPECT_LT(stereo.median_abs_error, 2.0);
     EXPECT_LT(temporal.median_abs_error, 2.0);
   }
@@ -312,7 +320,8 @@ TEST(SynthBadInput, MismatchedCameraCount) {
     open_dataset(dir);
     FAIL();
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("mismatched camera counts"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("mismatched camera counts"), std::string::npos)
+        << e.what();
     EXPECT_NE(std::string(e.what()).find("rig.yaml"), std::string::npos) << e.what();
   }
 }

@@ -28,10 +28,12 @@ struct SynthArgs {
 
 void run_synth(const SynthArgs& a) {
   if (a.list) {
-    for (const auto& p : synth::list_presets()) std::cout << p.name << "\n    " << p.description << "\n";
+    for (const auto& p : synth::list_presets())
+      std::cout << p.name << "\n    " << p.description << "\n";
     return;
   }
-  if (a.out.empty()) throw Error("--out: required (the folder to write the sequence to), unless --list");
+  if (a.out.empty())
+    throw Error("--out: required (the folder to write the sequence to), unless --list");
   synth::SynthOptions o;
   o.preset = a.preset;
   if (a.frames != 0) o.frames = a.frames;
@@ -59,10 +61,12 @@ void run_synth(const SynthArgs& a) {
   }
   const synth::SynthPlan plan = synth::make_plan(o);
   if (!a.quiet) {
-    std::fprintf(stderr, "synth: preset %s, %d frames, %d cameras %dx%d, rig model %s, flex %.3g deg, seed %llu\n",
-                 plan.preset.c_str(), plan.frames, plan.rig.num_cameras(), plan.rig.cameras[0].width,
-                 plan.rig.cameras[0].height, plan.rig_model.c_str(), plan.flex_deg,
-                 static_cast<unsigned long long>(o.seed));
+    std::fprintf(
+        stderr,
+        "synth: preset %s, %d frames, %d cameras %dx%d, rig model %s, flex %.3g deg, seed %llu\n",
+        plan.preset.c_str(), plan.frames, plan.rig.num_cameras(), plan.rig.cameras[0].width,
+        plan.rig.cameras[0].height, plan.rig_model.c_str(), plan.flex_deg,
+        static_cast<unsigned long long>(o.seed));
   }
   const synth::SynthResult r = synth::write_sequence(o, a.out);
   std::fprintf(stderr, "synth: wrote %d frames x %d cameras to %s in %.1f s\n", r.frames, r.cameras,
@@ -73,12 +77,14 @@ void run_synth(const SynthArgs& a) {
 
 void register_synth(CLI::App& app) {
   auto args = std::make_shared<SynthArgs>();
-  CLI::App* cmd = app.add_subcommand("synth", "Render a synthetic flexible-rig sequence with exact ground truth");
+  CLI::App* cmd = app.add_subcommand(
+      "synth", "Render a synthetic flexible-rig sequence with exact ground truth");
   cmd->add_flag("--list", args->list, "List the presets and exit");
   cmd->add_option("--out", args->out, "Output folder (required unless --list)");
   cmd->add_option("--preset", args->preset, "Preset (see --list)")->capture_default_str();
   cmd->add_option("--frames", args->frames, "Number of frames (default: the preset's)");
-  cmd->add_option("--seed", args->seed, "Random seed: the same seed gives identical files")->capture_default_str();
+  cmd->add_option("--seed", args->seed, "Random seed: the same seed gives identical files")
+      ->capture_default_str();
   cmd->add_option("--size", args->size, "Image size WxH of every camera (field of view kept)");
   cmd->add_option("--flex-deg", args->flex_deg,
                   "Flex amplitude in degrees (sinusoids, and deflection per g); 0 = rigid");
@@ -86,7 +92,8 @@ void register_synth(CLI::App& app) {
                   "Flex parameterisation: stereo3 (symmetric), free_rotation (asymmetric), rigid");
   cmd->add_option("--noise", args->noise, "Gaussian image noise sigma (intensity units)");
   cmd->add_option("--exposure", args->exposure, "Relative amplitude of per-camera gain changes");
-  cmd->add_option("--vignette", args->vignette, "Vignetting: intensity loss at the corners (fraction)");
+  cmd->add_option("--vignette", args->vignette,
+                  "Vignetting: intensity loss at the corners (fraction)");
   cmd->add_flag("--no-depth", args->no_depth, "Do not write ground-truth depth maps");
   cmd->add_option("--threads", args->threads, "Render threads (default: all cores)");
   cmd->add_flag("--quiet", args->quiet, "No progress output");

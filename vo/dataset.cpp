@@ -2,6 +2,8 @@
 // and Middlebury 2014. Every user-caused problem is a flexvo::Error naming the file.
 #include "vo/dataset.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -12,7 +14,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
-#include <yaml-cpp/yaml.h>
 
 #include "runtime/error.h"
 #include "vo/pfm.h"
@@ -57,8 +58,9 @@ std::vector<int64_t> read_times(const fs::path& path) {
     const std::string at = path.string() + ":" + std::to_string(n);
     const int64_t t = parse_seconds_ns(line.substr(b, e - b + 1), at);
     if (!times.empty() && t <= times.back()) {
-      throw Error(at + ": timestamp " + format_seconds(t) + " s goes backwards or repeats (previous " +
-                  format_seconds(times.back()) + " s; expected increasing times)");
+      throw Error(at + ": timestamp " + format_seconds(t) +
+                  " s goes backwards or repeats (previous " + format_seconds(times.back()) +
+                  " s; expected increasing times)");
     }
     times.push_back(t);
   }
@@ -67,15 +69,19 @@ std::vector<int64_t> read_times(const fs::path& path) {
 
 cv::Mat read_gray(const fs::path& path, const CameraCalibration& cam) {
   cv::Mat img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  if (img.empty()) throw Error(path.string() + ": cannot read image (missing, unreadable or not an image)");
-  if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
-  else if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
+  if (img.empty())
+    throw Error(path.string() + ": cannot read image (missing, unreadable or not an image)");
+  if (img.channels() == 3)
+    cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
+  else if (img.channels() == 4)
+    cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
   if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 256);
-  if (img.type() != CV_8UC1) throw Error(path.string() + ": unsupported image type (expected 8-bit gray or colour)");
+  if (img.type() != CV_8UC1)
+    throw Error(path.string() + ": unsupported image type (expected 8-bit gray or colour)");
   if (img.cols != cam.width || img.rows != cam.height) {
-    throw Error(path.string() + ": image is " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
-                " but the calibration of " + cam.name + " says " + std::to_string(cam.width) + "x" +
-                std::to_string(cam.height));
+    throw Error(path.string() + ": image is " + std::to_string(img.cols) + "x" +
+                std::to_string(img.rows) + " but the calibration of " + cam.name + " says " +
+                std::to_string(cam.width) + "x" + std::to_string(cam.height));
   }
   return img;
 }
@@ -92,7 +98,8 @@ class ImageDataset : public Dataset {
     FrameBundle b;
     b.timestamp_ns = times_.at(i);
     b.index = static_cast<int>(i);
-    for (int c = 0; c < rig_.num_cameras(); ++c) b.images.push_back(read_gray(files_.at(i)[c], rig_.cameras[c]));
+    for (int c = 0; c < rig_.num_cameras(); ++c)
+      b.images.push_back(read_gray(files_.at(i)[c], rig_.cameras[c]));
     return b;
   }
   bool has_gt_poses() const override { return !gt_poses_.empty(); }
@@ -117,8 +124,8 @@ class ImageDataset : public Dataset {
     for (std::string t; ls >> t;) ++tokens;
     if (tokens == 12 && first.find(',') == std::string::npos) {
       if (traj.size() != times_.size()) {
-        throw Error(path.string() + ": has " + std::to_string(traj.size()) + " poses, expected one per frame (" +
-                    std::to_string(times_.size()) + ")");
+        throw Error(path.string() + ": has " + std::to_string(traj.size()) +
+                    " poses, expected one per frame (" + std::to_string(times_.size()) + ")");
       }
       for (const auto& p : traj) gt_poses_.push_back(p.pose);
       return;
@@ -127,8 +134,10 @@ class ImageDataset : public Dataset {
     size_t missing = 0;
     for (int64_t t : times_) {
       Eigen::Isometry3d T;
-      if (interpolate_pose(traj, t, 200'000'000, &T)) poses.push_back(T);
-      else ++missing;
+      if (interpolate_pose(traj, t, 200'000'000, &T))
+        poses.push_back(T);
+      else
+        ++missing;
     }
     if (missing > 0) {
       warn(path.string() + ": ground truth does not cover " + std::to_string(missing) + " of " +
@@ -165,7 +174,8 @@ class KittiDataset final : public ImageDataset {
     require_dir(root / "image_0", "camera 0 image");
     // Real KITTI calibrations list P0..P3 while a download may hold only image_0/1 (gray).
     int with_images = 0;
-    while (with_images < rig_.num_cameras() && fs::is_directory(root / ("image_" + std::to_string(with_images))))
+    while (with_images < rig_.num_cameras() &&
+           fs::is_directory(root / ("image_" + std::to_string(with_images))))
       ++with_images;
     if (fs::is_directory(root / ("image_" + std::to_string(rig_.num_cameras())))) {
       throw Error(root.string() + ": mismatched camera counts: the calibration has " +
@@ -175,7 +185,8 @@ class KittiDataset final : public ImageDataset {
     if (with_images < rig_.num_cameras()) {
       if (synth) {
         throw Error((root / ("image_" + std::to_string(with_images))).string() +
-                    ": image folder not found (rig.yaml has " + std::to_string(rig_.num_cameras()) + " cameras)");
+                    ": image folder not found (rig.yaml has " + std::to_string(rig_.num_cameras()) +
+                    " cameras)");
       }
       warn(root.string() + ": calibration has " + std::to_string(rig_.num_cameras()) +
            " cameras but only image_0..image_" + std::to_string(with_images - 1) +
@@ -189,24 +200,26 @@ class KittiDataset final : public ImageDataset {
                   " frames, dataset.yaml says " + std::to_string(meta_frames_));
     }
     if (synth && meta_cameras_ != rig_.num_cameras()) {
-      throw Error((root / "rig.yaml").string() + ": mismatched camera counts: " +
-                  std::to_string(rig_.num_cameras()) + " cameras, dataset.yaml says " +
-                  std::to_string(meta_cameras_));
+      throw Error((root / "rig.yaml").string() +
+                  ": mismatched camera counts: " + std::to_string(rig_.num_cameras()) +
+                  " cameras, dataset.yaml says " + std::to_string(meta_cameras_));
     }
     for (size_t i = 0; i < times_.size(); ++i) {
       std::vector<fs::path> bundle;
       for (int c = 0; c < rig_.num_cameras(); ++c) {
         fs::path p = root / ("image_" + std::to_string(c)) / frame_file(i, "png");
         if (!fs::exists(p)) {
-          throw Error(p.string() + ": missing image (times.txt lists " + std::to_string(times_.size()) +
-                      " frames)");
+          throw Error(p.string() + ": missing image (times.txt lists " +
+                      std::to_string(times_.size()) + " frames)");
         }
         bundle.push_back(std::move(p));
       }
       files_.push_back(std::move(bundle));
     }
-    if (!options.gt_poses.empty()) load_gt(options.gt_poses, warn);
-    else if (fs::exists(root / "poses.txt")) load_gt(root / "poses.txt", warn);
+    if (!options.gt_poses.empty())
+      load_gt(options.gt_poses, warn);
+    else if (fs::exists(root / "poses.txt"))
+      load_gt(root / "poses.txt", warn);
     if (synth) read_synth_gt(root);
   }
 
@@ -228,9 +241,9 @@ class KittiDataset final : public ImageDataset {
     cv::Mat d = read_pfm(p);
     const auto& c = rig_.cameras.at(cam);
     if (d.type() != CV_32FC1 || d.cols != c.width || d.rows != c.height) {
-      throw Error(p.string() + ": depth map is " + std::to_string(d.cols) + "x" + std::to_string(d.rows) +
-                  "x" + std::to_string(d.channels()) + ", expected " + std::to_string(c.width) + "x" +
-                  std::to_string(c.height) + "x1");
+      throw Error(p.string() + ": depth map is " + std::to_string(d.cols) + "x" +
+                  std::to_string(d.rows) + "x" + std::to_string(d.channels()) + ", expected " +
+                  std::to_string(c.width) + "x" + std::to_string(c.height) + "x1");
     }
     return d;
   }
@@ -265,8 +278,8 @@ class KittiDataset final : public ImageDataset {
       Eigen::VectorXd theta(static_cast<int>(columns));
       for (size_t k = 0; k < columns; ++k) {
         if (!std::getline(ls, tok, ',')) {
-          throw Error(csv.string() + ":" + std::to_string(n) + ": expected " + std::to_string(columns + 1) +
-                      " columns");
+          throw Error(csv.string() + ":" + std::to_string(n) + ": expected " +
+                      std::to_string(columns + 1) + " columns");
         }
         theta[static_cast<int>(k)] = std::stod(tok) * kDeg;
       }
@@ -279,7 +292,8 @@ class KittiDataset final : public ImageDataset {
     const auto cams = read_kitti_poses(root / "cam_from_rig_gt.txt");
     if (cams.size() != times_.size() * rig_.num_cameras()) {
       throw Error((root / "cam_from_rig_gt.txt").string() + ": has " + std::to_string(cams.size()) +
-                  " poses, expected frames x cameras = " + std::to_string(times_.size() * rig_.num_cameras()));
+                  " poses, expected frames x cameras = " +
+                  std::to_string(times_.size() * rig_.num_cameras()));
     }
     gt_cam_from_rig_ = cams;
   }
@@ -323,8 +337,10 @@ class EurocDataset final : public ImageDataset {
         auto& l = lists[c];
         size_t& k = cursor[c];
         while (k < l.size() && l[k].first < t0 - options.max_time_diff_ns) ++k;
-        if (k < l.size() && std::llabs(l[k].first - t0) <= options.max_time_diff_ns) bundle.push_back(l[k].second);
-        else break;
+        if (k < l.size() && std::llabs(l[k].first - t0) <= options.max_time_diff_ns)
+          bundle.push_back(l[k].second);
+        else
+          break;
       }
       if (bundle.size() != lists.size()) continue;
       for (size_t c = 0; c < lists.size(); ++c) {
@@ -338,7 +354,8 @@ class EurocDataset final : public ImageDataset {
     std::string per_cam;
     for (size_t c = 0; c < lists.size(); ++c) {
       dropped += lists[c].size() - used[c];
-      per_cam += (c ? ", cam" : "cam") + std::to_string(c) + ": " + std::to_string(lists[c].size() - used[c]);
+      per_cam += (c ? ", cam" : "cam") + std::to_string(c) + ": " +
+                 std::to_string(lists[c].size() - used[c]);
     }
     if (dropped > 0) {
       warn(mav.string() + ": dropped " + std::to_string(dropped) +
@@ -348,8 +365,10 @@ class EurocDataset final : public ImageDataset {
     for (const auto& bundle : files_)
       for (const auto& p : bundle)
         if (!fs::exists(p)) throw Error(p.string() + ": missing image (listed in data.csv)");
-    if (!options.gt_poses.empty()) load_gt(options.gt_poses, warn);
-    else if (fs::exists(root / "groundtruth_tum.txt")) load_gt(root / "groundtruth_tum.txt", warn);
+    if (!options.gt_poses.empty())
+      load_gt(options.gt_poses, warn);
+    else if (fs::exists(root / "groundtruth_tum.txt"))
+      load_gt(root / "groundtruth_tum.txt", warn);
     else if (fs::exists(mav / "state_groundtruth_estimate0" / "data.csv"))
       load_gt(mav / "state_groundtruth_estimate0" / "data.csv", warn);
   }
@@ -366,11 +385,13 @@ class EurocDataset final : public ImageDataset {
       if (line.empty() || line[0] == '#') continue;
       const size_t comma = line.find(',');
       const std::string at = csv.string() + ":" + std::to_string(n);
-      if (comma == std::string::npos) throw Error(at + ": expected 'timestamp_ns,filename', found '" + line + "'");
+      if (comma == std::string::npos)
+        throw Error(at + ": expected 'timestamp_ns,filename', found '" + line + "'");
       char* end = nullptr;
       const std::string ts = line.substr(0, comma);
       const long long t = std::strtoll(ts.c_str(), &end, 10);
-      if (end == ts.c_str() || *end != '\0') throw Error(at + ": expected a timestamp in ns, found '" + ts + "'");
+      if (end == ts.c_str() || *end != '\0')
+        throw Error(at + ": expected a timestamp in ns, found '" + ts + "'");
       std::string name = line.substr(comma + 1);
       name.erase(0, name.find_first_not_of(' '));
       if (!out.empty() && t <= out.back().first) {
@@ -393,7 +414,8 @@ class MiddleburyDataset final : public ImageDataset {
     require_file(root / "calib.txt", "Middlebury calibration");
     rig_ = load_rig(root / "calib.txt", RigFormat::kMiddlebury);
     if (rig_.num_cameras() != 2) {
-      throw Error((root / "calib.txt").string() + ": mismatched camera counts: expected 2 cameras, found " +
+      throw Error((root / "calib.txt").string() +
+                  ": mismatched camera counts: expected 2 cameras, found " +
                   std::to_string(rig_.num_cameras()));
     }
     require_file(root / "im0.png", "left image");
@@ -409,7 +431,8 @@ class MiddleburyDataset final : public ImageDataset {
       if (key == "doffs") doffs_ = std::stod(line.substr(eq + 1));
       if (key == "baseline") baseline_m_ = std::stod(line.substr(eq + 1)) / 1000.0;
     }
-    if (!(baseline_m_ > 0)) throw Error((root / "calib.txt").string() + ": baseline: expected a positive number (mm)");
+    if (!(baseline_m_ > 0))
+      throw Error((root / "calib.txt").string() + ": baseline: expected a positive number (mm)");
     has_depth_ = fs::exists(root / "disp0GT.pfm");
   }
   bool has_gt_depth() const override { return has_depth_; }
@@ -419,8 +442,9 @@ class MiddleburyDataset final : public ImageDataset {
     const fs::path p = root_ / "disp0GT.pfm";
     cv::Mat d = read_pfm(p);
     if (d.channels() != 1 || d.cols != rig_.cameras[0].width || d.rows != rig_.cameras[0].height) {
-      throw Error(p.string() + ": disparity is " + std::to_string(d.cols) + "x" + std::to_string(d.rows) +
-                  ", expected " + std::to_string(rig_.cameras[0].width) + "x" + std::to_string(rig_.cameras[0].height));
+      throw Error(p.string() + ": disparity is " + std::to_string(d.cols) + "x" +
+                  std::to_string(d.rows) + ", expected " + std::to_string(rig_.cameras[0].width) +
+                  "x" + std::to_string(rig_.cameras[0].height));
     }
     // Z = baseline * f / (d + doffs), so 1/Z = (d + doffs) / (baseline * f); inf marks unknown.
     const double scale = 1.0 / (baseline_m_ * rig_.cameras[0].fx);
@@ -428,8 +452,9 @@ class MiddleburyDataset final : public ImageDataset {
     for (int y = 0; y < d.rows; ++y)
       for (int x = 0; x < d.cols; ++x) {
         const float v = d.at<float>(y, x);
-        inv.at<float>(y, x) = std::isfinite(v) && v + doffs_ > 0 ? static_cast<float>((v + doffs_) * scale)
-                                                                : std::numeric_limits<float>::quiet_NaN();
+        inv.at<float>(y, x) = std::isfinite(v) && v + doffs_ > 0
+                                  ? static_cast<float>((v + doffs_) * scale)
+                                  : std::numeric_limits<float>::quiet_NaN();
       }
     return inv;
   }
@@ -447,7 +472,9 @@ Eigen::Isometry3d Dataset::gt_world_from_rig(size_t) const {
 Eigen::VectorXd Dataset::gt_rig_params(size_t) const {
   throw Error(root().string() + ": no ground-truth rig parameters in this dataset");
 }
-Eigen::Isometry3d Dataset::gt_cam_from_rig(size_t, int cam) const { return rig().cam_from_rig(cam); }
+Eigen::Isometry3d Dataset::gt_cam_from_rig(size_t, int cam) const {
+  return rig().cam_from_rig(cam);
+}
 cv::Mat Dataset::gt_inverse_depth(size_t, int) const {
   throw Error(root().string() + ": no ground-truth depth in this dataset");
 }
@@ -463,25 +490,36 @@ DatasetFormat parse_dataset_format(const std::string& name) {
 
 const char* dataset_format_name(DatasetFormat f) {
   switch (f) {
-    case DatasetFormat::kAuto: return "auto";
-    case DatasetFormat::kKitti: return "kitti";
-    case DatasetFormat::kEuroc: return "euroc";
-    case DatasetFormat::kSynth: return "synth";
-    case DatasetFormat::kMiddlebury: return "middlebury";
+    case DatasetFormat::kAuto:
+      return "auto";
+    case DatasetFormat::kKitti:
+      return "kitti";
+    case DatasetFormat::kEuroc:
+      return "euroc";
+    case DatasetFormat::kSynth:
+      return "synth";
+    case DatasetFormat::kMiddlebury:
+      return "middlebury";
   }
   return "?";
 }
 
 DatasetFormat detect_dataset_format(const fs::path& root) {
   if (!fs::is_directory(root)) throw Error(root.string() + ": dataset folder not found");
-  if (fs::exists(root / "dataset.yaml") && fs::exists(root / "rig.yaml")) return DatasetFormat::kSynth;
-  if (fs::is_directory(root / "mav0") || fs::exists(root / "cam0" / "data.csv")) return DatasetFormat::kEuroc;
-  if (fs::exists(root / "calib.txt") && fs::is_directory(root / "image_0")) return DatasetFormat::kKitti;
-  if (fs::exists(root / "im0.png") && fs::exists(root / "calib.txt")) return DatasetFormat::kMiddlebury;
+  if (fs::exists(root / "dataset.yaml") && fs::exists(root / "rig.yaml"))
+    return DatasetFormat::kSynth;
+  if (fs::is_directory(root / "mav0") || fs::exists(root / "cam0" / "data.csv"))
+    return DatasetFormat::kEuroc;
+  if (fs::exists(root / "calib.txt") && fs::is_directory(root / "image_0"))
+    return DatasetFormat::kKitti;
+  if (fs::exists(root / "im0.png") && fs::exists(root / "calib.txt"))
+    return DatasetFormat::kMiddlebury;
   if (fs::is_directory(root / "image_0") && fs::exists(root / "rig.yaml"))
-    throw Error(root.string() + ": looks like a synthetic sequence but dataset.yaml is missing "
+    throw Error(root.string() +
+                ": looks like a synthetic sequence but dataset.yaml is missing "
                 "(an interrupted `flexvo synth`?)");
-  throw Error(root.string() + ": cannot tell the dataset format (expected KITTI calib.txt + image_0/, "
+  throw Error(root.string() +
+              ": cannot tell the dataset format (expected KITTI calib.txt + image_0/, "
               "EuRoC mav0/, synthetic dataset.yaml + rig.yaml, or Middlebury im0.png + calib.txt)");
 }
 
@@ -489,11 +527,16 @@ std::unique_ptr<Dataset> open_dataset(const fs::path& root, DatasetFormat format
                                       const DatasetOptions& options) {
   if (format == DatasetFormat::kAuto) format = detect_dataset_format(root);
   switch (format) {
-    case DatasetFormat::kKitti: return std::make_unique<KittiDataset>(root, false, options);
-    case DatasetFormat::kSynth: return std::make_unique<KittiDataset>(root, true, options);
-    case DatasetFormat::kEuroc: return std::make_unique<EurocDataset>(root, options);
-    case DatasetFormat::kMiddlebury: return std::make_unique<MiddleburyDataset>(root, options);
-    case DatasetFormat::kAuto: break;
+    case DatasetFormat::kKitti:
+      return std::make_unique<KittiDataset>(root, false, options);
+    case DatasetFormat::kSynth:
+      return std::make_unique<KittiDataset>(root, true, options);
+    case DatasetFormat::kEuroc:
+      return std::make_unique<EurocDataset>(root, options);
+    case DatasetFormat::kMiddlebury:
+      return std::make_unique<MiddleburyDataset>(root, options);
+    case DatasetFormat::kAuto:
+      break;
   }
   throw Error(root.string() + ": unknown dataset format");
 }

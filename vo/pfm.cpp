@@ -32,8 +32,8 @@ cv::Mat read_pfm(const std::filesystem::path& path) {
   }
   if (width <= 0 || height <= 0 || scale == 0) {
     std::ostringstream s;
-    s << path.string() << ": bad PFM header: size " << width << "x" << height << ", scale "
-      << scale << " (expected positive size and non-zero scale)";
+    s << path.string() << ": bad PFM header: size " << width << "x" << height << ", scale " << scale
+      << " (expected positive size and non-zero scale)";
     throw Error(s.str());
   }
   in.get();  // the single whitespace character after the scale
@@ -76,7 +76,8 @@ void write_pfm(const std::filesystem::path& path, const cv::Mat& image) {
       << (host_little ? "-1.0" : "1.0") << "\n";
   const size_t row_bytes = static_cast<size_t>(image.cols) * image.channels() * 4;
   for (int y = image.rows - 1; y >= 0; --y)
-    out.write(reinterpret_cast<const char*>(image.ptr<float>(y)), static_cast<std::streamsize>(row_bytes));
+    out.write(reinterpret_cast<const char*>(image.ptr<float>(y)),
+              static_cast<std::streamsize>(row_bytes));
   if (!out) throw Error(path.string() + ": write failed (disk full?)");
 }
 

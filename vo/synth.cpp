@@ -1,6 +1,8 @@
 // Presets of `flexvo synth` and the sequence writer (render, photometric effects, files).
 #include "vo/synth.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,7 +12,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <sstream>
-#include <yaml-cpp/yaml.h>
 
 #include "rigs/rig_model.h"
 #include "runtime/error.h"
@@ -52,30 +53,85 @@ const std::vector<Preset>& presets() {
        "stereo 1280x720, 90 deg HFOV, 0.4 m baseline, symmetric flex (stereo3: roll/pan/tilt "
        "sinusoids of 0.56 deg plus 0.56 deg per g of acceleration), 200 frames at 30 Hz of a "
        "5 m/s drive with lane weave through a textured city street (the paper's Fig. 1/8)",
-       1280, 720, 90, 200, 30, SceneKind::kStreet,
-       {PathKind::kStreetWeave, 30, 5.0, 0, 1.6}, "stereo3", 0.56, 0.56, 2, 0.4, false},
+       1280,
+       720,
+       90,
+       200,
+       30,
+       SceneKind::kStreet,
+       {PathKind::kStreetWeave, 30, 5.0, 0, 1.6},
+       "stereo3",
+       0.56,
+       0.56,
+       2,
+       0.4,
+       false},
       {"flex-3deg",
        "stereo 512x512, 110 deg HFOV, 0.25 m baseline, bending and twisting of about 3 deg "
        "(stereo3), a figure-eight through a room that returns exactly to its start after 300 "
        "frames at 30 Hz (the loop-gap experiment, Fig. 9)",
-       512, 512, 110, 301, 30, SceneKind::kRoom,
-       {PathKind::kRoomFigure8, 30, 0, 300, 1.4}, "stereo3", 3.0, 3.0, 2, 0.25, false},
+       512,
+       512,
+       110,
+       301,
+       30,
+       SceneKind::kRoom,
+       {PathKind::kRoomFigure8, 30, 0, 300, 1.4},
+       "stereo3",
+       3.0,
+       3.0,
+       2,
+       0.25,
+       false},
       {"kitti-like",
        "rigid stereo 1241x376 (fx 718.9), 0.54 m baseline, parallel pinholes (also writes KITTI "
        "calib.txt; rig frame = camera 0), 300 frames at 10 Hz of a 2.6 m/s city drive with "
        "90 degree turns",
-       1241, 376, 81.64, 300, 10, SceneKind::kStreet,
-       {PathKind::kCityTurns, 10, 2.6, 0, 1.65}, "rigid", 0, 0, 2, 0.54, true},
+       1241,
+       376,
+       81.64,
+       300,
+       10,
+       SceneKind::kStreet,
+       {PathKind::kCityTurns, 10, 2.6, 0, 1.65},
+       "rigid",
+       0,
+       0,
+       2,
+       0.54,
+       true},
       {"ladybug6",
        "six cameras 384x512 (80 deg HFOV) as a Ladybug 3: five around a vertical axis 72 deg "
        "apart with slightly overlapping views and one looking up, rigid, an ellipse through a "
        "room that closes after 360 frames at 15 Hz (Fig. 11/12)",
-       384, 512, 80, 361, 15, SceneKind::kRoom,
-       {PathKind::kRoomEllipse, 15, 0, 360, 1.4}, "rigid", 0, 0, 6, 0.06, false},
+       384,
+       512,
+       80,
+       361,
+       15,
+       SceneKind::kRoom,
+       {PathKind::kRoomEllipse, 15, 0, 360, 1.4},
+       "rigid",
+       0,
+       0,
+       6,
+       0.06,
+       false},
       {"mono",
        "one camera 640x480, 90 deg HFOV, 200 frames at 30 Hz of the paper-720p street drive",
-       640, 480, 90, 200, 30, SceneKind::kStreet,
-       {PathKind::kStreetWeave, 30, 5.0, 0, 1.6}, "rigid", 0, 0, 1, 0, false},
+       640,
+       480,
+       90,
+       200,
+       30,
+       SceneKind::kStreet,
+       {PathKind::kStreetWeave, 30, 5.0, 0, 1.6},
+       "rigid",
+       0,
+       0,
+       1,
+       0,
+       false},
   };
   return kPresets;
 }
@@ -113,13 +169,15 @@ Rig make_rig(const Preset& p, int w, int h, bool flexible) {
     // Five cameras about the rig's vertical (y, pointing down) axis, one looking up (-y).
     for (int i = 0; i < 5; ++i) {
       CameraCalibration c = pinhole("cam" + std::to_string(i), w, h, p.hfov_deg);
-      const Eigen::Matrix3d R = Eigen::AngleAxisd(-72.0 * i * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix();
+      const Eigen::Matrix3d R =
+          Eigen::AngleAxisd(-72.0 * i * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix();
       c.rig_from_cam.linear() = R;
       c.rig_from_cam.translation() = p.baseline_m * R.col(2);
       rig.cameras.push_back(c);
     }
     CameraCalibration up = pinhole("cam5", w, h, p.hfov_deg);
-    up.rig_from_cam.linear() = Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    up.rig_from_cam.linear() =
+        Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
     up.rig_from_cam.translation() = Eigen::Vector3d(0, -0.05, 0);
     rig.cameras.push_back(up);
   }
@@ -142,7 +200,8 @@ Photometric photometric(const SynthOptions& o, int cam, double t) {
 
 cv::Mat to_8bit(const cv::Mat& intensity, const SynthOptions& o, int frame, int cam, double t) {
   const Photometric ph = photometric(o, cam, t);
-  std::mt19937_64 rng(o.seed * 1000003ULL + static_cast<uint64_t>(frame) * 131ULL + static_cast<uint64_t>(cam));
+  std::mt19937_64 rng(o.seed * 1000003ULL + static_cast<uint64_t>(frame) * 131ULL +
+                      static_cast<uint64_t>(cam));
   std::normal_distribution<double> noise(0.0, o.noise_sigma > 0 ? o.noise_sigma : 1.0);
   const double cx = 0.5 * (intensity.cols - 1), cy = 0.5 * (intensity.rows - 1);
   const double r2_max = cx * cx + cy * cy;
@@ -152,7 +211,8 @@ cv::Mat to_8bit(const cv::Mat& intensity, const SynthOptions& o, int frame, int 
     uint8_t* px = out.ptr<uint8_t>(y);
     for (int x = 0; x < intensity.cols; ++x) {
       double v = in[x];
-      if (o.vignette > 0) v *= 1.0 - o.vignette * ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / r2_max;
+      if (o.vignette > 0)
+        v *= 1.0 - o.vignette * ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / r2_max;
       v = ph.gain * v + ph.offset;
       if (o.noise_sigma > 0) v += noise(rng);
       px[x] = static_cast<uint8_t>(std::clamp(std::lround(v), 0L, 255L));
@@ -207,7 +267,8 @@ SynthPlan make_plan(const SynthOptions& o) {
   if (o.noise_sigma < 0 || o.noise_sigma > 100)
     throw Error("--noise: expected a sigma in [0, 100], found " + std::to_string(o.noise_sigma));
   if (o.exposure < 0 || o.exposure > 0.5)
-    throw Error("--exposure: expected a relative amplitude in [0, 0.5], found " + std::to_string(o.exposure));
+    throw Error("--exposure: expected a relative amplitude in [0, 0.5], found " +
+                std::to_string(o.exposure));
   if (o.vignette < 0 || o.vignette > 0.9)
     throw Error("--vignette: expected a fraction in [0, 0.9], found " + std::to_string(o.vignette));
   plan.fps = p.fps;
@@ -219,16 +280,20 @@ SynthPlan make_plan(const SynthOptions& o) {
   plan.flex_deg_per_g = p.flex_deg > 0 ? p.deg_per_g * plan.flex_deg / p.flex_deg : plan.flex_deg;
   std::string model = p.model;
   if (o.flex_model) {
-    if (*o.flex_model != "stereo3" && *o.flex_model != "free_rotation" && *o.flex_model != "rigid") {
-      throw Error("--flex-model: expected stereo3 (symmetric), free_rotation (asymmetric) or "
-                  "rigid, found '" + *o.flex_model + "'");
+    if (*o.flex_model != "stereo3" && *o.flex_model != "free_rotation" &&
+        *o.flex_model != "rigid") {
+      throw Error(
+          "--flex-model: expected stereo3 (symmetric), free_rotation (asymmetric) or "
+          "rigid, found '" +
+          *o.flex_model + "'");
     }
     model = *o.flex_model;
   } else if (plan.flex_deg > 0 && model == "rigid") {
     model = p.cameras == 2 ? "stereo3" : "free_rotation";
   }
   if (model != "rigid" && p.cameras == 1)
-    throw Error("--flex-deg/--flex-model: preset '" + std::string(p.name) + "' has one camera, nothing can flex");
+    throw Error("--flex-deg/--flex-model: preset '" + std::string(p.name) +
+                "' has one camera, nothing can flex");
   if (model == "stereo3" && p.cameras != 2)
     throw Error("--flex-model stereo3: needs a stereo preset, '" + std::string(p.name) + "' has " +
                 std::to_string(p.cameras) + " cameras");
@@ -267,7 +332,8 @@ SynthResult write_sequence(const SynthOptions& o, const std::filesystem::path& o
   }
 
   const auto model = make_rig_model(plan.rig_model, rig);
-  const Flex flex({plan.rig_model, plan.flex_deg, plan.flex_deg_per_g}, model->param_names(), o.seed);
+  const Flex flex({plan.rig_model, plan.flex_deg, plan.flex_deg_per_g}, model->param_names(),
+                  o.seed);
   const Eigen::Isometry3d rig0_from_scene = path.scene_from_rig(0).inverse();
 
   std::string times, poses, params, cam_poses;
@@ -316,12 +382,14 @@ SynthResult write_sequence(const SynthOptions& o, const std::filesystem::path& o
       const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 1};
       for (int c = 0; c < n_cam; ++c) {
         const auto img = out / ("image_" + std::to_string(c)) / frame_name(k, "png");
-        if (!cv::imwrite(img.string(), images[c], png)) throw Error(img.string() + ": cannot write image");
+        if (!cv::imwrite(img.string(), images[c], png))
+          throw Error(img.string() + ": cannot write image");
         if (o.write_depth)
           write_pfm(out / ("depth_" + std::to_string(c)) / frame_name(k, "pfm"), depths[c]);
       }
     });
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (o.progress && (elapsed - last_report >= 2.0 || k + 1 == plan.frames)) {
       o.progress(k + 1, plan.frames, elapsed);
       last_report = elapsed;

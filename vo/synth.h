@@ -16,16 +16,16 @@ namespace flexvo::synth {
 
 struct SynthOptions {
   std::string preset = "paper-720p";
-  std::optional<int> frames;                // default: the preset's
+  std::optional<int> frames;  // default: the preset's
   uint64_t seed = 1;
-  std::optional<int> width, height;         // --size WxH: every camera, field of view kept
-  std::optional<double> flex_deg;           // flex amplitude and deflection per g (degrees)
-  std::optional<std::string> flex_model;    // "stereo3" (symmetric) or "free_rotation"
-  double noise_sigma = 0;                   // Gaussian image noise, intensity units
-  double exposure = 0;                      // relative amplitude of per-camera gain changes
-  double vignette = 0;                      // intensity falls by this fraction at the corners
+  std::optional<int> width, height;       // --size WxH: every camera, field of view kept
+  std::optional<double> flex_deg;         // flex amplitude and deflection per g (degrees)
+  std::optional<std::string> flex_model;  // "stereo3" (symmetric) or "free_rotation"
+  double noise_sigma = 0;                 // Gaussian image noise, intensity units
+  double exposure = 0;                    // relative amplitude of per-camera gain changes
+  double vignette = 0;                    // intensity falls by this fraction at the corners
   bool write_depth = true;
-  int threads = 0;                          // <= 0: all cores
+  int threads = 0;  // <= 0: all cores
   // Called about every 2 seconds and at the end with (frames done, frames total, seconds).
   std::function<void(int, int, double)> progress;
 };

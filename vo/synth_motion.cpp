@@ -58,8 +58,8 @@ void Path::build_city_route(double length) {
     const double turn = d_in.x() * d_out.y() - d_in.y() * d_out.x();  // +1 left, -1 right
     Segment arc;
     arc.arc = true;
-    const Eigen::Vector2d normal = turn > 0 ? Eigen::Vector2d(-d_in.y(), d_in.x())
-                                            : Eigen::Vector2d(d_in.y(), -d_in.x());
+    const Eigen::Vector2d normal =
+        turn > 0 ? Eigen::Vector2d(-d_in.y(), d_in.x()) : Eigen::Vector2d(d_in.y(), -d_in.x());
     arc.centre = arc_start + r * normal;
     arc.radius = r;
     arc.a0 = std::atan2(arc_start.y() - arc.centre.y(), arc_start.x() - arc.centre.x());
@@ -199,8 +199,9 @@ Eigen::VectorXd Flex::theta(double t, const Eigen::Vector3d& a_rig) const {
   Eigen::VectorXd theta(static_cast<int>(freq_hz_.size()));
   const double per_ms2 = spec_.deg_per_g * kDeg / kGravity;
   for (size_t p = 0; p < freq_hz_.size(); ++p) {
-    theta[static_cast<int>(p)] = spec_.amplitude_deg * kDeg * std::sin(kTwoPi * freq_hz_[p] * t + phase_[p]) +
-                                 per_ms2 * accel_dir_[p].dot(a_rig);
+    theta[static_cast<int>(p)] =
+        spec_.amplitude_deg * kDeg * std::sin(kTwoPi * freq_hz_[p] * t + phase_[p]) +
+        per_ms2 * accel_dir_[p].dot(a_rig);
   }
   return theta;
 }

@@ -43,7 +43,7 @@ class Path {
   struct Segment {
     bool arc = false;
     Eigen::Vector2d start = Eigen::Vector2d::Zero(), dir = Eigen::Vector2d::UnitX();  // line
-    Eigen::Vector2d centre = Eigen::Vector2d::Zero();                                // arc
+    Eigen::Vector2d centre = Eigen::Vector2d::Zero();                                 // arc
     double radius = 0, a0 = 0, sweep = 0;
     double length = 0;
   };

@@ -68,7 +68,8 @@ void cull_sorted(const Scene& scene, const Frustum& f, const Eigen::Vector3d& or
 }
 
 // Rotated-grid supersampling pattern (offsets in pixels).
-constexpr double kSamples[4][2] = {{0.125, 0.375}, {0.375, -0.125}, {-0.125, -0.375}, {-0.375, 0.125}};
+constexpr double kSamples[4][2] = {
+    {0.125, 0.375}, {0.375, -0.125}, {-0.125, -0.375}, {-0.375, 0.125}};
 constexpr int kTile = 8, kSuper = 32;
 constexpr double kMargin = 0.52;  // half a pixel plus a little: covers all samples of a tile
 
@@ -101,26 +102,30 @@ void render_view(const Scene& scene, const PinholeView& v, cv::Mat& intensity,
     for (int s = next++; s < num_super; s = next++) {
       const int sx0 = (s % super_x) * kSuper, sy0 = (s / super_x) * kSuper;
       const int sx1 = std::min(sx0 + kSuper, v.width), sy1 = std::min(sy0 + kSuper, v.height);
-      cull(scene, tile_frustum(v, R, sx0 - kMargin, sy0 - kMargin, sx1 - 1 + kMargin, sy1 - 1 + kMargin),
+      cull(scene,
+           tile_frustum(v, R, sx0 - kMargin, sy0 - kMargin, sx1 - 1 + kMargin, sy1 - 1 + kMargin),
            o, visible, coarse);
       for (int ty = sy0; ty < sy1; ty += kTile) {
         for (int tx = sx0; tx < sx1; tx += kTile) {
           const int tx1 = std::min(tx + kTile, sx1), ty1 = std::min(ty + kTile, sy1);
-          cull_sorted(scene, tile_frustum(v, R, tx - kMargin, ty - kMargin, tx1 - 1 + kMargin, ty1 - 1 + kMargin),
-                      o, coarse, fine);
+          cull_sorted(
+              scene,
+              tile_frustum(v, R, tx - kMargin, ty - kMargin, tx1 - 1 + kMargin, ty1 - 1 + kMargin),
+              o, coarse, fine);
           for (int y = ty; y < ty1; ++y) {
             float* out_i = intensity.ptr<float>(y);
             float* out_d = inverse_depth.ptr<float>(y);
             for (int x = tx; x < tx1; ++x) {
-              const Eigen::Vector3d d = R * Eigen::Vector3d((x - v.cx) / v.fx, (y - v.cy) / v.fy, 1.0);
+              const Eigen::Vector3d d =
+                  R * Eigen::Vector3d((x - v.cx) / v.fx, (y - v.cy) / v.fy, 1.0);
               Hit centre;
               scene.intersect(o, d, fine, centre);
               // The ray's z component in the camera is 1, so t is the depth z.
               out_d[x] = centre.shape >= 0 ? static_cast<float>(1.0 / centre.t) : nan;
               float sum = 0;
               for (const auto& off : kSamples) {
-                const Eigen::Vector3d ds =
-                    R * Eigen::Vector3d((x + off[0] - v.cx) / v.fx, (y + off[1] - v.cy) / v.fy, 1.0);
+                const Eigen::Vector3d ds = R * Eigen::Vector3d((x + off[0] - v.cx) / v.fx,
+                                                               (y + off[1] - v.cy) / v.fy, 1.0);
                 Hit h;
                 scene.intersect(o, ds, fine, h);
                 sum += h.shape >= 0 ? scene.shade(h, ds, h.t * footprint_scale) : Scene::sky(ds);
@@ -132,7 +137,8 @@ void render_view(const Scene& scene, const PinholeView& v, cv::Mat& intensity,
       }
     }
   };
-  int n = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int n =
+      threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   n = std::min(n, num_super);
   std::vector<std::thread> pool;
   for (int i = 1; i < n; ++i) pool.emplace_back(worker);

@@ -2,7 +2,6 @@
 #include "vo/synth_scene.h"
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
 #include <future>
@@ -108,7 +107,8 @@ void hit_sphere(const Shape& s, int id, const Eigen::Vector3d& o, const Eigen::V
   h.t = t;
   h.shape = id;
   h.normal = n;
-  h.uv_m = {std::atan2(n.y(), n.x()) * s.radius, std::asin(std::clamp(n.z(), -1.0, 1.0)) * s.radius};
+  h.uv_m = {std::atan2(n.y(), n.x()) * s.radius,
+            std::asin(std::clamp(n.z(), -1.0, 1.0)) * s.radius};
 }
 
 void hit_cylinder(const Shape& s, int id, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
@@ -163,10 +163,18 @@ void Scene::intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
     const int id = cand.shape;
     const Shape& s = shapes_[id];
     switch (s.kind) {
-      case ShapeKind::kQuad: hit_quad(s, id, o, d, hit); break;
-      case ShapeKind::kBox: hit_box(s, id, o, d, hit); break;
-      case ShapeKind::kSphere: hit_sphere(s, id, o, d, hit); break;
-      case ShapeKind::kCylinder: hit_cylinder(s, id, o, d, hit); break;
+      case ShapeKind::kQuad:
+        hit_quad(s, id, o, d, hit);
+        break;
+      case ShapeKind::kBox:
+        hit_box(s, id, o, d, hit);
+        break;
+      case ShapeKind::kSphere:
+        hit_sphere(s, id, o, d, hit);
+        break;
+      case ShapeKind::kCylinder:
+        hit_cylinder(s, id, o, d, hit);
+        break;
     }
   }
 }
@@ -175,14 +183,15 @@ float Scene::shade(const Hit& hit, const Eigen::Vector3d& dir, double footprint_
   const Shape& s = shapes_[hit.shape];
   // A fixed directional light, view independent, so brightness constancy holds exactly.
   static constexpr double kLx = 0.40, kLy = 0.30, kLz = 0.866;
-  const double lambert = std::abs(hit.normal.x() * kLx + hit.normal.y() * kLy + hit.normal.z() * kLz);
+  const double lambert =
+      std::abs(hit.normal.x() * kLx + hit.normal.y() * kLy + hit.normal.z() * kLz);
   // Isotropic mip level from the geometric mean of the footprint's two axes: sharper than the
   // long axis at grazing angles, supersampling takes care of the remaining aliasing.
   const double cos_inc = std::max(std::abs(hit.normal.dot(dir)) / dir.norm(), 0.02);
   const double footprint = footprint_m / std::sqrt(cos_inc) / s.texel_m;
-  const float tex = textures_[s.texture].sample(hit.uv_m.x() / s.texel_m + s.uv_offset.x(),
-                                                hit.uv_m.y() / s.texel_m + s.uv_offset.y(),
-                                                footprint);
+  const float tex =
+      textures_[s.texture].sample(hit.uv_m.x() / s.texel_m + s.uv_offset.x(),
+                                  hit.uv_m.y() / s.texel_m + s.uv_offset.y(), footprint);
   return std::min(255.0f, s.albedo * tex * static_cast<float>(0.6 + 0.4 * lambert));
 }
 
@@ -202,14 +211,14 @@ struct Rng {
 
 void add_textures(Scene& scene, uint64_t seed) {
   // Index: 0 ground, 1-3 façades, 4 checker, 5 stripes, 6 blobs, 7 noise.
-  const TextureStyle styles[] = {TextureStyle::kGround,  TextureStyle::kFacade,
-                                 TextureStyle::kFacade,  TextureStyle::kFacade,
-                                 TextureStyle::kChecker, TextureStyle::kStripes,
-                                 TextureStyle::kBlobs,   TextureStyle::kNoise};
+  const TextureStyle styles[] = {
+      TextureStyle::kGround,  TextureStyle::kFacade,  TextureStyle::kFacade, TextureStyle::kFacade,
+      TextureStyle::kChecker, TextureStyle::kStripes, TextureStyle::kBlobs,  TextureStyle::kNoise};
   // Generated in parallel: each texture depends only on its own (style, seed).
   std::vector<std::future<Texture>> futures;
   for (int i = 0; i < 8; ++i)
-    futures.push_back(std::async(std::launch::async, make_texture, styles[i], seed * 100 + i, 1024));
+    futures.push_back(
+        std::async(std::launch::async, make_texture, styles[i], seed * 100 + i, 1024));
   for (auto& f : futures) scene.add_texture(f.get());
 }
 
@@ -257,8 +266,8 @@ Shape cylinder(const Eigen::Vector3d& base, double r, double h) {
 
 // Objects along one side of a road segment: `along` is the road direction (unit x or y),
 // `side` the unit normal pointing from the road axis to this side.
-void add_roadside(Scene& scene, Rng& rng, const Eigen::Vector2d& start, const Eigen::Vector2d& along,
-                  const Eigen::Vector2d& side, double length) {
+void add_roadside(Scene& scene, Rng& rng, const Eigen::Vector2d& start,
+                  const Eigen::Vector2d& along, const Eigen::Vector2d& side, double length) {
   auto at = [&](double s, double off) { return Eigen::Vector2d(start + s * along + off * side); };
   // Parked cars in the parking lane.
   for (double s = 2 + rng.uni(0, 4); s < length - 6; s += rng.uni(6, 14)) {
@@ -267,12 +276,12 @@ void add_roadside(Scene& scene, Rng& rng, const Eigen::Vector2d& start, const Ei
     const Eigen::Vector2d half = 2.1 * along.cwiseAbs() + 0.9 * side.cwiseAbs();
     const Eigen::Vector2d cab = 1.1 * along.cwiseAbs() + 0.8 * side.cwiseAbs();
     const int tex = 4 + rng.pick(4);
-    scene.add(textured(box({c.x() - half.x(), c.y() - half.y(), 0.2},
-                           {c.x() + half.x(), c.y() + half.y(), 1.0}),
-                       rng, tex, 0.004));
-    scene.add(textured(box({c.x() - cab.x(), c.y() - cab.y(), 1.0},
-                           {c.x() + cab.x(), c.y() + cab.y(), 1.5}),
-                       rng, 4 + rng.pick(4), 0.004));
+    scene.add(textured(
+        box({c.x() - half.x(), c.y() - half.y(), 0.2}, {c.x() + half.x(), c.y() + half.y(), 1.0}),
+        rng, tex, 0.004));
+    scene.add(textured(
+        box({c.x() - cab.x(), c.y() - cab.y(), 1.0}, {c.x() + cab.x(), c.y() + cab.y(), 1.5}), rng,
+        4 + rng.pick(4), 0.004));
   }
   // Poles, trees and balls on the sidewalk.
   for (double s = 3 + rng.uni(0, 8); s < length - 3; s += rng.uni(7, 16)) {
@@ -301,11 +310,14 @@ Scene make_street_scene(uint64_t seed, double x0, double x1, double y0, double y
   scene.add(textured(quad({x0 - margin, y0 - margin, 0}, {x1 - x0 + 2 * margin, 0, 0},
                           {0, y1 - y0 + 2 * margin, 0}),
                      rng, 0, 0.008));
-  const int kx0 = static_cast<int>(std::floor((x0 - P) / P)), kx1 = static_cast<int>(std::ceil((x1 + P) / P));
-  const int ky0 = static_cast<int>(std::floor((y0 - P) / P)), ky1 = static_cast<int>(std::ceil((y1 + P) / P));
+  const int kx0 = static_cast<int>(std::floor((x0 - P) / P)),
+            kx1 = static_cast<int>(std::ceil((x1 + P) / P));
+  const int ky0 = static_cast<int>(std::floor((y0 - P) / P)),
+            ky1 = static_cast<int>(std::ceil((y1 + P) / P));
   for (int kx = kx0; kx < kx1; ++kx) {
     for (int ky = ky0; ky < ky1; ++ky) {
-      const double bx0 = kx * P + R, bx1 = (kx + 1) * P - R, by0 = ky * P + R, by1 = (ky + 1) * P - R;
+      const double bx0 = kx * P + R, bx1 = (kx + 1) * P - R, by0 = ky * P + R,
+                   by1 = (ky + 1) * P - R;
       // Sidewalk plinth with a kerb: 2 m wider than the building line on every side.
       scene.add(textured(box({bx0 - 2, by0 - 2, 0}, {bx1 + 2, by1 + 2, 0.15}), rng, 7, 0.006));
       // Buildings along the four edges of the block, facing the roads.
@@ -374,7 +386,8 @@ Scene make_room_scene(uint64_t seed, double hx, double hy, double hz,
     if (kind == 0 || kind == 1) {
       const double sx = rng.uni(0.3, 1.0), sy = rng.uni(0.3, 1.0), h = rng.uni(0.4, 2.2);
       if (!clear_of_path(x, y, std::hypot(sx, sy))) continue;
-      scene.add(textured(box({x - sx, y - sy, 0}, {x + sx, y + sy, h}), rng, 1 + rng.pick(7), 0.003));
+      scene.add(
+          textured(box({x - sx, y - sy, 0}, {x + sx, y + sy, h}), rng, 1 + rng.pick(7), 0.003));
       if (rng.uni(0, 1) < 0.5) {
         const double r = rng.uni(0.15, 0.35);
         scene.add(textured(sphere({x, y, h + r}, r), rng, 4 + rng.pick(4), 0.002));

@@ -25,7 +25,7 @@ struct Shape {
                   c = Eigen::Vector3d::Zero();
   double radius = 0, height = 0;
   int texture = 0;
-  double texel_m = 0.01;       // metres per level-0 texel
+  double texel_m = 0.01;                                // metres per level-0 texel
   Eigen::Vector2d uv_offset = Eigen::Vector2d::Zero();  // in texels, decorrelates repeats
   float albedo = 1.0f;
   Aabb bounds;

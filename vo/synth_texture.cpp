@@ -23,8 +23,8 @@ uint64_t mix64(uint64_t x) {
 double lattice(uint64_t seed, int ix, int iy, int period) {
   ix = ((ix % period) + period) % period;
   iy = ((iy % period) + period) % period;
-  uint64_t h = mix64(seed ^ mix64(static_cast<uint64_t>(ix) * 0x9E3779B97F4A7C15ULL +
-                                  static_cast<uint64_t>(iy)));
+  uint64_t h = mix64(
+      seed ^ mix64(static_cast<uint64_t>(ix) * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(iy)));
   return static_cast<double>(h >> 11) * (2.0 / 9007199254740992.0) - 1.0;
 }
 
@@ -35,7 +35,8 @@ double smooth(double t) { return t * t * (3.0 - 2.0 * t); }
 void add_octave(uint64_t seed, int cells, double amp, int size, std::vector<double>& out) {
   std::vector<double> grid(static_cast<size_t>(cells) * cells);
   for (int y = 0; y < cells; ++y)
-    for (int x = 0; x < cells; ++x) grid[static_cast<size_t>(y) * cells + x] = lattice(seed, x, y, cells);
+    for (int x = 0; x < cells; ++x)
+      grid[static_cast<size_t>(y) * cells + x] = lattice(seed, x, y, cells);
   for (int y = 0; y < size; ++y) {
     const double fy = (y + 0.5) / size * cells;
     const int iy = static_cast<int>(fy);
@@ -83,8 +84,9 @@ Texture::Texture(int size, std::vector<float> level0) : size_(size) {
     for (int y = 0; y < s; ++y)
       for (int x = 0; x < s; ++x) {
         const size_t p = 2 * s;
-        next[y * s + x] = 0.25f * (prev[(2 * y) * p + 2 * x] + prev[(2 * y) * p + 2 * x + 1] +
-                                   prev[(2 * y + 1) * p + 2 * x] + prev[(2 * y + 1) * p + 2 * x + 1]);
+        next[y * s + x] =
+            0.25f * (prev[(2 * y) * p + 2 * x] + prev[(2 * y) * p + 2 * x + 1] +
+                     prev[(2 * y + 1) * p + 2 * x] + prev[(2 * y + 1) * p + 2 * x + 1]);
       }
     levels_.push_back(std::move(next));
   }
@@ -191,7 +193,8 @@ Texture make_texture(TextureStyle style, uint64_t seed, int size) {
       const double u = (x + 0.5) / size, v = (y + 0.5) / size;
       double value = noise_amp * noise[static_cast<size_t>(y) * size + x];
       if (stripe_amp > 0)
-        value += stripe_amp * std::sin(kTwoPi * stripe_k * (stripe_angle_x * u + stripe_angle_y * v));
+        value +=
+            stripe_amp * std::sin(kTwoPi * stripe_k * (stripe_angle_x * u + stripe_angle_y * v));
       if (checker_amp > 0) {
         int cx = static_cast<int>(u * checker_k), cy = static_cast<int>(v * checker_k);
         value += checker_amp * (((cx + cy) & 1) ? 1 : -1);

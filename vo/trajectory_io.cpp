@@ -27,8 +27,7 @@ std::vector<double> split_numbers(const std::string& line, char sep, const std::
     const std::string s = t.substr(b, e - b + 1);
     char* end = nullptr;
     const double v = std::strtod(s.c_str(), &end);
-    if (end != s.c_str() + s.size())
-      throw Error(at + ": expected a number, found '" + s + "'");
+    if (end != s.c_str() + s.size()) throw Error(at + ": expected a number, found '" + s + "'");
     values.push_back(v);
   };
   if (sep == ' ') {
@@ -172,13 +171,16 @@ std::vector<StampedPose> read_euroc_trajectory(const std::filesystem::path& path
     const std::string t = line.substr(0, comma);
     const auto v = split_numbers(line.substr(comma + 1), ',', where(path, n));
     if (v.size() < 7) {
-      throw Error(where(path, n) + ": expected at least 8 columns 'timestamp_ns, px, py, pz, qw, "
-                  "qx, qy, qz', found " + std::to_string(v.size() + 1));
+      throw Error(where(path, n) +
+                  ": expected at least 8 columns 'timestamp_ns, px, py, pz, qw, "
+                  "qx, qy, qz', found " +
+                  std::to_string(v.size() + 1));
     }
     StampedPose p;
     char* end = nullptr;
     p.timestamp_ns = std::strtoll(t.c_str(), &end, 10);
-    if (end == t.c_str()) throw Error(where(path, n) + ": expected a timestamp in ns, found '" + t + "'");
+    if (end == t.c_str())
+      throw Error(where(path, n) + ": expected a timestamp in ns, found '" + t + "'");
     p.pose = from_tq(v[0], v[1], v[2], v[3], v[4], v[5], v[6], where(path, n));
     poses.push_back(p);
     check_increasing(poses, where(path, n));
@@ -205,7 +207,8 @@ std::vector<StampedPose> read_trajectory(const std::filesystem::path& path) {
   return read_tum_trajectory(path);
 }
 
-void write_kitti_poses(const std::filesystem::path& path, const std::vector<Eigen::Isometry3d>& poses) {
+void write_kitti_poses(const std::filesystem::path& path,
+                       const std::vector<Eigen::Isometry3d>& poses) {
   std::FILE* f = std::fopen(path.string().c_str(), "w");
   if (!f) throw Error(path.string() + ": cannot create pose file");
   for (const auto& T : poses) {
@@ -216,7 +219,8 @@ void write_kitti_poses(const std::filesystem::path& path, const std::vector<Eige
   if (std::fclose(f) != 0) throw Error(path.string() + ": write failed");
 }
 
-void write_tum_trajectory(const std::filesystem::path& path, const std::vector<StampedPose>& poses) {
+void write_tum_trajectory(const std::filesystem::path& path,
+                          const std::vector<StampedPose>& poses) {
   std::FILE* f = std::fopen(path.string().c_str(), "w");
   if (!f) throw Error(path.string() + ": cannot create trajectory file");
   std::fprintf(f, "# timestamp tx ty tz qx qy qz qw\n");
@@ -241,7 +245,8 @@ bool interpolate_pose(const std::vector<StampedPose>& traj, int64_t t, int64_t m
   // Text files round timestamps (TUM: often 10 us): a pose that close counts as exact, which
   // also covers the first and last frames just outside the ground truth's range.
   constexpr int64_t kSnapNs = 100'000;
-  if (it != traj.end() && it->timestamp_ns - t <= kSnapNs && (it == traj.begin() || t - (it - 1)->timestamp_ns > kSnapNs)) {
+  if (it != traj.end() && it->timestamp_ns - t <= kSnapNs &&
+      (it == traj.begin() || t - (it - 1)->timestamp_ns > kSnapNs)) {
     *pose = it->pose;
     return true;
   }
@@ -253,7 +258,8 @@ bool interpolate_pose(const std::vector<StampedPose>& traj, int64_t t, int64_t m
   const StampedPose& b = *it;
   const StampedPose& a = *(it - 1);
   if (b.timestamp_ns - a.timestamp_ns > max_gap_ns) return false;
-  const double s = static_cast<double>(t - a.timestamp_ns) / static_cast<double>(b.timestamp_ns - a.timestamp_ns);
+  const double s = static_cast<double>(t - a.timestamp_ns) /
+                   static_cast<double>(b.timestamp_ns - a.timestamp_ns);
   const Eigen::Quaterniond qa(a.pose.linear()), qb(b.pose.linear());
   *pose = Eigen::Isometry3d::Identity();
   pose->linear() = qa.slerp(s, qb).toRotationMatrix();

@@ -32,7 +32,8 @@ std::vector<StampedPose> read_euroc_trajectory(const std::filesystem::path& path
 // index), commas -> EuRoC, else TUM.
 std::vector<StampedPose> read_trajectory(const std::filesystem::path& path);
 
-void write_kitti_poses(const std::filesystem::path& path, const std::vector<Eigen::Isometry3d>& poses);
+void write_kitti_poses(const std::filesystem::path& path,
+                       const std::vector<Eigen::Isometry3d>& poses);
 void write_tum_trajectory(const std::filesystem::path& path, const std::vector<StampedPose>& poses);
 
 // Pose at `timestamp_ns` by linear/slerp interpolation between the two neighbours when both lie
