@@ -106,6 +106,8 @@ void register_bench(CLI::App& app) {
       ->capture_default_str();
   k->add_option("--json", o->json_path, "Also write the results as JSON to this file");
   k->add_option("--size", o->sizes, "Only these sizes (WxH, repeatable)");
+  register_bench_pipeline(*bench);
+  register_track_bench(*bench);
   k->callback([o] {
     const auto result = bench_kernels(*o);
     if (!o->json_path.empty()) {

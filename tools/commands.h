@@ -10,6 +10,9 @@ void register_bench(CLI::App& app);
 void register_rig(CLI::App& app);
 void register_synth(CLI::App& app);
 void register_run(CLI::App& app);
+// Under `flexvo bench`:
+void register_bench_pipeline(CLI::App& bench);
+void register_track_bench(CLI::App& bench);
 void register_eval(CLI::App& app);
 
 }  // namespace flexvo::cli
