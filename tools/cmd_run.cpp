@@ -118,6 +118,7 @@ void run(const RunOptions& o) {
   }
   writer.set_device(ctx.info().name);
   Odometry odo(ctx, rig, options, &writer);
+  writer.set_rig(odo.pinhole_rig());
   writer.set_param_names(odo.rig_model().param_names());
   writer.set_rig_model(odo.rig_model().name());
 

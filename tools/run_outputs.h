@@ -22,6 +22,8 @@ class RunWriter : public OdometryObserver {
   RunWriter(const std::filesystem::path& dir, const Rig& rig);
 
   void set_device(const std::string& name) { device_ = name; }
+  // The (pinhole) rig the keyframe maps refer to; distorted inputs are undistorted first.
+  void set_rig(const Rig& rig) { rig_ = rig; }
   void set_rig_model(const std::string& name) { rig_model_ = name; }
   void set_param_names(const std::vector<std::string>& names) { param_names_ = names; }
   void set_world_from_start(const Eigen::Isometry3d& T) { world_from_start_ = T; }

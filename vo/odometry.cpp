@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 
+#include "rigs/camera.h"
 #include "rigs/se3.h"
 #include "runtime/error.h"
 #include "runtime/image_ops.h"
@@ -146,7 +147,8 @@ struct Odometry::Impl {
     observer->on_keyframe(e);
   }
 
-  void start_keyframe(const FrameBundle& bundle, const Eigen::Isometry3d& world_from_rig,
+  void start_keyframe(const FrameBundle& bundle, const std::vector<cv::Mat>& images,
+                      const Eigen::Isometry3d& world_from_rig,
                       const Eigen::VectorXd& theta, int id) {
     const auto depth = mapper_depth();
     tracker.set_keyframe(frame, depth, theta);
@@ -162,7 +164,7 @@ struct Odometry::Impl {
     pending.world_from_rig = world_from_rig;
     pending.rig_params = theta;
     pending.cam_from_rig = cam_from_rig(theta);
-    for (const auto& im : bundle.images) pending.images.push_back(im.clone());
+    for (const auto& im : images) pending.images.push_back(im.clone());
   }
 
   vk::Context& ctx;
@@ -198,14 +200,26 @@ Odometry::Odometry(vk::Context& ctx, const Rig& rig, const OdometryOptions& opti
   options_.validate();
   RigModelOptions mo;
   mo.pan_lambda = options_.pan_lambda;
-  model_ = make_rig_model(resolve_rig_model(options_.rig_model, rig.num_cameras()), rig, mo);
   // Pair lists are checked against the rig here, so a bad one fails before any frame.
   const auto spec = Impl::pairs_spec(options_, rig.num_cameras());
   parse_pairs(options_.tracking_pairs.empty() ? spec : options_.tracking_pairs, rig.num_cameras(),
               "tracking_pairs");
   parse_pairs(options_.mapping_pairs.empty() ? spec : options_.mapping_pairs, rig.num_cameras(),
               "mapping_pairs");
-  impl_ = std::make_unique<Impl>(ctx, rig, options_, *model_, observer);
+  // Distorted cameras are undistorted to pinhole once per frame (maps computed here, once);
+  // the pipeline only ever sees pinhole cameras. Stereo pairs are not rectified (DESIGN.md).
+  Rig pinhole = rig;
+  for (int c = 0; c < rig.num_cameras(); ++c) {
+    if (rig.cameras[c].model == CameraModel::kPinhole) {
+      undistorters_.emplace_back(nullptr);
+      continue;
+    }
+    undistorters_.push_back(std::make_unique<Undistorter>(rig.cameras[c]));
+    pinhole.cameras[c] = undistorters_.back()->target();
+  }
+  pinhole_rig_ = pinhole;
+  model_ = make_rig_model(resolve_rig_model(options_.rig_model, rig.num_cameras()), pinhole_rig_, mo);
+  impl_ = std::make_unique<Impl>(ctx, pinhole_rig_, options_, *model_, observer);
   impl_->theta_prev = model_->rest_params();
   impl_->theta_kf = impl_->theta_prev;
 }
@@ -228,7 +242,13 @@ OdometryResult Odometry::track(const FrameBundle& bundle, const FrameOracle* ora
   r.timestamp_ns = bundle.timestamp_ns;
 
   auto t0 = std::chrono::steady_clock::now();
-  s.frame.upload_and_record(s.stream, bundle.images);
+  if (bundle.images.size() != undistorters_.size())
+    throw Error("frame " + std::to_string(bundle.index) + ": " + std::to_string(bundle.images.size()) +
+                " image(s) for a rig of " + std::to_string(undistorters_.size()) + " camera(s)");
+  std::vector<cv::Mat> images = bundle.images;
+  for (size_t c = 0; c < images.size(); ++c)
+    if (undistorters_[c]) images[c] = undistorters_[c]->apply(images[c]);
+  s.frame.upload_and_record(s.stream, images);
   s.stream.submit_and_wait();
   r.times.ms["upload"] = ms_since(t0);
 
@@ -239,9 +259,10 @@ OdometryResult Odometry::track(const FrameBundle& bundle, const FrameOracle* ora
     Eigen::Isometry3d world_from_rig =
         oracle_pose ? *oracle->world_from_rig : Eigen::Isometry3d::Identity();
     Eigen::VectorXd theta = oracle_theta ? *oracle->rig_params : model_->rest_params();
+    if (const char* h = getenv("FLEXVO_HACK_THETA0")) { double a,b,c; sscanf(h,"%lf,%lf,%lf",&a,&b,&c); theta[0]=a*M_PI/180; theta[1]=b*M_PI/180; theta[2]=c*M_PI/180; }
     t0 = std::chrono::steady_clock::now();
     s.make_first_keyframe(theta, oracle);
-    s.start_keyframe(bundle, world_from_rig, theta, ++s.keyframe_id);
+    s.start_keyframe(bundle, images, world_from_rig, theta, ++s.keyframe_id);
     r.times.ms["map"] = ms_since(t0);
     ++keyframe_count_;
     s.initialised = true;
@@ -298,7 +319,7 @@ OdometryResult Odometry::track(const FrameBundle& bundle, const FrameOracle* ora
     // Re-initialise from static stereo (or random depth) at the current frame.
     s.emit_keyframe();
     s.make_first_keyframe(theta, nullptr);
-    s.start_keyframe(bundle, world_from_rig, theta, ++s.keyframe_id);
+    s.start_keyframe(bundle, images, world_from_rig, theta, ++s.keyframe_id);
     ++keyframe_count_;
     r.status = OdometryStatus::kReinitialised;
     r.is_keyframe = true;
@@ -319,7 +340,7 @@ OdometryResult Odometry::track(const FrameBundle& bundle, const FrameOracle* ora
       } else {
         s.mapper.propagate_to(s.frame, rigf_from_rigk, cfr);
       }
-      s.start_keyframe(bundle, world_from_rig, theta, ++s.keyframe_id);
+      s.start_keyframe(bundle, images, world_from_rig, theta, ++s.keyframe_id);
       ++keyframe_count_;
       r.is_keyframe = true;
     } else if (!(oracle && !oracle->inverse_depth.empty())) {

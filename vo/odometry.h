@@ -30,6 +30,8 @@
 
 namespace flexvo {
 
+class Undistorter;
+
 struct KeyframeOptions {
   // New keyframe when |translation since the keyframe| * mean keyframe inverse depth exceeds
   // `distance` (LSD-SLAM's scale-free distance), when the rotation exceeds `angle_deg`, when
@@ -133,6 +135,8 @@ class Odometry {
   void finish();
 
   const RigModel& rig_model() const { return *model_; }
+  // The rig as the pipeline sees it: distorted cameras replaced by their pinhole targets.
+  const Rig& pinhole_rig() const { return pinhole_rig_; }
   const OdometryOptions& options() const { return options_; }
   int keyframe_count() const { return keyframe_count_; }
 
@@ -141,6 +145,8 @@ class Odometry {
   std::unique_ptr<Impl> impl_;
   OdometryOptions options_;
   std::unique_ptr<RigModel> model_;
+  Rig pinhole_rig_;
+  std::vector<std::unique_ptr<Undistorter>> undistorters_;
   int keyframe_count_ = 0;
 };
 
