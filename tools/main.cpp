@@ -19,7 +19,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; every usage error (unknown option, missing argument) 2.
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const flexvo::Error& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 1;

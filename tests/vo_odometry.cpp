@@ -1,0 +1,197 @@
+// The full odometry (vo::Odometry) end to end: accuracy against ground truth on a rendered
+// rigid stereo sequence and on real EuRoC data (the drone stands still), and the API's
+// handling of bad input.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "rigs/se3.h"
+#include "runtime/error.h"
+#include "support/test_support.h"
+#include "vo/dataset.h"
+#include "vo/eval.h"
+#include "vo/odometry.h"
+#include "vo/synth.h"
+
+namespace flexvo {
+namespace {
+
+std::filesystem::path render_kitti_like(int frames) {
+  const auto dir = test::temp_dir("odometry_kitti_like");
+  synth::SynthOptions o;
+  o.preset = "kitti-like";
+  o.frames = frames;
+  o.width = 620;
+  o.height = 188;
+  o.write_depth = false;
+  synth::write_sequence(o, dir);
+  return dir;
+}
+
+struct RunResult {
+  std::vector<OdometryResult> results;
+  AssociatedPoses poses;
+};
+
+RunResult run_all(const Dataset& ds, const OdometryOptions& options) {
+  Odometry odo(test::context(), ds.rig(), options);
+  RunResult out;
+  for (size_t i = 0; i < ds.size(); ++i) {
+    out.results.push_back(odo.track(ds.frame(i)));
+    out.poses.gt.push_back(ds.gt_world_from_rig(0).inverse() * ds.gt_world_from_rig(i));
+    out.poses.est.push_back(out.results.back().world_from_rig);
+    out.poses.timestamps_ns.push_back(ds.timestamp_ns(i));
+  }
+  out.poses.gt_count = out.poses.est_count = ds.size();
+  return out;
+}
+
+// Issue 7 target: kitti-like rigid stereo with L2L+S, ATE <= 0.5% of the path.
+TEST(Odometry, KittiLikeRigidStereoL2LS) {
+  auto ds = open_dataset(render_kitti_like(24));
+  OdometryOptions o;
+  o.rig_model = "rigid";
+  o.pairs = "L2L+S";
+  const auto run = run_all(*ds, o);
+  const auto ev = evaluate_trajectory(run.poses);
+  const double ate_percent = 100 * ev.ate_m.rmse / ev.path_length_m;
+  std::cout << "kitti-like 620x188, 24 frames: path " << ev.path_length_m << " m, ATE "
+            << ev.ate_m.rmse << " m (" << ate_percent << "% of path), drift " << ev.drift_percent
+            << "%\n";
+  EXPECT_GT(ev.path_length_m, 5.0);
+  EXPECT_LE(ate_percent, 0.5);
+  for (const auto& r : run.results) {
+    EXPECT_TRUE(r.world_from_rig.matrix().allFinite());
+    EXPECT_NE(r.status, OdometryStatus::kLost);
+  }
+  EXPECT_EQ(run.results[0].status, OdometryStatus::kInitialising);
+  EXPECT_TRUE(run.results[0].is_keyframe);
+}
+
+// Issue 7 target: real EuRoC V1_01 (raw radial-tangential images, undistorted inside), the
+// drone stands still: the estimate moves less than 1 cm and 0.2 degrees over the 40 frames.
+TEST(Odometry, EurocStaticStaysStill) {
+  FLEXVO_REQUIRE_DATA(dir, "euroc_v101_static");
+  auto ds = open_dataset(dir);
+  ASSERT_EQ(ds->size(), 40u);
+  OdometryOptions o;
+  o.rig_model = "rigid";
+  o.pairs = "L2L+S";
+  Odometry odo(test::context(), ds->rig(), o);
+  double max_t = 0, max_r = 0;
+  Eigen::Isometry3d first = Eigen::Isometry3d::Identity();
+  for (size_t i = 0; i < ds->size(); ++i) {
+    const auto r = odo.track(ds->frame(i));
+    if (i == 0) first = r.world_from_rig;
+    const Eigen::Isometry3d d = first.inverse() * r.world_from_rig;
+    max_t = std::max(max_t, d.translation().norm());
+    max_r = std::max(max_r, Eigen::AngleAxisd(d.rotation()).angle() * 180 / M_PI);
+    EXPECT_NE(r.status, OdometryStatus::kReinitialised) << "frame " << i;
+  }
+  std::cout << "EuRoC static: max translation " << max_t * 1000 << " mm, max rotation " << max_r
+            << " deg\n";
+  EXPECT_LT(max_t, 0.01);
+  EXPECT_LT(max_r, 0.2);
+}
+
+TEST(Odometry, RejectsTimestampsOutOfOrder) {
+  auto ds = open_dataset(render_kitti_like(3));
+  Odometry odo(test::context(), ds->rig(), OdometryOptions{});
+  odo.track(ds->frame(1));
+  try {
+    odo.track(ds->frame(0));
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("is not after the previous frame's"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Odometry, RejectsImagesThatDoNotMatchTheCalibration) {
+  auto ds = open_dataset(render_kitti_like(2));
+  Odometry odo(test::context(), ds->rig(), OdometryOptions{});
+  auto bundle = ds->frame(0);
+  bundle.images[1] = cv::Mat(10, 10, CV_8UC1, cv::Scalar(0));
+  try {
+    odo.track(bundle);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(),
+                 "camera 1: image is 10x10 (type 0), expected 8-bit grey 620x188 as in the calibration");
+  }
+  bundle.images.pop_back();
+  try {
+    odo.track(bundle);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "frame 0: 1 image(s) for a rig of 2 camera(s)");
+  }
+}
+
+TEST(Odometry, RejectsBadOptionsAndPairs) {
+  auto ds = open_dataset(render_kitti_like(2));
+  OdometryOptions o;
+  o.pairs = "0-2";
+  try {
+    Odometry odo(test::context(), ds->rig(), o);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "tracking_pairs: '0-2' names camera 2 but the rig has 2 camera(s) (0..1)");
+  }
+  o = {};
+  o.keyframe.min_valid_share = 1.5;
+  try {
+    Odometry odo(test::context(), ds->rig(), o);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "options: keyframe.min_valid_share: expected a number in [0, 1], found 1.5");
+  }
+  o = {};
+  try {
+    o.set("tracker.huber_k", "abc", "--set");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "--set: tracker.huber_k: expected a number, found 'abc'");
+  }
+}
+
+TEST(Odometry, OptionsYamlRoundTripAndUnknownKeys) {
+  const auto dir = test::temp_dir("odometry_options");
+  {
+    std::ofstream f(dir / "good.yaml");
+    f << "rig_model: stereo3\npairs: L2L+S\nkeyframe: {distance: 0.2}\ntracker:\n  huber_k: 2\n";
+  }
+  const auto o = OdometryOptions::from_yaml(dir / "good.yaml");
+  EXPECT_EQ(o.rig_model, "stereo3");
+  EXPECT_EQ(o.pairs, "L2L+S");
+  EXPECT_DOUBLE_EQ(o.keyframe.distance, 0.2);
+  EXPECT_DOUBLE_EQ(o.tracker.huber_k, 2.0);
+  {
+    std::ofstream f(dir / "bad.yaml");
+    f << "keyframe:\n  distanse: 0.2\n";
+  }
+  try {
+    OdometryOptions::from_yaml(dir / "bad.yaml");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              (dir / "bad.yaml").string() +
+                  ": unknown option 'keyframe.distanse' (known in keyframe.: distance, angle_deg, "
+                  "min_valid_share, max_frames)");
+  }
+  {
+    std::ofstream f(dir / "range.yaml");
+    f << "pyramid_levels: 12\n";
+  }
+  try {
+    OdometryOptions::from_yaml(dir / "range.yaml");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), (dir / "range.yaml").string() +
+                                         ": pyramid_levels: expected an integer in [1, 8], found 12");
+  }
+}
+
+}  // namespace
+}  // namespace flexvo
