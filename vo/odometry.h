@@ -46,7 +46,12 @@ struct OdometryOptions {
   // Rig model (§3.3): rigid, stereo5, stereo3, free_rotation; "auto" = stereo3 for two
   // cameras, rigid otherwise.
   std::string rig_model = "auto";
-  double pan_lambda = 0.1;  // stereo3's pan low-pass (eqs. 8-10)
+  // stereo3's pan low-pass (eqs. 8-10; the paper uses 0.1). 0 turns the correction off: it
+  // pulls pan towards the calibration, which removes a real slow pan flex (paper-720p swings
+  // +-0.5 deg over seconds; a 0.33 s time constant kept ~0.4 deg pan error, and that pan error
+  // is a depth-scale error). paper-720p 30 frames stereo3 all+S: ATE 1.2% -> 0.07% of path,
+  // pan RMSE 0.08 -> 0.001 deg, depth recall@3% 0.15 -> 0.72 (with calibrate_first_frame).
+  double pan_lambda = 0.0;
   // Camera pairs (DESIGN.md presets or lists). `pairs` sets tracking and mapping at once
   // ("all+S": track and map all pairs, static stereo at keyframes); tracking_pairs /
   // mapping_pairs override it when not empty.
@@ -57,6 +62,11 @@ struct OdometryOptions {
   KeyframeOptions keyframe;
   TrackerOptions tracker;
   MapperOptions mapper;
+  // Estimate the first frame's rig parameters from its static pairs' epipolar geometry before
+  // the first static stereo (instead of starting from the calibration at rest). paper-720p,
+  // 30 frames, stereo3 all+S: ATE 2.9% -> 1.7% of path, depth within 3% at keyframe 0 23% ->
+  // 66%. No effect for rigid rigs (no parameters).
+  bool calibrate_first_frame = true;
   // Seed of the random initial depth of one-camera rigs.
   uint32_t seed = 1;
 

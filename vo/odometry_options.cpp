@@ -47,6 +47,7 @@ std::vector<Field> fields(OdometryOptions& o) {
          return x.pyramid_levels >= 1 && x.pyramid_levels <= 8 ? "" : "expected an integer in [1, 8]";
        }},
       {"seed", &o.seed, nullptr},
+      {"calibrate_first_frame", &o.calibrate_first_frame, nullptr},
       {"keyframe.distance", &k.distance, [](const OdometryOptions& x) { return positive(x.keyframe.distance); }},
       {"keyframe.angle_deg", &k.angle_deg, [](const OdometryOptions& x) { return positive(x.keyframe.angle_deg); }},
       {"keyframe.min_valid_share", &k.min_valid_share,
