@@ -16,6 +16,20 @@ int main(int argc, char** argv) {
   flexvo::cli::register_synth(app);
   flexvo::cli::register_run(app);
   flexvo::cli::register_eval(app);
+  // CLI11 only says "a subcommand is required" for a mistyped one: name it and the valid ones.
+  if (argc > 1 && argv[1][0] != '-') {
+    std::string known;
+    bool found = false;
+    for (const auto* sub : app.get_subcommands([](CLI::App*) { return true; })) {
+      found |= sub->get_name() == argv[1];
+      known += (known.empty() ? "" : ", ") + sub->get_name();
+    }
+    if (!found) {
+      std::cerr << "error: unknown command '" << argv[1] << "' (commands: " << known
+                << "; see flexvo --help)\n";
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
