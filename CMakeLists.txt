@@ -22,6 +22,9 @@ endif()
 if(FLEXVO_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # GCC 12's flow analysis under ASan reports std::regex/std::function internals as "maybe
+  # uninitialized" (false positives in libstdc++ headers); the Release build keeps the warning.
+  add_compile_options(-Wno-maybe-uninitialized)
 endif()
 
 find_package(Vulkan REQUIRED)
