@@ -10,14 +10,14 @@ jobs=$(nproc)
 
 echo "== Release build"
 FLEXVO_BUILD_DIR="$here/build" bash "$here/tools/setup.sh" -DFLEXVO_WERROR=ON
-echo "== Release tests (validation ${FLEXVO_VALIDATION})"
+echo "== Release tests (validation ${FLEXVO_VALIDATION}) at $(( $(date +%s) - start )) s"
 ctest --test-dir "$here/build" --output-on-failure -j"$jobs"
 
-echo "== Sanitizer build (ASan + UBSan)"
+echo "== Sanitizer build (ASan + UBSan) at $(( $(date +%s) - start )) s"
 cmake -S "$here" -B "$here/build-asan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DFLEXVO_SANITIZE=ON -DFLEXVO_WERROR=ON >/dev/null
 cmake --build "$here/build-asan" -j"$jobs" --target flexvo_test_runtime flexvo_test_rigs
-echo "== Sanitizer tests: runtime, kernels, rigs"
+echo "== Sanitizer tests: runtime, kernels, rigs at $(( $(date +%s) - start )) s"
 # The CPU Vulkan driver (LLVM JIT) keeps allocations alive until exit; leaks inside it are not
 # ours, so leak checking uses a suppression file for the driver and loader only.
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0"
