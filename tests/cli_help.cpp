@@ -49,7 +49,7 @@ TEST(CliHelp, BenchKernelsPrintsFiguresAndJson) {
   EXPECT_NE(out.find("64x48      reduce29"), std::string::npos) << out;
   EXPECT_TRUE(std::filesystem::exists(dir / "b.json"));
   EXPECT_EQ(test::run_command(test::cli_path().string() + " bench kernels --size 0x5", &out), 1);
-  EXPECT_NE(out.find("error: --size: expected WxH with positive integers, found '0x5'"), std::string::npos);
+  EXPECT_NE(out.find("error: --size: expected WxH with integers >= 1, found '0x5'"), std::string::npos);
 }
 
 }  // namespace

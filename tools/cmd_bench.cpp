@@ -24,14 +24,7 @@ nlohmann::json bench_kernels(const KernelBenchOptions& o) {
   vk::Context ctx(vk::ContextOptions::from_env());
   vk::ImageOps ops(ctx);
   vk::Reducer reducer(ctx);
-  std::vector<BenchSize> sizes;
-  if (o.sizes.empty()) sizes = bench_sizes();
-  for (const auto& s : o.sizes) {
-    int w = 0, h = 0;
-    if (std::sscanf(s.c_str(), "%dx%d", &w, &h) != 2 || w <= 0 || h <= 0)
-      throw Error("--size: expected WxH with positive integers, found '" + s + "'");
-    sizes.push_back({w, h});
-  }
+  const std::vector<BenchSize> sizes = parse_bench_sizes(o.sizes, 1);
   nlohmann::json out;
   out["device"] = ctx.info().name;
   out["driver"] = ctx.info().driver;
@@ -108,15 +101,7 @@ void register_bench(CLI::App& app) {
   k->add_option("--size", o->sizes, "Only these sizes (WxH, repeatable)");
   register_bench_pipeline(*bench);
   register_track_bench(*bench);
-  k->callback([o] {
-    const auto result = bench_kernels(*o);
-    if (!o->json_path.empty()) {
-      std::ofstream f(o->json_path);
-      if (!f) throw Error(o->json_path + ": cannot open for writing");
-      f << result.dump(2) << "\n";
-      if (!f) throw Error(o->json_path + ": write failed");
-    }
-  });
+  k->callback([o] { write_bench_json(o->json_path, bench_kernels(*o)); });
 }
 
 }  // namespace flexvo::cli

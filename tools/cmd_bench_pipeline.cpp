@@ -29,18 +29,6 @@ struct PipelineBenchOptions {
   std::string work_dir;
 };
 
-std::vector<BenchSize> parse_sizes(const std::vector<std::string>& given) {
-  if (given.empty()) return bench_sizes();
-  std::vector<BenchSize> out;
-  for (const auto& s : given) {
-    int w = 0, h = 0;
-    if (std::sscanf(s.c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16)
-      throw Error("--size: expected WxH with integers >= 16, found '" + s + "'");
-    out.push_back({w, h});
-  }
-  return out;
-}
-
 fs::path work_dir(const PipelineBenchOptions& o) {
   fs::path d = o.work_dir.empty() ? fs::temp_directory_path() / "flexvo_bench" : fs::path(o.work_dir);
   std::error_code ec;
@@ -68,13 +56,6 @@ fs::path render(const fs::path& dir, const std::string& preset, int frames, cons
   return out;
 }
 
-void write_json(const std::string& path, const nlohmann::json& j) {
-  if (path.empty()) return;
-  std::ofstream f(path);
-  if (!f) throw Error(path + ": cannot open for writing");
-  f << j.dump(2) << "\n";
-}
-
 void bench_map(const PipelineBenchOptions& o) {
   vk::Context ctx(vk::ContextOptions::from_env());
   const fs::path dir = work_dir(o);
@@ -83,7 +64,7 @@ void bench_map(const PipelineBenchOptions& o) {
   out["repeats"] = o.repeats;
   std::printf("device: %s (%s)\n", ctx.info().name.c_str(), ctx.info().driver.c_str());
   std::printf("%-10s %-16s %12s %12s\n", "size", "stage", "gpu med ms", "gpu min ms");
-  for (const auto& size : parse_sizes(o.sizes)) {
+  for (const auto& size : parse_bench_sizes(o.sizes, 16)) {
     auto ds = open_dataset(render(dir, "paper-720p", 3, &size));
     const Rig& rig = ds->rig();
     vk::ImageOps ops(ctx);
@@ -120,7 +101,7 @@ void bench_map(const PipelineBenchOptions& o) {
                                 {"gpu_median_ms", st.median}, {"gpu_min_ms", st.min}});
     }
   }
-  write_json(o.json_path, out);
+  write_bench_json(o.json_path, out);
 }
 
 void bench_run(const PipelineBenchOptions& o) {
@@ -130,7 +111,7 @@ void bench_run(const PipelineBenchOptions& o) {
     std::string preset, pairs;
   };
   const std::vector<Case> cases = {{"kitti-like", "L2L+S"}, {"paper-720p", "all+S"}, {"ladybug6", "intra"}};
-  const auto sizes = o.sizes.empty() ? std::vector<BenchSize>{} : parse_sizes(o.sizes);
+  const auto sizes = o.sizes.empty() ? std::vector<BenchSize>{} : parse_bench_sizes(o.sizes, 16);
   nlohmann::json out;
   out["device"] = ctx.info().name;
   out["frames"] = o.frames;
@@ -158,7 +139,7 @@ void bench_run(const PipelineBenchOptions& o) {
                                 {"stage", name}, {"median_ms", st.median}, {"p95_ms", st.p95}});
     }
   }
-  write_json(o.json_path, out);
+  write_bench_json(o.json_path, out);
 }
 
 }  // namespace

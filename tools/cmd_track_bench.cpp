@@ -59,14 +59,7 @@ nlohmann::json bench_track(const TrackBenchOptions& o) {
   vk::Context ctx(vk::ContextOptions::from_env());
   vk::ImageOps ops(ctx);
   vk::Stream stream(ctx);
-  std::vector<BenchSize> sizes;
-  if (o.sizes.empty()) sizes = bench_sizes();
-  for (const auto& s : o.sizes) {
-    int w = 0, h = 0;
-    if (std::sscanf(s.c_str(), "%dx%d", &w, &h) != 2 || w < 32 || h < 32)
-      throw Error("--size: expected WxH with integers >= 32, found '" + s + "'");
-    sizes.push_back({w, h});
-  }
+  const std::vector<BenchSize> sizes = parse_bench_sizes(o.sizes, 32);
   nlohmann::json out;
   out["device"] = ctx.info().name;
   out["driver"] = ctx.info().driver;
@@ -143,15 +136,7 @@ void register_track_bench(CLI::App& bench) {
   t->add_option("--rig-model", o->rig_model, "Rig model (rigid, stereo5, stereo3)")
       ->capture_default_str();
   t->add_option("--json", o->json_path, "Also write the results as JSON to this file");
-  t->callback([o] {
-    const auto result = bench_track(*o);
-    if (!o->json_path.empty()) {
-      std::ofstream f(o->json_path);
-      if (!f) throw Error(o->json_path + ": cannot open for writing");
-      f << result.dump(2) << "\n";
-      if (!f) throw Error(o->json_path + ": write failed");
-    }
-  });
+  t->callback([o] { write_bench_json(o->json_path, bench_track(*o)); });
 }
 
 }  // namespace flexvo::cli
