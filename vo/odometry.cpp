@@ -228,19 +228,29 @@ const char* odometry_status_name(OdometryStatus s) {
 struct Odometry::Impl {
   Impl(vk::Context& c, const Rig& r, const OdometryOptions& o, RigModel& m, OdometryObserver* obs)
       : ctx(c), rig(r), options(o), model(m), observer(obs), ops(c),
-        frame(c, ops, rig, o.pyramid_levels), stream(c),
-        tracker(c, rig, m, tracker_options(o, r.num_cameras())),
+        frame(c, ops, rig, usable_levels(r, o.pyramid_levels)), stream(c),
+        tracker(c, rig, m, tracker_options(o, r)),
         mapper(c, rig, mapper_options(o, r.num_cameras())), rng(o.seed) {}
 
   static std::string pairs_spec(const OdometryOptions& o, int n) {
     if (o.pairs != "auto") return o.pairs;
     return n > 1 ? "all+S" : "L2L";
   }
-  static TrackerOptions tracker_options(const OdometryOptions& o, int n) {
+  // Pyramid levels whose coarsest image is still >= 10 px in its smaller dimension for every
+  // camera: 6 levels track real KITTI (1241x376 -> 39x12) from a zero-motion guess, but
+  // kitti-like 620x188 at its 6th level (19x6) diverged (ATE 11000% of path); 5 there.
+  static int usable_levels(const Rig& rig, int max_levels) {
+    int levels = max_levels;
+    for (const auto& cam : rig.cameras)
+      while (levels > 1 && (std::min(cam.width, cam.height) >> (levels - 1)) < 10) --levels;
+    return levels;
+  }
+  static TrackerOptions tracker_options(const OdometryOptions& o, const Rig& r) {
+    const int n = r.num_cameras();
     TrackerOptions t = o.tracker;
     std::string spec = o.tracking_pairs.empty() ? pairs_spec(o, n) : o.tracking_pairs;
     t.tracking_pairs = spec;
-    t.levels = std::min(t.levels, o.pyramid_levels);
+    t.levels = std::min(t.levels, usable_levels(r, o.pyramid_levels));
     return t;
   }
   static MapperOptions mapper_options(const OdometryOptions& o, int n) {

@@ -58,7 +58,13 @@ struct OdometryOptions {
   std::string pairs = "auto";  // auto: all+S for several cameras, L2L for one
   std::string tracking_pairs;
   std::string mapping_pairs;
-  int pyramid_levels = 5;
+  // 6 (was 5): real KITTI 06 (1241x376) tracked from a 39x12 level converges on the first
+  // frames, where there is no velocity for the guess (1.2 m/frame from a zero-motion guess):
+  // with 5 levels frames 1-3 stopped at residual_rms 21.6, were "lost", re-initialised at the
+  // guess, and the lost 3.6 m made the end-point drift 5.1%; with 6: drift 1.2%, ATE 0.96% ->
+  // 0.30% of path, no re-initialisation over 51 frames. Capped per rig so the coarsest level
+  // keeps >= 10 px in its smaller dimension (kitti-like 620x188: 5 levels).
+  int pyramid_levels = 6;
   KeyframeOptions keyframe;
   TrackerOptions tracker;
   MapperOptions mapper;

@@ -37,8 +37,10 @@ struct TrackerOptions {
   // vo/camera_pairs.h (L2L, intra, all, each optionally +S) or a list like "0-0,0-1".
   std::string tracking_pairs = "all";
   // Pyramid levels used, coarse to fine: from min(levels, frame levels) - 1 down to
-  // finest_level. 5 levels: a 1241x376 image is tracked from 77x23 up.
-  int levels = 5;
+  // finest_level. 6 levels: a 1241x376 image is tracked from 39x12 up (5 levels, from 77x23,
+  // did not converge on real KITTI 06 from a zero-motion guess at 1.2 m/frame; see
+  // OdometryOptions::pyramid_levels for the numbers).
+  int levels = 6;
   int finest_level = 0;
   // LM iterations per level (coarse levels are cheap; the fine ones matter for accuracy).
   int max_iterations = 30;
@@ -65,7 +67,11 @@ struct TrackerOptions {
   // when valid_share >= weak_valid_share (and residual_rms <= weak_rms), lost otherwise.
   double ok_valid_share = 0.5;
   double weak_valid_share = 0.2;
-  double ok_rms = 10.0;    // intensity units
+  // ok_rms 16 (was 10): converged tracks on real KITTI 06 have residual_rms 9.8-15.1 (sensor
+  // noise, specularities, unmodelled exposure), so 10 called 48 of 51 good frames weak; the
+  // frames that had not converged there were at 21.1-21.8, above weak_rms. Synthetic sequences
+  // stay at ~8.
+  double ok_rms = 16.0;   // intensity units
   double weak_rms = 20.0;  // intensity units
   // Workgroup size of the residual kernel (power of two) and points per invocation.
   int workgroup_size = 128;
