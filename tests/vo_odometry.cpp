@@ -95,6 +95,39 @@ TEST(Odometry, EurocStaticStaysStill) {
   EXPECT_LT(max_r, 0.2);
 }
 
+// The first frame's rig parameters come from the static pairs' epipolar geometry
+// (calibrate_first_frame): paper-720p is already bent at frame 0 (roll -0.42, tilt 0.53 deg).
+TEST(Odometry, FirstFrameRigParametersFromStaticStereo) {
+  const auto dir = test::temp_dir("odometry_first_frame");
+  synth::SynthOptions so;
+  so.preset = "paper-720p";
+  so.frames = 1;
+  so.width = 640;
+  so.height = 360;
+  so.write_depth = false;
+  synth::write_sequence(so, dir);
+  auto ds = open_dataset(dir);
+  ASSERT_EQ(ds->gt_rig_model(), "stereo3");
+  OdometryOptions o;
+  o.rig_model = "stereo3";
+  Odometry odo(test::context(), ds->rig(), o);
+  const auto r = odo.track(ds->frame(0));
+  const Eigen::VectorXd gt = ds->gt_rig_params(0);
+  const auto names = odo.rig_model().param_names();
+  ASSERT_EQ(r.rig_params.size(), gt.size());
+  for (int i = 0; i < gt.size(); ++i) {
+    const double err = std::abs(r.rig_params[i] - gt[i]) * 180 / M_PI;
+    std::cout << names[i] << ": estimated " << r.rig_params[i] * 180 / M_PI << " deg, true "
+              << gt[i] * 180 / M_PI << " deg\n";
+    if (names[i] == "pan") continue;  // kept at the calibration: static stereo cannot see it
+    EXPECT_LT(err, 0.05) << names[i];
+  }
+  // Without the calibration the rest parameters are used, far from the truth.
+  o.calibrate_first_frame = false;
+  Odometry rest(test::context(), ds->rig(), o);
+  EXPECT_EQ(rest.track(ds->frame(0)).rig_params.norm(), 0.0);
+}
+
 TEST(Odometry, RejectsTimestampsOutOfOrder) {
   auto ds = open_dataset(render_kitti_like(3));
   Odometry odo(test::context(), ds->rig(), OdometryOptions{});
