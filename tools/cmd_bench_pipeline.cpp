@@ -63,7 +63,7 @@ void bench_map(const PipelineBenchOptions& o) {
   out["device"] = ctx.info().name;
   out["repeats"] = o.repeats;
   std::printf("device: %s (%s)\n", ctx.info().name.c_str(), ctx.info().driver.c_str());
-  std::printf("%-10s %-16s %12s %12s\n", "size", "stage", "gpu med ms", "gpu min ms");
+  std::printf("%-10s %-36s %12s %12s\n", "size", "stage", "gpu med ms", "gpu min ms");
   for (const auto& size : parse_bench_sizes(o.sizes, 16)) {
     auto ds = open_dataset(render(dir, "paper-720p", 3, &size));
     const Rig& rig = ds->rig();
@@ -96,7 +96,7 @@ void bench_map(const PipelineBenchOptions& o) {
     }
     for (const auto& [name, v] : times) {
       const auto st = stats_of(v);
-      std::printf("%-10s %-16s %12.2f %12.2f\n", size.label().c_str(), name.c_str(), st.median, st.min);
+      std::printf("%-10s %-36s %12.2f %12.2f\n", size.label().c_str(), name.c_str(), st.median, st.min);
       out["results"].push_back({{"size", size.label()}, {"stage", name},
                                 {"gpu_median_ms", st.median}, {"gpu_min_ms", st.min}});
     }
