@@ -500,6 +500,12 @@ OdometryResult Odometry::track(const FrameBundle& bundle, const FrameOracle* ora
     r.valid_share = tr.valid_share;
     r.brightness = tr.brightness;
     lost = tr.status == TrackStatus::kLost || !finite_pose(tr.rigf_from_rigk) || !theta.allFinite();
+    // A diverged solution: the rig moved farther from the keyframe than the mean scene depth
+    // (scale-free distance > 1; keyframes are made at keyframe.distance, far below), or a rig
+    // parameter left +-20 deg (flex of a few degrees is the model's domain). Seen with the rigid
+    // model on flex-3deg, which otherwise ran off to 1e5 m.
+    const double jump = tr.rigf_from_rigk.translation().norm() * s.mean_idepth;
+    lost = lost || !(jump <= 1.0) || (theta.size() && !(theta.cwiseAbs().maxCoeff() <= 20 * M_PI / 180));
     r.status = tr.status == TrackStatus::kWeak ? OdometryStatus::kWeak : OdometryStatus::kOk;
     if (lost) {
       // Never return a NaN pose: continue from the constant-velocity prediction.
