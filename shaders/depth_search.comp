@@ -123,22 +123,37 @@ void main() {
   vec2 ei = vec2(pr.fxi * c.x - c.z * (pix.x - pr.cxi), pr.fyi * c.y - c.z * (pix.y - pr.cyi));
   if (length(ei) < 1e-12) { reject(o, FLEXVO_OBS_SKIPPED); return; }
   ei = normalize(ei);
+  // Scale of the line between the images at the range centre: frame px per keyframe px. The
+  // keyframe samples are taken 1 / scale apart so that they line up with the 1-px frame
+  // samples (a camera moving forward magnifies near surfaces; unscaled windows bias the match).
+  float scale;
   {
     const vec2 pix2 = pix + ei;
     const vec3 ray2 = vec3((pix2.x - pr.cxi) / pr.fxi, (pix2.y - pr.cyi) / pr.fyi, 1.0);
     const vec2 q1 = depth_project(qm, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
     const vec2 q2 = depth_project(R * ray2 + mid * t, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
     if (dot(q2 - q1, ej) < 0.0) ei = -ei;
+    // Measured at the prior's depth; a pixel without prior has no depth to measure it at and
+    // keeps scale 1 (its later, prior-guided updates correct for it).
+    scale = 1.0;
+    if (s.validity > 0) {
+      const vec3 qs = a + s.idepth * t;
+      if (qs.z > kMinZ)
+        scale = length(depth_project(R * ray2 + s.idepth * t, pr.fxj, pr.fyj, pr.cxj, pr.cyj) -
+                       depth_project(qs, pr.fxj, pr.fyj, pr.cxj, pr.cyj));
+    }
   }
+  if (!(scale >= p.min_scale && scale <= p.max_scale)) { reject(o, FLEXVO_OBS_SKIPPED); return; }
+  const vec2 step_i = ei / scale;
   const vec2 g = key_g[ci.offset + y * ci.width + x];
   const float ge = dot(g, ei);
   if (abs(ge) < p.min_epl_grad) { reject(o, FLEXVO_OBS_SKIPPED); return; }
-  if (!inside(pix - 2.0 * ei, 0.0, ci) || !inside(pix + 2.0 * ei, 0.0, ci)) {
+  if (!inside(pix - 2.0 * step_i, 0.0, ci) || !inside(pix + 2.0 * step_i, 0.0, ci)) {
     reject(o, FLEXVO_OBS_OUT_OF_IMAGE);
     return;
   }
   float ref[5];
-  for (int k = 0; k < 5; ++k) ref[k] = sample_key(ci, pix + float(k - 2) * ei);
+  for (int k = 0; k < 5; ++k) ref[k] = sample_key(ci, pix + float(k - 2) * step_i);
 
   // Sliding 5-sample window along the line; second best excludes the best's neighbours:
   // min over [0, best-2] (running min lagged by 2) and over [best+2, end].
@@ -174,6 +189,12 @@ void main() {
     emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), s0 + float(ib), ib);
     return;
   }
+  // A best sample at either end of the segment is no verified minimum: the true match may lie
+  // beyond it (the segment was clipped at the image border, or the prior is off).
+  if (ib == 0 || ib == steps - 1) {
+    emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), s0 + float(ib), ib);
+    return;
+  }
   if (min(left, right) < p.ambiguity * best) {
     emit(o, FLEXVO_OBS_AMBIGUOUS, depth_nan(), depth_nan(), s0 + float(ib), ib);
     return;
@@ -201,9 +222,10 @@ void main() {
   }
   const vec2 dq = vec2(pr.fxj * (t.x * q.z - q.x * t.z), pr.fyj * (t.y * q.z - q.y * t.z)) /
                   (q.z * q.z);
-  // Disparity variance: photometric (noise of both images over the gradient along the line)
-  // plus geometric (pose error, large when the gradient is orthogonal to the line); converted
-  // to inverse depth with (d rho / d disparity)^2.
-  const float disp_var = (2.0 * p.noise_var + p.pose_var_px * dot(g, g)) / (ge * ge);
+  // Disparity variance in frame px: photometric (noise of both images over the gradient along
+  // the line, ge / scale per frame px) plus geometric (pose error, large when the gradient is
+  // orthogonal to the line); converted to inverse depth with (d rho / d disparity)^2.
+  const float disp_var =
+      (2.0 * p.noise_var * scale * scale + p.pose_var_px * dot(g, g)) / (ge * ge);
   emit(o, FLEXVO_OBS_OK, rho, disp_var / dot(dq, dq), disp + s0, ib);
 }

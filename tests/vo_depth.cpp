@@ -206,7 +206,10 @@ size_t expect_search_parity(const Mapper& mapper, bool static_stereo) {
       std::printf("  obs %zu: ref status %d best %d ssd %.3f runner %.3f steps %d | gpu %d %d\n", i,
                   r.status, r.best, r.best_ssd, r.runner_up, r.steps, g.status, g.best);
     // A near tie of two SSDs (float vs double) may pick either sample: not a disagreement.
-    const bool tie = r.best >= 0 && r.runner_up - r.best_ssd <= 1e-4 * r.best_ssd + 1e-3;
+    // Float error of one SSD: sample positions ~600 px carry ~4e-5 px of rounding, times
+    // gradients up to ~50 per px gives ~2e-3 per sample, so 2 * sum|d| * 2e-3 ~ 4e-4 of an
+    // SSD of ~500 (|d| ~ 10); the keyframe samples sit at fractional offsets (1 / scale).
+    const bool tie = r.best >= 0 && r.runner_up - r.best_ssd <= 5e-4 * r.best_ssd + 1e-3;
     if (tie) ++ties;
     if (r.status != g.status) {
       if (!tie) ++status_diff;
@@ -622,10 +625,10 @@ TEST(DepthSynthetic, Paper720pTrueRigBeatsRigAtRest) {
               flex.recall[2], flex.accuracy[2], flex.coverage, rest.recall[2], rest.accuracy[2],
               rest.coverage);
   // The target is recall@3% >= 0.85 at 1280x720 over a whole keyframe; this reduced run
-  // (half size, 6 frames) reaches ~0.58 and is still rising with every frame. What it pins
+  // (half size, 6 frames) reaches ~0.77 (the full pipeline over 30 frames ~0.83). What it pins
   // down: the rigid assumption on flexing data is far worse (the paper: 85.9% vs 49.4%).
-  EXPECT_GE(flex.recall[2], 0.5);
-  EXPECT_GT(flex.recall[2], rest.recall[2] + 0.2);
+  EXPECT_GE(flex.recall[2], 0.72);
+  EXPECT_GT(flex.recall[2], rest.recall[2] + 0.4);
 }
 
 }  // namespace

@@ -52,6 +52,7 @@ void MapperOptions::validate() const {
   require(pose_sigma_px >= 0, "pose_sigma_px", "must be >= 0");
   require(max_ssd > 0, "max_ssd", "must be > 0");
   require(ambiguity >= 1, "ambiguity", "must be >= 1");
+  require(max_scale_change >= 1, "max_scale_change", "must be >= 1");
   require(outlier_sigmas > 0, "outlier_sigmas", "must be > 0");
   require(fail_var_factor >= 1, "fail_var_factor", "must be >= 1");
   require(max_var > 0, "max_var", "must be > 0");
@@ -140,6 +141,8 @@ gpu::DepthSearchParams Mapper::search_params() const {
   p.ambiguity = static_cast<float>(options_.ambiguity);
   p.min_search_px = static_cast<float>(options_.min_search_px);
   p.max_blacklist = options_.max_blacklist;
+  p.min_scale = static_cast<float>(1.0 / options_.max_scale_change);
+  p.max_scale = static_cast<float>(options_.max_scale_change);
   return p;
 }
 

@@ -30,11 +30,18 @@ struct MapperOptions {
   double prior_sigmas = 2.0;  // prior range: D +- prior_sigmas * sigma
   double min_search_px = 5.0; // shorter prior ranges are widened so the parabola has room
   int max_search_steps = 2048;
-  double min_epl_gradient = 5.0;   // |grad . line direction| in intensity/px to search
-  double image_noise_sigma = 2.0;  // per image, intensity units
-  double pose_sigma_px = 0.5;      // geometric error of the line position, px
+  // |grad . line direction| in intensity/px to search. Low on purpose: the observation's
+  // variance already grows as 1 / (grad . line)^2, so weak pixels get weak weights instead of
+  // none (paper-720p at 640x360, 7 frames with true poses: recall@3% 0.56 at 5, 0.74 at 1).
+  double min_epl_gradient = 1.0;
+  double image_noise_sigma = 1.0;  // per image, intensity units
+  double pose_sigma_px = 0.1;      // geometric error of the line position, px
   double max_ssd = 1000.0;         // 5-sample SSD: an rms error of ~14 intensity units
   double ambiguity = 1.5;          // second best (not adjacent) below ambiguity * best: reject
+  // The keyframe's 5 samples are spaced 1 / scale apart, scale = frame px per keyframe px
+  // along the line (forward motion magnifies near surfaces); beyond this ratio either way the
+  // patch is too distorted to compare and the pair is skipped for that pixel.
+  double max_scale_change = 2.0;
   // Fusion.
   double outlier_sigmas = 2.0;     // farther than this from the prior (combined sigma): outlier
   double fail_var_factor = 1.1;    // prior variance grows by this per outlier
@@ -43,9 +50,9 @@ struct MapperOptions {
   int max_blacklist = 8;           // pixels failing more often are no longer searched
   // Regularisation (after every update and after propagation).
   int regularise_radius = 2;
-  double agree_sigmas = 2.0;  // neighbours within this take part in smoothing / filling
-  int min_support = 2;        // fewer agreeing neighbours: an isolated estimate, removed
-  int fill_min = 8;           // holes with this many agreeing neighbours are filled (0: off)
+  double agree_sigmas = 1.5;  // neighbours within this take part in smoothing / filling
+  int min_support = 6;        // fewer agreeing neighbours (of 24): an isolated estimate, removed
+  int fill_min = 6;           // holes with this many agreeing neighbours are filled (0: off)
   bool smoothing = true;
   // Propagation.
   double propagation_rel_sigma = 0.005;  // prediction noise, relative to the inverse depth

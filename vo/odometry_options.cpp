@@ -88,6 +88,7 @@ std::vector<Field> fields(OdometryOptions& o) {
       {"mapper.pose_sigma_px", &m.pose_sigma_px, nullptr},
       {"mapper.max_ssd", &m.max_ssd, nullptr},
       {"mapper.ambiguity", &m.ambiguity, nullptr},
+      {"mapper.max_scale_change", &m.max_scale_change, nullptr},
       {"mapper.outlier_sigmas", &m.outlier_sigmas, nullptr},
       {"mapper.fail_var_factor", &m.fail_var_factor, nullptr},
       {"mapper.max_var", &m.max_var, nullptr},

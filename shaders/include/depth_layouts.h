@@ -31,7 +31,7 @@ struct DepthObs {
 #define FLEXVO_OBS_SKIPPED 1      // no search: low gradient, blacklisted, no baseline
 #define FLEXVO_OBS_OUT_OF_IMAGE 2 // the search segment left the frame image
 #define FLEXVO_OBS_AMBIGUOUS 3    // second best minimum too close to the best
-#define FLEXVO_OBS_BAD_MATCH 4    // best SSD above the limit
+#define FLEXVO_OBS_BAD_MATCH 4    // best SSD above the limit, or best at an end of the segment
 
 // A camera of the rig: where its pixels live in the packed per-rig buffers.
 struct DepthCamera {
@@ -69,8 +69,8 @@ struct DepthSearchParams {
   float ambiguity;       // second best < ambiguity * best (not adjacent): reject
   float min_search_px;   // prior ranges shorter than this are widened to it
   int max_blacklist;     // pixels with blacklist > this are skipped
-  uint pad0;
-  uint pad1;
+  float min_scale;       // line scale between the images (frame px per keyframe px) outside
+  float max_scale;       //   [min_scale, max_scale]: too distorted to match, skipped
 };
 
 // depth_fuse.comp: one invocation per (pixel, keyframe camera).

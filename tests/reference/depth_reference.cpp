@@ -111,23 +111,34 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
           pr.fyi * c.y() - c.z() * (y - double(pr.cyi)));
   if (ei.norm() < 1e-12) return r;
   ei.normalize();
+  double scale;  // frame px per keyframe px along the line, at the range centre
   {
     const Vec2 pix2 = pix + ei;
     const Vec3 ray2((pix2.x() - pr.cxi) / pr.fxi, (pix2.y() - pr.cyi) / pr.fyi, 1.0);
     const Vec2 q1 = project(qm, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
     const Vec2 q2 = project(R * ray2 + mid * t, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
     if ((q2 - q1).dot(ej) < 0) ei = -ei;
+    scale = 1.0;  // at the prior's depth; no prior: 1
+    if (s.validity > 0) {
+      const Vec3 qs = a + double(s.idepth) * t;
+      if (qs.z() > min_z)
+        scale = (project(R * ray2 + double(s.idepth) * t, pr.fxj, pr.fyj, pr.cxj, pr.cyj) -
+                 project(qs, pr.fxj, pr.fyj, pr.cxj, pr.cyj))
+                    .norm();
+    }
   }
+  if (!(scale >= p.min_scale && scale <= p.max_scale)) return r;
+  const Vec2 step_i = ei / scale;  // keyframe samples line up with 1-px frame samples
   const size_t gi = 2 * (ci.offset + size_t(y) * ci.width + x);
   const Vec2 g((*in.key_gradient)[gi], (*in.key_gradient)[gi + 1]);
   const double ge = g.dot(ei);
   if (std::abs(ge) < p.min_epl_grad) return r;
-  if (!inside(pix - 2 * ei, 0, ci) || !inside(pix + 2 * ei, 0, ci)) {
+  if (!inside(pix - 2 * step_i, 0, ci) || !inside(pix + 2 * step_i, 0, ci)) {
     r.status = FLEXVO_OBS_OUT_OF_IMAGE;
     return r;
   }
   double ref[5];
-  for (int k = 0; k < 5; ++k) ref[k] = bilinear(*in.key_intensity, ci, pix + (k - 2) * ei);
+  for (int k = 0; k < 5; ++k) ref[k] = bilinear(*in.key_intensity, ci, pix + (k - 2) * step_i);
   std::vector<double> ssd(steps);
   for (int i = 0; i < steps; ++i) {
     double e = 0;
@@ -150,6 +161,10 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
   r.runner_up = runner_up;
   r.position = s0 + ib;
   if (ssd[ib] > p.max_ssd) {
+    r.status = FLEXVO_OBS_BAD_MATCH;
+    return r;
+  }
+  if (ib == 0 || ib == steps - 1) {  // no verified minimum
     r.status = FLEXVO_OBS_BAD_MATCH;
     return r;
   }
@@ -179,9 +194,10 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
     return r;
   }
   const Vec2 dq = line_derivative(q, t, pr.fxj, pr.fyj);
-  // sigma_disparity^2 = 2 sigma_noise^2 / (g.e)^2 + sigma_pose^2 |g|^2 / (g.e)^2 (§3.1),
-  // times (d rho / d disparity)^2.
-  const double disp_var = (2.0 * p.noise_var + double(p.pose_var_px) * g.squaredNorm()) / (ge * ge);
+  // sigma_disparity^2 = 2 sigma_noise^2 / (g.e / scale)^2 + sigma_pose^2 |g|^2 / (g.e)^2
+  // (§3.1, in frame px), times (d rho / d disparity)^2.
+  const double disp_var =
+      (2.0 * p.noise_var * scale * scale + double(p.pose_var_px) * g.squaredNorm()) / (ge * ge);
   r.status = FLEXVO_OBS_OK;
   r.idepth = rho;
   r.var = disp_var / dq.squaredNorm();
