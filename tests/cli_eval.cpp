@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "rigs/rig_model.h"
@@ -252,6 +253,70 @@ TEST(CliEval, RunFolderAgainstSyntheticTruth) {
                             "depth_roc.png"})
       EXPECT_GT(fs::file_size(run / "plots" / png), 10000u) << png << "\n" << out;
   }
+}
+
+// `flexvo eval depth`: two keyframe maps with known errors, then the bad-input messages.
+TEST(CliEval, DepthSubcommandReportsKnownErrors) {
+  const auto dir = test::temp_dir("cli_eval_depth");
+  const fs::path data = dir / "data", run = dir / "run", empty_run = dir / "empty_run";
+  std::string out;
+  ASSERT_EQ(test::run_command(cli() + " synth --preset paper-720p --frames 3 --size 160x90 --quiet "
+                                  "--out " + data.string(), &out),
+            0)
+      << out;
+  const auto dataset = open_dataset(data);
+  fs::create_directories(run / "keyframes");
+  fs::create_directories(empty_run / "keyframes");
+  // cam0: every pixel 1.5% too far; cam1: exact on the left half, none on the right.
+  const cv::Mat t0 = dataset->gt_inverse_depth(1, 0), t1 = dataset->gt_inverse_depth(1, 1);
+  write_pfm(run / "keyframes" / "000001_cam0_invdepth.pfm", t0 / 1.015);
+  cv::Mat half = t1.clone();
+  half.colRange(half.cols / 2, half.cols).setTo(std::numeric_limits<float>::quiet_NaN());
+  write_pfm(run / "keyframes" / "000001_cam1_invdepth.pfm", half);
+  auto finite = [](const cv::Mat& m) {
+    size_t n = 0;
+    for (int y = 0; y < m.rows; ++y)
+      for (int x = 0; x < m.cols; ++x) n += std::isfinite(m.at<float>(y, x)) && m.at<float>(y, x) > 0;
+    return n;
+  };
+  const size_t n0 = finite(t0), n1 = finite(half);
+  ASSERT_GT(n0, 1000u);
+  ASSERT_GT(n1, 500u);
+
+  ASSERT_EQ(test::run_command(cli() + " eval depth --run " + run.string() + " --dataset " +
+                                  data.string(), &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("keyframe maps     2"), std::string::npos) << out;
+  const auto j = read_json(run / "depth_eval.json");
+  EXPECT_EQ(j["estimates"].get<size_t>(), n0 + n1);
+  EXPECT_NEAR(j["accuracy"]["1"].get<double>(), double(n1) / double(n0 + n1), 1e-9);
+  EXPECT_DOUBLE_EQ(j["accuracy"]["2"].get<double>(), 1.0);
+  // Every estimate is within 2%, so recall from 2% on is the coverage.
+  EXPECT_NEAR(j["recall"]["2"].get<double>(), j["coverage"].get<double>(), 1e-12);
+  EXPECT_GT(j["coverage"].get<double>(), 0.6);
+  EXPECT_LT(j["coverage"].get<double>(), 0.9);
+  ASSERT_EQ(j["keyframes"].size(), 2u);
+  EXPECT_DOUBLE_EQ(j["keyframes"]["000001_cam0_invdepth"]["coverage"].get<double>(), 1.0);
+
+  // Exit status 1 for bad input, 2 for a usage error (as every flexvo command).
+  auto expect_depth_error = [&](const std::string& args, const std::vector<std::string>& needles,
+                                int status = 1) {
+    std::string o;
+    EXPECT_EQ(test::run_command(cli() + " eval depth " + args, &o), status) << args << "\n" << o;
+    for (const auto& n : needles) EXPECT_NE(o.find(n), std::string::npos) << n << "\n" << o;
+  };
+  expect_depth_error("--run " + (dir / "nope").string() + " --dataset " + data.string(),
+                     {"error: --run: ", "nope is not a folder"});
+  expect_depth_error("--run " + empty_run.string() + " --dataset " + data.string(),
+                     {"empty_run/keyframes: no NNNNNN_camK_invdepth.pfm files"});
+  expect_depth_error("--run " + run.string(), {"--dataset is required"}, 2);
+  ASSERT_EQ(test::run_command(cli() + " synth --preset paper-720p --frames 2 --size 160x90 --quiet "
+                                  "--no-depth --out " + (dir / "nodepth").string(), &out),
+            0)
+      << out;
+  expect_depth_error("--run " + run.string() + " --dataset " + (dir / "nodepth").string(),
+                     {"nodepth: no ground-truth depth"});
 }
 
 }  // namespace

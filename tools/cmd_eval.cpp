@@ -237,10 +237,16 @@ std::vector<DepthFile> list_depth_files(const fs::path& dir) {
   return files;
 }
 
-// Recall@3% over every keyframe depth map of the run, or null. Writes DIR/depth_eval.json.
-json evaluate_run_depth(const fs::path& run, const Dataset& dataset) {
+struct RunDepth {
+  DepthEval total;
+  size_t maps = 0;  // keyframe camera maps with ground truth
+};
+
+// Every keyframe depth map of the run against the truth; writes DIR/depth_eval.json when there
+// is at least one map with ground truth.
+std::optional<RunDepth> evaluate_run_depth_maps(const fs::path& run, const Dataset& dataset) {
   const auto files = list_depth_files(run / "keyframes");
-  if (files.empty() || !dataset.has_gt_depth()) return nullptr;
+  if (files.empty() || !dataset.has_gt_depth()) return std::nullopt;
   std::vector<std::pair<std::string, DepthEval>> per_keyframe;
   std::vector<DepthEval> evals;
   for (const auto& f : files) {
@@ -262,10 +268,16 @@ json evaluate_run_depth(const fs::path& run, const Dataset& dataset) {
     evals.push_back(evaluate_depth(estimate, truth, bundle.images.at(f.cam)));
     per_keyframe.emplace_back(f.path.stem().string(), evals.back());
   }
-  if (evals.empty()) return nullptr;
-  const DepthEval total = combine(evals);
-  write_depth_eval_json(run / "depth_eval.json", total, per_keyframe);
-  return total.recall[2];
+  if (evals.empty()) return std::nullopt;
+  RunDepth r{combine(evals), evals.size()};
+  write_depth_eval_json(run / "depth_eval.json", r.total, per_keyframe);
+  return r;
+}
+
+// Recall@3% over every keyframe depth map of the run, or null.
+json evaluate_run_depth(const fs::path& run, const Dataset& dataset) {
+  const auto r = evaluate_run_depth_maps(run, dataset);
+  return r ? json(r->total.recall[2]) : json(nullptr);
 }
 
 std::string shell_quote(const std::string& s) {
@@ -293,7 +305,7 @@ fs::path find_plot_script(const std::string& given) {
   return {};
 }
 
-void make_plots(const fs::path& run, const std::string& given_script) {
+void make_plots(const fs::path& run, const std::string& given_script, bool depth_only = false) {
   const fs::path script = find_plot_script(given_script);
   if (script.empty()) {
     std::cerr << "warning: tools/plot.py not found (looked beside the sources, the executable and "
@@ -307,7 +319,8 @@ void make_plots(const fs::path& run, const std::string& given_script) {
     return;
   }
   const std::string cmd = std::string(kPython) + " " + shell_quote(script.string()) + " " +
-                          shell_quote(run.string());
+                          shell_quote(run.string()) + (depth_only ? " --depth-only" : "");
+  std::fflush(stdout);  // the script's own lines come after ours
   if (std::system(cmd.c_str()) != 0)
     throw Error(script.string() + ": plotting failed for " + run.string() + " (see its output above)");
   std::printf("plots             %s\n", (run / "plots").string().c_str());
@@ -382,6 +395,33 @@ void run_run(const EvalArgs& a) {
   if (a.plots) make_plots(run, a.plot_script);
 }
 
+// flexvo eval depth --run DIR --dataset DATASET
+void run_depth(const EvalArgs& a) {
+  if (a.run.empty()) throw Error("--run: required (the --out folder of flexvo run)");
+  if (a.dataset.empty()) throw Error("--dataset: required with --run (the dataset the run used)");
+  const fs::path run = a.run;
+  if (!fs::is_directory(run)) throw Error("--run: " + a.run + " is not a folder (expected the --out of flexvo run)");
+  const auto dataset = open_dataset(a.dataset, parse_dataset_format(a.dataset_format));
+  if (!dataset->has_gt_depth())
+    throw Error(a.dataset + ": no ground-truth depth (expected depth_K/NNNNNN.pfm or disp0.pfm)");
+  if (list_depth_files(run / "keyframes").empty())
+    throw Error(run.string() + "/keyframes: no NNNNNN_camK_invdepth.pfm files (run flexvo run "
+                "--out " + run.string() + " first)");
+  const auto r = evaluate_run_depth_maps(run, *dataset);
+  if (!r) throw Error(a.dataset + ": no ground-truth depth for any keyframe of " + run.string());
+  const DepthEval& e = r->total;
+  std::printf("keyframe maps     %zu (%zu estimates, %zu textured ground-truth pixels)\n", r->maps,
+              e.estimates, e.textured);
+  std::printf("textured rule     gradient magnitude >= %.0f (central differences)\n",
+              kEvalMinGradient);
+  std::printf("coverage          %.4f\n", e.coverage);
+  std::printf("threshold   accuracy   recall\n");
+  for (int k = 0; k < 10; ++k)
+    std::printf("  %2d%%       %.4f     %.4f\n", k + 1, e.accuracy[k], e.recall[k]);
+  std::printf("written           %s\n", (run / "depth_eval.json").string().c_str());
+  if (a.plots) make_plots(run, a.plot_script, true);
+}
+
 void run_eval(const EvalArgs& a) {
   const bool files = !a.gt.empty() || !a.est.empty();
   if (files && !a.run.empty()) throw Error("--run and --gt/--est: give one or the other, not both");
@@ -422,7 +462,20 @@ void register_eval(CLI::App& app) {
                   "RPE distance (m); default: the largest 1-2-5 value within 10% of the path");
   cmd->add_flag("--plots", args->plots, "Also write PNG plots to DIR/plots (needs matplotlib)");
   cmd->add_option("--plot-script", args->plot_script, "Path of plot.py (default: found)");
-  cmd->callback([args] { run_eval(*args); });
+  CLI::App* depth = cmd->add_subcommand(
+      "depth", "Depth of a run's keyframes against the true inverse depth: accuracy@1..10%, "
+               "coverage and recall@1..10%; writes DIR/depth_eval.json (and plots/depth_roc.png)");
+  depth->add_option("--run", args->run, "Output folder of flexvo run")->required();
+  depth->add_option("--dataset", args->dataset, "Dataset folder the run used")->required();
+  depth->add_option("--dataset-format", args->dataset_format,
+                    "auto, kitti, euroc, synth or middlebury")
+      ->capture_default_str();
+  depth->add_flag("--plots", args->plots, "Also write DIR/plots/depth_roc.png (needs matplotlib)");
+  depth->add_option("--plot-script", args->plot_script, "Path of plot.py (default: found)");
+  depth->callback([args] { run_depth(*args); });
+  cmd->callback([args, depth] {
+    if (!depth->parsed()) run_eval(*args);
+  });
 }
 
 }  // namespace flexvo::cli

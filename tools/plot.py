@@ -132,19 +132,26 @@ def plot_depth_roc(depth, out):
 
 
 def main():
-    if len(sys.argv) != 2:
-        sys.exit("usage: plot.py RUN_DIR (with eval.json and eval_series.json from flexvo eval)")
-    run = sys.argv[1]
-    ev = load(os.path.join(run, "eval.json"))
-    series = load(os.path.join(run, "eval_series.json"))
+    args = sys.argv[1:]
+    depth_only = "--depth-only" in args
+    args = [a for a in args if a != "--depth-only"]
+    if len(args) != 1:
+        sys.exit("usage: plot.py RUN_DIR [--depth-only] (with eval.json and eval_series.json "
+                 "from flexvo eval, or only depth_eval.json from flexvo eval depth)")
+    run = args[0]
     out = os.path.join(run, "plots")
     os.makedirs(out, exist_ok=True)
-    plot_trajectory(ev, series, out)
-    plot_error(ev, series, out)
-    plot_rig_params(ev, series, out)
+    if not depth_only:
+        ev = load(os.path.join(run, "eval.json"))
+        series = load(os.path.join(run, "eval_series.json"))
+        plot_trajectory(ev, series, out)
+        plot_error(ev, series, out)
+        plot_rig_params(ev, series, out)
     depth_path = os.path.join(run, "depth_eval.json")
     if os.path.exists(depth_path):
         plot_depth_roc(load(depth_path), out)
+    elif depth_only:
+        sys.exit(depth_path + ": missing (run flexvo eval depth first)")
 
 
 if __name__ == "__main__":
