@@ -92,9 +92,7 @@ void render_view(const Scene& scene, const PinholeView& v, cv::Mat& intensity,
   const int num_super = super_x * super_y;
   std::atomic<int> next{0};
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  // Per sample a whole pixel: the 2x2 samples only average within the pixel, so each must be
-  // filtered to the pixel grid itself; half a pixel let near-Nyquist texture alias into moire.
-  const double footprint_scale = 1.0 / v.fx;
+  const double footprint_scale = 0.5 / v.fx;  // per sample: 4 samples share a pixel
 
   auto worker = [&]() {
     std::vector<int> coarse;

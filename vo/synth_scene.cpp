@@ -185,12 +185,10 @@ float Scene::shade(const Hit& hit, const Eigen::Vector3d& dir, double footprint_
   static constexpr double kLx = 0.40, kLy = 0.30, kLz = 0.866;
   const double lambert =
       std::abs(hit.normal.x() * kLx + hit.normal.y() * kLy + hit.normal.z() * kLz);
-  // Isotropic mip level from the footprint's long axis (the pixel stretched by 1 / cos of the
-  // incidence angle). The geometric mean of the two axes, used before, left visible moire on the
-  // street at grazing angles (horizontal stripes a few px apart that move with the camera, not
-  // with the surface), which breaks brightness constancy between views.
+  // Isotropic mip level from the geometric mean of the footprint's two axes: sharper than the
+  // long axis at grazing angles, supersampling takes care of the remaining aliasing.
   const double cos_inc = std::max(std::abs(hit.normal.dot(dir)) / dir.norm(), 0.02);
-  const double footprint = footprint_m / cos_inc / s.texel_m;
+  const double footprint = footprint_m / std::sqrt(cos_inc) / s.texel_m;
   const float tex =
       textures_[s.texture].sample(hit.uv_m.x() / s.texel_m + s.uv_offset.x(),
                                   hit.uv_m.y() / s.texel_m + s.uv_offset.y(), footprint);
