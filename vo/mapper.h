@@ -32,7 +32,7 @@ struct MapperOptions {
   int max_search_steps = 2048;
   // |grad . line direction| in intensity/px to search. Low on purpose: the observation's
   // variance already grows as 1 / (grad . line)^2, so weak pixels get weak weights instead of
-  // none (paper-720p at 640x360, 7 frames with true poses: recall@3% 0.56 at 5, 0.74 at 1).
+  // none (paper-720p at 640x360, 7 frames with true poses: recall@3% 0.56 at 5, 0.72 at 1).
   double min_epl_gradient = 1.0;
   double image_noise_sigma = 1.0;  // per image, intensity units
   double pose_sigma_px = 0.1;      // geometric error of the line position, px
