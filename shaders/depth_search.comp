@@ -99,9 +99,15 @@ void main() {
     s0 -= pad;
     s1 += pad;
   }
-  // Clip to the frame image with room for the +-2 window (Liang-Barsky on s).
-  const float m = 2.0;
-  const vec2 lim_lo = vec2(m), lim_hi = vec2(float(cj.width) - 1.0 - m, float(cj.height) - 1.0 - m);
+  // Window: 5 samples around a prior; a longer one for the full-range search of a pixel without
+  // prior, where a short window too often finds a second, equally good match somewhere on a
+  // line hundreds of px long.
+  const int hw = s.validity > 0 ? 2 : p.init_half_window;
+  const int nw = 2 * hw + 1;
+  // Clip to the frame image with room for the +-hw window along the line (Liang-Barsky on s);
+  // per axis the window reaches hw * |ej[k]| px.
+  const vec2 m = float(hw) * abs(ej);
+  const vec2 lim_lo = m, lim_hi = vec2(float(cj.width) - 1.0, float(cj.height) - 1.0) - m;
   for (int k = 0; k < 2; ++k) {
     if (abs(ej[k]) < 1e-9) {
       if (pa[k] < lim_lo[k] || pa[k] > lim_hi[k]) s1 = s0 - 1.0;
@@ -148,24 +154,24 @@ void main() {
   const vec2 g = key_g[ci.offset + y * ci.width + x];
   const float ge = dot(g, ei);
   if (abs(ge) < p.min_epl_grad) { reject(o, FLEXVO_OBS_SKIPPED); return; }
-  if (!inside(pix - 2.0 * step_i, 0.0, ci) || !inside(pix + 2.0 * step_i, 0.0, ci)) {
+  if (!inside(pix - float(hw) * step_i, 0.0, ci) || !inside(pix + float(hw) * step_i, 0.0, ci)) {
     reject(o, FLEXVO_OBS_OUT_OF_IMAGE);
     return;
   }
-  float ref[5];
-  for (int k = 0; k < 5; ++k) ref[k] = sample_key(ci, pix + float(k - 2) * step_i);
+  float ref[2 * FLEXVO_MAX_HALF_WINDOW + 1];
+  for (int k = 0; k < nw; ++k) ref[k] = sample_key(ci, pix + float(k - hw) * step_i);
 
-  // Sliding 5-sample window along the line; second best excludes the best's neighbours:
+  // Sliding window along the line; second best excludes the best's neighbours:
   // min over [0, best-2] (running min lagged by 2) and over [best+2, end].
-  float win[5];
-  for (int k = 0; k < 4; ++k) win[k] = sample_frame(cj, start + float(k - 2) * ej);
+  float win[2 * FLEXVO_MAX_HALF_WINDOW + 1];
+  for (int k = 0; k < nw - 1; ++k) win[k] = sample_frame(cj, start + float(k - hw) * ej);
   float best = 1e30, best_prev = 1e30, best_next = 1e30, left = 1e30, right = 1e30;
   float lag1 = 1e30, lag2 = 1e30, running = 1e30;  // SSD at i-1, i-2; min over [0, i-3]
   int ib = -1;
   for (int i = 0; i < steps; ++i) {
-    win[4] = sample_frame(cj, start + float(i + 2) * ej);
+    win[nw - 1] = sample_frame(cj, start + float(i + hw) * ej);
     float e = 0.0;
-    for (int k = 0; k < 5; ++k) {
+    for (int k = 0; k < nw; ++k) {
       const float d = win[k] - ref[k];
       e += d * d;
     }
@@ -183,9 +189,9 @@ void main() {
     }
     lag2 = lag1;
     lag1 = e;
-    for (int k = 0; k < 4; ++k) win[k] = win[k + 1];
+    for (int k = 0; k < nw - 1; ++k) win[k] = win[k + 1];
   }
-  if (best > p.max_ssd) {
+  if (best * (5.0 / float(nw)) > p.max_ssd) {  // max_ssd is per 5 samples
     emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), s0 + float(ib), ib);
     return;
   }

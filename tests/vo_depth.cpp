@@ -213,6 +213,9 @@ size_t expect_search_parity(const Mapper& mapper, bool static_stereo) {
     if (tie) ++ties;
     if (r.status != g.status) {
       if (!tie) ++status_diff;
+      if (!tie && std::getenv("FLEXVO_DEPTH_DEBUG") && status_diff < 10)
+        std::printf("  status diff at %zu: ref %d best %d ssd %.3f steps %d | gpu %d best %d\n", i,
+                    r.status, r.best, r.best_ssd, r.steps, g.status, g.best);
       continue;
     }
     if (r.best >= 0 && r.best != g.best && !tie) {
@@ -603,31 +606,30 @@ DepthEval run_synth_keyframe(const Dataset& data, bool true_rig, int frames) {
 }
 
 TEST(DepthSynthetic, Paper720pTrueRigBeatsRigAtRest) {
+  // The setting: paper-720p at its full 1280x720, one keyframe fused from its first
+  // frames (7 here; a keyframe spans 5-10 frames in the pipeline) with true poses.
   const auto dir = test::temp_dir("depth_paper720p");
   synth::SynthOptions so;
   so.preset = "paper-720p";
-  so.frames = 6;
-  so.width = 640;
-  so.height = 360;
+  so.frames = 7;
   synth::write_sequence(so, dir);
   const auto data = open_dataset(dir);
   ASSERT_TRUE(data->has_gt_depth() && data->has_gt_cam_from_rig() && data->has_gt_poses());
+  ASSERT_EQ(data->rig().cameras[0].width, 1280);
   if (std::getenv("FLEXVO_DEPTH_DEBUG"))
-    for (int n = 1; n <= 6; ++n) {
+    for (int n = 1; n <= 7; ++n) {
       const auto e = run_synth_keyframe(*data, true, n);
       std::printf("  %d frames: recall@3%% %.3f accuracy@3%% %.3f coverage %.3f\n", n, e.recall[2],
                   e.accuracy[2], e.coverage);
     }
-  const DepthEval flex = run_synth_keyframe(*data, true, 6);
-  const DepthEval rest = run_synth_keyframe(*data, false, 6);
-  std::printf("paper-720p at 640x360, 6 frames: recall@3%% true rig %.3f (accuracy@3%% %.3f, "
+  const DepthEval flex = run_synth_keyframe(*data, true, 7);
+  const DepthEval rest = run_synth_keyframe(*data, false, 7);
+  std::printf("paper-720p at 1280x720, 7 frames: recall@3%% true rig %.3f (accuracy@3%% %.3f, "
               "coverage %.3f), rig at rest %.3f (accuracy@3%% %.3f, coverage %.3f)\n",
               flex.recall[2], flex.accuracy[2], flex.coverage, rest.recall[2], rest.accuracy[2],
               rest.coverage);
-  // The target is recall@3% >= 0.85 at 1280x720 over a whole keyframe; this reduced run
-  // (half size, 6 frames) reaches ~0.77 (the full pipeline over 30 frames ~0.83). What it pins
-  // down: the rigid assumption on flexing data is far worse (the paper: 85.9% vs 49.4%).
-  EXPECT_GE(flex.recall[2], 0.72);
+  // The paper: 85.9% with the flexible model against 49.4% rigid (Fig. 1).
+  EXPECT_GE(flex.recall[2], 0.85);
   EXPECT_GT(flex.recall[2], rest.recall[2] + 0.4);
 }
 

@@ -17,7 +17,7 @@ static_assert(sizeof(gpu::DepthState) == 16);
 static_assert(sizeof(gpu::DepthObs) == 20);
 static_assert(sizeof(gpu::DepthCamera) == 16);
 static_assert(sizeof(gpu::DepthPair) == 96);
-static_assert(sizeof(gpu::DepthSearchParams) == 64);
+static_assert(sizeof(gpu::DepthSearchParams) == 80);
 static_assert(sizeof(gpu::DepthFuseParams) == 48);
 static_assert(sizeof(gpu::DepthRegulariseParams) == 32);
 static_assert(sizeof(gpu::DepthPropagateParams) == 96);
@@ -53,6 +53,8 @@ void MapperOptions::validate() const {
   require(max_ssd > 0, "max_ssd", "must be > 0");
   require(ambiguity >= 1, "ambiguity", "must be >= 1");
   require(max_scale_change >= 1, "max_scale_change", "must be >= 1");
+  require(init_half_window >= 2 && init_half_window <= FLEXVO_MAX_HALF_WINDOW, "init_half_window",
+          "must be 2.." + std::to_string(FLEXVO_MAX_HALF_WINDOW));
   require(outlier_sigmas > 0, "outlier_sigmas", "must be > 0");
   require(fail_var_factor >= 1, "fail_var_factor", "must be >= 1");
   require(max_var > 0, "max_var", "must be > 0");
@@ -143,6 +145,7 @@ gpu::DepthSearchParams Mapper::search_params() const {
   p.max_blacklist = options_.max_blacklist;
   p.min_scale = static_cast<float>(1.0 / options_.max_scale_change);
   p.max_scale = static_cast<float>(options_.max_scale_change);
+  p.init_half_window = options_.init_half_window;
   return p;
 }
 

@@ -42,6 +42,10 @@ struct MapperOptions {
   // along the line (forward motion magnifies near surfaces); beyond this ratio either way the
   // patch is too distorted to compare and the pair is skipped for that pixel.
   double max_scale_change = 2.0;
+  // Pixels without estimate are searched over the whole range with a window of
+  // 2 * init_half_window + 1 samples (pixels with a prior: 5). A 5-sample window finds an
+  // equally good second match too often on a line hundreds of px long.
+  int init_half_window = 6;
   // Fusion.
   double outlier_sigmas = 2.0;     // farther than this from the prior (combined sigma): outlier
   double fail_var_factor = 1.1;    // prior variance grows by this per outlier

@@ -85,8 +85,10 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
     s0 -= pad;
     s1 += pad;
   }
-  const double m = 2.0;
-  const Vec2 lim_lo(m, m), lim_hi(cj.width - 1.0 - m, cj.height - 1.0 - m);
+  const int hw = s.validity > 0 ? 2 : p.init_half_window;  // 5 samples around a prior
+  const int nw = 2 * hw + 1;
+  const Vec2 m = double(hw) * ej.cwiseAbs();  // the window's reach per axis
+  const Vec2 lim_lo = m, lim_hi = Vec2(cj.width - 1.0, cj.height - 1.0) - m;
   for (int k = 0; k < 2; ++k) {
     if (std::abs(ej[k]) < 1e-9) {
       if (pa[k] < lim_lo[k] || pa[k] > lim_hi[k]) s1 = s0 - 1;
@@ -133,17 +135,17 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
   const Vec2 g((*in.key_gradient)[gi], (*in.key_gradient)[gi + 1]);
   const double ge = g.dot(ei);
   if (std::abs(ge) < p.min_epl_grad) return r;
-  if (!inside(pix - 2 * step_i, 0, ci) || !inside(pix + 2 * step_i, 0, ci)) {
+  if (!inside(pix - hw * step_i, 0, ci) || !inside(pix + hw * step_i, 0, ci)) {
     r.status = FLEXVO_OBS_OUT_OF_IMAGE;
     return r;
   }
-  double ref[5];
-  for (int k = 0; k < 5; ++k) ref[k] = bilinear(*in.key_intensity, ci, pix + (k - 2) * step_i);
+  std::vector<double> ref(nw);
+  for (int k = 0; k < nw; ++k) ref[k] = bilinear(*in.key_intensity, ci, pix + (k - hw) * step_i);
   std::vector<double> ssd(steps);
   for (int i = 0; i < steps; ++i) {
     double e = 0;
-    for (int k = 0; k < 5; ++k) {
-      const double d = bilinear(*in.frame_intensity, cj, start + double(i + k - 2) * ej) - ref[k];
+    for (int k = 0; k < nw; ++k) {
+      const double d = bilinear(*in.frame_intensity, cj, start + double(i + k - hw) * ej) - ref[k];
       e += d * d;
     }
     ssd[i] = e;
@@ -160,7 +162,7 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
   r.best_ssd = ssd[ib];
   r.runner_up = runner_up;
   r.position = s0 + ib;
-  if (ssd[ib] > p.max_ssd) {
+  if (ssd[ib] * (5.0 / nw) > p.max_ssd) {  // max_ssd is per 5 samples
     r.status = FLEXVO_OBS_BAD_MATCH;
     return r;
   }
