@@ -652,6 +652,20 @@ TEST(DepthMapper, OptionsValidateNamesTheField) {
   opt = MapperOptions{};
   opt.fill_min = 100;
   EXPECT_THROW(opt.validate(), Error);
+  auto message = [](const MapperOptions& o) {
+    try {
+      o.validate();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  opt = MapperOptions{};
+  opt.init_half_window = 7;
+  EXPECT_EQ(message(opt), "mapper option init_half_window: must be 2..6");
+  opt = MapperOptions{};
+  opt.max_scale_change = 0.5;
+  EXPECT_EQ(message(opt), "mapper option max_scale_change: must be >= 1");
 }
 
 TEST(DepthMapper, InitialisePropagateToNewKeyframe) {
