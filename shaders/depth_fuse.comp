@@ -72,15 +72,19 @@ void main() {
     for (int i = 0; i < n; ++i) v += pw[i] / sw * (pv[i] + (pd[i] - d) * (pd[i] - d));
     d0 = d;
     v0 = v;
-  } else if (have_prior && outliers > 0) {
-    // Only outliers against the prior: do not move it, trust it less.
-    v0 *= pow(p.fail_var_factor, float(outliers));
+  } else if (have_prior && outliers + failed > 0) {
+    // Only outliers or failed matches against the prior: do not move it, trust it less and
+    // count it down (LSD-SLAM's validity), so a wrong prior whose +-2 sigma range misses the
+    // true match is not kept for ever; at 0 the pixel is searched over the full range again.
+    v0 *= pow(p.fail_var_factor, float(outliers + failed));
   }
   const int base = have_prior ? s.validity : 1;
   s.idepth = d0;
   s.var = v0;
-  s.validity = min(base + inliers, p.max_validity);
+  s.validity = (have_prior && inliers == 0) ? max(s.validity - outliers - failed, 0)
+                                            : min(base + inliers, p.max_validity);
   s.blacklist += outliers + failed;
-  if (!(v0 <= p.max_var) || !(d0 > 0.0)) s.validity = 0;
+  // A pixel that keeps failing is no longer searched: it keeps no estimate either.
+  if (!(v0 <= p.max_var) || !(d0 > 0.0) || s.blacklist > p.max_blacklist) s.validity = 0;
   states[cam.offset + pix] = s;
 }

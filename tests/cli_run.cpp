@@ -25,11 +25,20 @@ const std::filesystem::path& dataset() {
 
 TEST(CliRun, WritesEveryOutput) {
   const auto out = test::temp_dir("cli_run_out");
+  // A keyframe map left by an earlier run into the same folder is removed (and said so), so
+  // flexvo eval never scores it with this run's.
+  std::filesystem::create_directories(out / "keyframes");
+  std::ofstream(out / "keyframes" / "000999_cam0_invdepth.pfm") << "stale";
+  std::ofstream(out / "keyframes" / "notes.txt") << "kept";
   std::string text;
   ASSERT_EQ(test::run_command(cli() + " run " + dataset().string() + " --out " + out.string() +
                                   " --pairs L2L+S --rig-model rigid",
                               &text),
             0)
+      << text;
+  EXPECT_FALSE(std::filesystem::exists(out / "keyframes" / "000999_cam0_invdepth.pfm"));
+  EXPECT_TRUE(std::filesystem::exists(out / "keyframes" / "notes.txt"));
+  EXPECT_NE(text.find("note: removed 1 keyframe files of an earlier run"), std::string::npos)
       << text;
   for (const char* f : {"trajectory_tum.txt", "trajectory_kitti.txt", "rig_params.csv",
                         "frames.jsonl", "cloud.ply", "summary.json",

@@ -57,6 +57,17 @@ RunWriter::RunWriter(const std::filesystem::path& dir, const Rig& rig) : dir_(di
   std::error_code ec;
   std::filesystem::create_directories(dir / "keyframes", ec);
   if (ec) throw Error(dir.string() + ": cannot create the output folder: " + ec.message());
+  // Keyframe maps of an earlier run into the same folder would be evaluated with this run's:
+  // remove them (only the files this writer makes).
+  size_t stale = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir / "keyframes", ec)) {
+    const std::string name = entry.path().filename().string();
+    const bool ours = name.size() > 13 && (name.ends_with("_invdepth.pfm") || name.ends_with("_invdepth.png"));
+    if (ours && std::filesystem::remove(entry.path(), ec)) ++stale;
+  }
+  if (stale > 0)
+    std::cerr << "note: removed " << stale << " keyframe files of an earlier run from "
+              << (dir / "keyframes").string() << "\n";
   frames_jsonl_.open(dir / "frames.jsonl");
   if (!frames_jsonl_)
     throw Error((dir / "frames.jsonl").string() + ": cannot open for writing (is the folder writable?)");

@@ -273,15 +273,16 @@ gpu::DepthState depth_fuse_pixel(gpu::DepthState s, const std::vector<gpu::Depth
     for (size_t i = 0; i < pd.size(); ++i) v += pw[i] / w * (pv[i] + (pd[i] - d) * (pd[i] - d));
     d0 = d;
     v0 = v;
-  } else if (have_prior && outliers > 0) {
-    v0 *= std::pow(double(p.fail_var_factor), outliers);
+  } else if (have_prior && outliers + failed > 0) {
+    v0 *= std::pow(double(p.fail_var_factor), outliers + failed);  // trust it less
   }
   const int base = have_prior ? s.validity : 1;
   s.idepth = float(d0);
   s.var = float(v0);
-  s.validity = std::min(base + int(pd.size()), p.max_validity);
+  s.validity = (have_prior && pd.empty()) ? std::max(s.validity - outliers - failed, 0)
+                                          : std::min(base + int(pd.size()), p.max_validity);
   s.blacklist += outliers + failed;
-  if (!(v0 <= p.max_var) || !(d0 > 0)) s.validity = 0;
+  if (!(v0 <= p.max_var) || !(d0 > 0) || s.blacklist > p.max_blacklist) s.validity = 0;
   return s;
 }
 
