@@ -59,7 +59,12 @@ struct MapperOptions {
   int fill_min = 6;           // holes with this many agreeing neighbours are filled (0: off)
   bool smoothing = true;
   // Propagation.
-  double propagation_rel_sigma = 0.005;  // prediction noise, relative to the inverse depth
+  // Prediction noise, relative to the inverse depth. Larger values let the next updates correct
+  // propagated depth (nearest-pixel warps of slanted surfaces are off by up to half a pixel):
+  // paper-720p 640x360, 30 frames, true poses: recall@3% 0.857 at 0.005, 0.872 at 0.02, 0.877
+  // at 0.04; but in the 100-frame demo 0.02 let the tracker converge to a wrong pose near frame
+  // 45 (ATE 6.5% of path), so the default stays small until that is understood.
+  double propagation_rel_sigma = 0.005;
   double occlusion_margin = 0.1;         // a 3x3 neighbour this much nearer occludes
 
   // Throws flexvo::Error naming the first bad field.
