@@ -60,7 +60,7 @@ struct MapperOptions {
   bool smoothing = true;
   // Propagation.
   // Prediction noise, relative to the inverse depth. Larger values let the next updates correct
-  // propagated depth (nearest-pixel warps of slanted surfaces are off by up to half a pixel):
+  // propagated depth, which is more confident than it is right after many fusions:
   // paper-720p 640x360, 30 frames, true poses: recall@3% 0.857 at 0.005, 0.872 at 0.02, 0.877
   // at 0.04; but in the 100-frame demo 0.02 let the tracker converge to a wrong pose near frame
   // 45 (ATE 6.5% of path), so the default stays small until that is understood.
