@@ -640,18 +640,6 @@ namespace flexvo {
 namespace {
 
 TEST(DepthMapper, OptionsValidateNamesTheField) {
-  MapperOptions opt;
-  EXPECT_NO_THROW(opt.validate());
-  opt.max_idepth = -1;
-  try {
-    opt.validate();
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("max_idepth"), std::string::npos) << e.what();
-  }
-  opt = MapperOptions{};
-  opt.fill_min = 100;
-  EXPECT_THROW(opt.validate(), Error);
   auto message = [](const MapperOptions& o) {
     try {
       o.validate();
@@ -660,6 +648,13 @@ TEST(DepthMapper, OptionsValidateNamesTheField) {
     }
     return std::string("no error");
   };
+  MapperOptions opt;
+  EXPECT_EQ(message(opt), "no error");
+  opt.max_idepth = -1;
+  EXPECT_NE(message(opt).find("max_idepth"), std::string::npos) << message(opt);
+  opt = MapperOptions{};
+  opt.fill_min = 100;
+  EXPECT_THROW(opt.validate(), Error);
   opt = MapperOptions{};
   opt.init_half_window = 7;
   EXPECT_EQ(message(opt), "mapper option init_half_window: must be 2..6");

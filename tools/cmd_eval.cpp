@@ -326,12 +326,19 @@ void make_plots(const fs::path& run, const std::string& given_script, bool depth
   std::printf("plots             %s\n", (run / "plots").string().c_str());
 }
 
+// --run DIR --dataset DATASET of both `eval --run` and `eval depth`: checks the folder, opens
+// the dataset.
+std::unique_ptr<Dataset> open_run_dataset(const EvalArgs& a) {
+  if (a.dataset.empty()) throw Error("--dataset: required with --run (the dataset the run used)");
+  if (!fs::is_directory(a.run))
+    throw Error("--run: " + a.run + " is not a folder (expected the --out of flexvo run)");
+  return open_dataset(a.dataset, parse_dataset_format(a.dataset_format));
+}
+
 // --run DIR --dataset DATASET
 void run_run(const EvalArgs& a) {
-  if (a.dataset.empty()) throw Error("--dataset: required with --run (the dataset the run used)");
   const fs::path run = a.run;
-  if (!fs::is_directory(run)) throw Error("--run: " + a.run + " is not a folder (expected the --out of flexvo run)");
-  const auto dataset = open_dataset(a.dataset, parse_dataset_format(a.dataset_format));
+  const auto dataset = open_run_dataset(a);
   if (!dataset->has_gt_poses()) {
     throw Error(a.dataset + ": no ground-truth poses (expected poses.txt, groundtruth_tum.txt or "
                 "the EuRoC ground-truth CSV)");
@@ -398,10 +405,8 @@ void run_run(const EvalArgs& a) {
 // flexvo eval depth --run DIR --dataset DATASET
 void run_depth(const EvalArgs& a) {
   if (a.run.empty()) throw Error("--run: required (the --out folder of flexvo run)");
-  if (a.dataset.empty()) throw Error("--dataset: required with --run (the dataset the run used)");
   const fs::path run = a.run;
-  if (!fs::is_directory(run)) throw Error("--run: " + a.run + " is not a folder (expected the --out of flexvo run)");
-  const auto dataset = open_dataset(a.dataset, parse_dataset_format(a.dataset_format));
+  const auto dataset = open_run_dataset(a);
   if (!dataset->has_gt_depth())
     throw Error(a.dataset + ": no ground-truth depth (expected depth_K/NNNNNN.pfm or disp0.pfm)");
   if (list_depth_files(run / "keyframes").empty())

@@ -62,7 +62,7 @@ RunWriter::RunWriter(const std::filesystem::path& dir, const Rig& rig) : dir_(di
   size_t stale = 0;
   for (const auto& entry : std::filesystem::directory_iterator(dir / "keyframes", ec)) {
     const std::string name = entry.path().filename().string();
-    const bool ours = name.size() > 13 && (name.ends_with("_invdepth.pfm") || name.ends_with("_invdepth.png"));
+    const bool ours = name.ends_with("_invdepth.pfm") || name.ends_with("_invdepth.png");
     if (ours && std::filesystem::remove(entry.path(), ec)) ++stale;
   }
   if (stale > 0)
