@@ -456,7 +456,6 @@ OdometryResult Odometry::track(const FrameBundle& bundle, const FrameOracle* ora
     Eigen::VectorXd theta = oracle_theta ? *oracle->rig_params : model_->rest_params();
     if (!oracle_theta && !(oracle && !oracle->inverse_depth.empty()) && options_.calibrate_first_frame)
       theta = calibrate_static_params(s.frame, *model_, s.mapper.pairs().static_pairs, theta);
-    if (const char* h = getenv("FLEXVO_HACK_THETA0")) { double a,b,c; sscanf(h,"%lf,%lf,%lf",&a,&b,&c); theta[0]=a*M_PI/180; theta[1]=b*M_PI/180; theta[2]=c*M_PI/180; }
     t0 = std::chrono::steady_clock::now();
     s.make_first_keyframe(theta, oracle);
     s.start_keyframe(bundle, images, world_from_rig, theta, ++s.keyframe_id);

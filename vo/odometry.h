@@ -99,6 +99,9 @@ struct OdometryResult {
   int64_t timestamp_ns = 0;
   Eigen::Isometry3d world_from_rig = Eigen::Isometry3d::Identity();
   Eigen::VectorXd rig_params;                // radians, in the rig model's parameterisation
+  // Posterior standard deviation of each rig parameter (radians), from the inverse of the
+  // tracker's normal matrix with the rig-parameter priors; same size as rig_params.
+  Eigen::VectorXd rig_params_sigma;
   std::vector<Eigen::Vector2d> brightness;   // (a, b) per tracked pair
   bool is_keyframe = false;
   int keyframe_id = -1;                      // index of the keyframe tracked against
