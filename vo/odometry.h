@@ -110,6 +110,10 @@ struct OdometryResult {
   double valid_share = 0;
   StageTimes times;
   double total_ms = 0;
+  // Device-independent work of this frame (points evaluated, LM iterations per level, pixels
+  // searched and samples per searched pixel per pair kind, dispatches, submissions, bytes
+  // uploaded and read back): the cost from which a device's time can be predicted.
+  std::map<std::string, double> counters;
 };
 
 struct KeyframeEvent {
