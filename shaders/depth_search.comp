@@ -12,6 +12,7 @@ layout(std430, binding = 3) readonly buffer States { DepthState states[]; };
 layout(std430, binding = 4) readonly buffer Cameras { DepthCamera cams[]; };
 layout(std430, binding = 5) readonly buffer Pairs { DepthPair pairs[]; };
 layout(std430, binding = 6) writeonly buffer Observations { DepthObs obs[]; };
+layout(std430, binding = 7) buffer Counters { DepthSearchCounters counters[]; };
 layout(push_constant) uniform Push { DepthSearchParams p; };
 
 // Bilinear samples; callers keep (x, y) inside [0, w-1] x [0, h-1].
@@ -157,6 +158,12 @@ void main() {
   if (!inside(pix - float(hw) * step_i, 0.0, ci) || !inside(pix + float(hw) * step_i, 0.0, ci)) {
     reject(o, FLEXVO_OBS_OUT_OF_IMAGE);
     return;
+  }
+  {
+    atomicAdd(counters[z].searched, 1u);
+    const uint terms = uint(steps) * uint(nw);
+    if (atomicAdd(counters[z].ssd_terms_lo, terms) > 0xffffffffu - terms)
+      atomicAdd(counters[z].ssd_terms_hi, 1u);
   }
   float ref[2 * FLEXVO_MAX_HALF_WINDOW + 1];
   for (int k = 0; k < nw; ++k) ref[k] = sample_key(ci, pix + float(k - hw) * step_i);

@@ -4,6 +4,8 @@
 // convergence from a perturbed start. Errors are frame-to-keyframe.
 #include <gtest/gtest.h>
 
+#include <optional>
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -187,6 +189,7 @@ struct RunSpec {
   std::vector<Eigen::Vector2d> exposure;
   Eigen::Isometry3d start_offset = Eigen::Isometry3d::Identity();  // applied to the GT start
   bool start_from_truth = false;
+  std::optional<RigPrior> prior;  // rig-parameter prior of every frame
 };
 
 // Keyframe = frame 0 with true depth and true rig parameters (as the model can express them);
@@ -224,7 +227,7 @@ Errors run(const Sequence& seq, const RunSpec& r, int first = 1, int last = -1) 
     stream.submit_and_wait();
     const Eigen::Isometry3d truth = seq.world_from_rig[f].inverse() * seq.world_from_rig[0];
     if (r.start_from_truth) guess = r.start_offset * truth;
-    const TrackResult res = tracker.track(fr, guess, theta);
+    const TrackResult res = tracker.track(fr, guess, theta, r.prior ? &*r.prior : nullptr);
     const Eigen::Isometry3d err = res.rigf_from_rigk * truth.inverse();
     e.rot_deg.push_back(Eigen::AngleAxisd(err.linear()).angle() / kDeg);
     e.trans_mm.push_back(err.translation().norm() * 1e3);
@@ -287,6 +290,43 @@ TEST(TrackAccuracy, Paper720pFlexibleStereo3VsRigid) {
               rms(er.rot_deg) / rms(ef.rot_deg), rms(er.trans_mm) / rms(ef.trans_mm));
   EXPECT_GE(rms(er.rot_deg), 3.0 * rms(ef.rot_deg));
   EXPECT_GE(rms(er.trans_mm), 3.0 * rms(ef.trans_mm));
+}
+
+// Camera 0 to camera 0 alone cannot see stereo3's parameters (each turns camera 0 about its
+// centre, which the rig motion absorbs): with a prior they stay at its mean, and the rig pose
+// is as accurate as with the rigid model; the posterior sigma stays the prior's.
+TEST(TrackAccuracy, RigParametersThePairsCannotSeeStayAtTheirPrior) {
+  const Sequence& seq = sequence(paper_720p());
+  RunSpec l2l;
+  l2l.model = "stereo3";
+  l2l.pairs = "L2L";
+  RigPrior prior;
+  prior.mean = seq.theta[0];
+  prior.information = Eigen::Matrix3d::Identity() / (kDeg * kDeg);  // sigma 1 deg
+  l2l.prior = prior;
+  const Errors e = run(seq, l2l, 1, 4);
+  print("paper-720p stereo3 L2L with prior", e);
+  RunSpec free = l2l;
+  free.prior.reset();
+  const Errors ef = run(seq, free, 1, 4);
+  for (size_t i = 0; i < e.results.size(); ++i)
+    std::printf("[ track ] L2L frame %zu: |theta - prior mean| %.4f deg with prior, %.4f without\n",
+                i + 1, (e.results[i].theta_optimized - prior.mean).cwiseAbs().maxCoeff() / kDeg,
+                (ef.results[i].theta_optimized - prior.mean).cwiseAbs().maxCoeff() / kDeg);
+  for (const auto& res : e.results) {
+    // Not exactly 0: the float reductions leave the flat direction of H slightly curved.
+    EXPECT_LE((res.theta_optimized - prior.mean).cwiseAbs().maxCoeff() / kDeg, 0.05);
+    ASSERT_EQ(res.theta_covariance.rows(), 3);
+    for (int i = 0; i < 3; ++i)
+      EXPECT_NEAR(std::sqrt(res.theta_covariance(i, i)) / kDeg, 1.0, 0.05) << "parameter " << i;
+    EXPECT_EQ(res.status, TrackStatus::kOk);
+  }
+  // With all pairs the images determine the parameters: the posterior is far tighter.
+  RunSpec all = l2l;
+  all.pairs = "all";
+  const Errors ea = run(seq, all, 1, 4);
+  for (const auto& res : ea.results)
+    for (int i = 0; i < 3; ++i) EXPECT_LT(std::sqrt(res.theta_covariance(i, i)) / kDeg, 0.05);
 }
 
 TEST(TrackAccuracy, AsymmetricFlexFreeRotationRecoversEachCamera) {

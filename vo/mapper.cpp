@@ -98,7 +98,7 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
   const size_t max_pairs =
       std::max<size_t>(1, std::max(pairs_.dynamic_pairs.size(), pairs_.static_pairs.size()));
 
-  search_ = vk::Kernel(ctx, {"depth_search", 7, sizeof(gpu::DepthSearchParams), kLocal2d, {}});
+  search_ = vk::Kernel(ctx, {"depth_search", 8, sizeof(gpu::DepthSearchParams), kLocal2d, {}});
   fuse_ = vk::Kernel(ctx, {"depth_fuse", 4, sizeof(gpu::DepthFuseParams), kLocal2d, {}});
   regularise_ =
       vk::Kernel(ctx, {"depth_regularise", 3, sizeof(gpu::DepthRegulariseParams), kLocal2d, {}});
@@ -115,6 +115,8 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
   cams_buf_ = vk::Buffer(ctx, cams_.size() * sizeof(gpu::DepthCamera));
   pairs_buf_ = vk::Buffer(ctx, max_pairs * sizeof(gpu::DepthPair));
   obs_ = vk::Buffer(ctx, obs_capacity * sizeof(gpu::DepthObs));
+  search_counters_ = vk::Buffer(ctx, max_pairs * sizeof(gpu::DepthSearchCounters));
+  search_counters_.fill_zero();
   zbuf_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(uint32_t));
   cams_buf_.upload(cams_.data(), cams_.size() * sizeof(gpu::DepthCamera));
   key_intensity_.fill_zero();
@@ -177,8 +179,24 @@ gpu::DepthRegulariseParams Mapper::regularise_params() const {
 }
 
 void Mapper::submit() {
+  counters_["dispatches"] += stream_.dispatch_count();
+  counters_["submissions"] += 1;
   stream_.submit_and_wait();
   times_.insert(times_.end(), stream_.stage_times().begin(), stream_.stage_times().end());
+  if (pending_counters_) {
+    // What the search of this submission did: pixels searched and compared samples.
+    const auto c = search_counters_.download_vector<gpu::DepthSearchCounters>(last_pair_count_);
+    double searched = 0, terms = 0;
+    for (const auto& x : c) {
+      searched += x.searched;
+      terms += double(x.ssd_terms_lo) + 4294967296.0 * double(x.ssd_terms_hi);
+    }
+    const std::string kind = pending_static_ ? "static" : "temporal";
+    counters_["map_" + kind + "_pixels_searched"] += searched;
+    counters_["map_" + kind + "_ssd_terms"] += terms;
+    counters_["bytes_read_back"] += double(c.size() * sizeof(gpu::DepthSearchCounters));
+    pending_counters_ = false;
+  }
 }
 
 void Mapper::record_copy_images(const GpuFrame& frame, vk::Buffer& intensity,
@@ -233,9 +251,12 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
   pairs_buf_.upload(last_pairs_.data(), last_pairs_.size() * sizeof(gpu::DepthPair));
   const vk::Buffer& frame = static_stereo ? key_intensity_ : frame_intensity_;
   stream_.begin_stage(static_stereo ? "static_stereo_search" : "search");
+  stream_.fill(search_counters_, 0u);
+  pending_counters_ = true;
+  pending_static_ = static_stereo;
   stream_.dispatch(search_,
                    {&key_intensity_, &key_gradient_, &frame, &state_, &cams_buf_, &pairs_buf_,
-                    &obs_},
+                    &obs_, &search_counters_},
                    search_params(),
                    search_.groups_for(max_w_, max_h_, static_cast<uint32_t>(last_pairs_.size())));
   stream_.end_stage();
@@ -304,12 +325,14 @@ void Mapper::set_keyframe(const GpuFrame& frame,
   record_copy_images(frame, key_intensity_, &key_gradient_);
   key_cam_from_rig_ = cam_from_rig;
   times_.clear();
+  counters_.clear();
   submit();
 }
 
 void Mapper::initialise(const GpuFrame& frame,
                         const std::vector<Eigen::Isometry3d>& cam_from_rig) {
   times_.clear();
+  counters_.clear();
   if (cam_from_rig.size() != cams_.size())
     throw Error("mapper: " + std::to_string(cam_from_rig.size()) +
                 " cam_from_rig pose(s) for a rig of " + std::to_string(cams_.size()));
@@ -326,6 +349,7 @@ void Mapper::initialise(const GpuFrame& frame,
 void Mapper::update(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk,
                     const std::vector<Eigen::Isometry3d>& cam_from_rig_frame) {
   times_.clear();
+  counters_.clear();
   const auto pairs = make_pairs(pairs_.dynamic_pairs, rigf_from_rigk, cam_from_rig_frame);
   record_copy_images(frame, frame_intensity_, nullptr);
   record_search(pairs, false);
@@ -337,6 +361,7 @@ void Mapper::update(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_ri
 void Mapper::propagate_to(const GpuFrame& frame, const Eigen::Isometry3d& rignew_from_rigk,
                           const std::vector<Eigen::Isometry3d>& cam_from_rig_new) {
   times_.clear();
+  counters_.clear();
   record_propagate(rignew_from_rigk, cam_from_rig_new);
   record_regularise();
   record_copy_images(frame, key_intensity_, &key_gradient_);
@@ -351,6 +376,7 @@ void Mapper::propagate_to(const GpuFrame& frame, const Eigen::Isometry3d& rignew
 
 void Mapper::search(const GpuFrame* frame, const std::vector<MapperPair>& pairs) {
   times_.clear();
+  counters_.clear();
   if (frame) record_copy_images(*frame, frame_intensity_, nullptr);
   record_search(pairs, frame == nullptr);
   submit();
@@ -358,12 +384,14 @@ void Mapper::search(const GpuFrame* frame, const std::vector<MapperPair>& pairs)
 
 void Mapper::fuse() {
   times_.clear();
+  counters_.clear();
   record_fuse();
   submit();
 }
 
 void Mapper::regularise() {
   times_.clear();
+  counters_.clear();
   record_regularise();
   submit();
 }
@@ -371,6 +399,7 @@ void Mapper::regularise() {
 void Mapper::propagate(const Eigen::Isometry3d& rignew_from_rigk,
                        const std::vector<Eigen::Isometry3d>& cam_from_rig_new) {
   times_.clear();
+  counters_.clear();
   record_propagate(rignew_from_rigk, cam_from_rig_new);
   submit();
 }

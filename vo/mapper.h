@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -99,6 +100,8 @@ class Mapper {
   // GPU stage times of the last call (search, fusion, regularise, propagate, static_stereo).
   const std::vector<vk::StageTime>& stage_times() const { return times_; }
   const PairConfig& pairs() const { return pairs_; }
+  // Device-independent work of the last call (dispatches, submissions, bytes read back, ...).
+  const std::map<std::string, double>& counters() const { return counters_; }
   const MapperOptions& options() const { return options_; }
 
   // Building blocks (each submits and waits; used by the parity tests).
@@ -152,9 +155,11 @@ class Mapper {
 
   vk::Kernel search_, fuse_, regularise_, prop_zbuf_, prop_write_;
   vk::Buffer key_intensity_, key_gradient_, frame_intensity_, state_, state_tmp_, cams_buf_,
-      pairs_buf_, obs_, zbuf_;
+      pairs_buf_, obs_, zbuf_, search_counters_;
+  bool pending_counters_ = false, pending_static_ = false;
   vk::Stream stream_;
   std::vector<vk::StageTime> times_;
+  std::map<std::string, double> counters_;
 };
 
 }  // namespace flexvo

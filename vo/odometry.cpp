@@ -259,15 +259,60 @@ struct Odometry::Impl {
     return m;
   }
 
+  static bool oracle_has_depth(const FrameOracle* oracle) {
+    return oracle && !oracle->inverse_depth.empty();
+  }
+
+  // Tracking results ranked: a better status first, then the lower residual.
+  static bool better(const TrackResult& a, const TrackResult& b) {
+    auto rank = [](TrackStatus s) { return s == TrackStatus::kOk ? 0 : s == TrackStatus::kWeak ? 1 : 2; };
+    if (rank(a.status) != rank(b.status)) return rank(a.status) < rank(b.status);
+    return a.residual_rms < b.residual_rms;
+  }
+
+  // Starting points other than the constant-velocity guess (rigf_from_rigk), scored by their
+  // mean photometric energy on a coarse level; the best `count` are returned, best first.
+  std::vector<Eigen::Isometry3d> best_hypotheses(const Eigen::Isometry3d& cv_guess,
+                                                 const Eigen::VectorXd& theta, int count,
+                                                 double angle_deg, double& submissions) {
+    const Eigen::Isometry3d prev_from_next = world_prev.inverse() * world_from_kf * cv_guess.inverse();
+    const Vec6 v = se3_log(prev_from_next);
+    std::vector<Eigen::Isometry3d> prev_from_cand;
+    for (double scale : {0.0, 0.5, 2.0}) prev_from_cand.push_back(se3_exp(scale * v));
+    const double a = angle_deg * M_PI / 180.0;
+    for (int axis = 0; axis < 3; ++axis)
+      for (double sign : {-1.0, 1.0}) {
+        Vec6 w = Vec6::Zero();
+        w[3 + axis] = sign * a;
+        prev_from_cand.push_back(prev_from_next * se3_exp(w));
+      }
+    const int coarse = std::max(0, std::min(tracker.options().levels, frame.num_levels()) - 2);
+    std::vector<std::pair<double, Eigen::Isometry3d>> scored;
+    for (const auto& pc : prev_from_cand) {
+      const Eigen::Isometry3d rigf_from_rigk = normalized((world_prev * pc).inverse() * world_from_kf);
+      scored.push_back({tracker.energy_at(frame, coarse, rigf_from_rigk, theta), rigf_from_rigk});
+      submissions += 1;
+    }
+    std::stable_sort(scored.begin(), scored.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    std::vector<Eigen::Isometry3d> out;
+    for (int i = 0; i < std::min<int>(count, int(scored.size())); ++i)
+      if (std::isfinite(scored[i].first)) out.push_back(scored[i].second);
+    return out;
+  }
+
   std::vector<Eigen::Isometry3d> cam_from_rig(const Eigen::VectorXd& theta) const {
     std::vector<Eigen::Isometry3d> out;
     for (int c = 0; c < rig.num_cameras(); ++c) out.push_back(model.cam_from_rig(c, theta));
     return out;
   }
 
-  std::vector<cv::Mat> mapper_depth() const {
+  std::vector<cv::Mat> mapper_depth() {
     std::vector<cv::Mat> d;
-    for (int c = 0; c < rig.num_cameras(); ++c) d.push_back(mapper.inverse_depth(c));
+    for (int c = 0; c < rig.num_cameras(); ++c) {
+      d.push_back(mapper.inverse_depth(c));
+      bytes_read += double(d.back().total()) * sizeof(gpu::DepthState);
+    }
     return d;
   }
 
@@ -338,6 +383,7 @@ struct Odometry::Impl {
     for (int c = 0; c < rig.num_cameras(); ++c) {
       e.inverse_depth.push_back(mapper.inverse_depth(c));
       e.variance.push_back(mapper.variance(c));
+      bytes_read += 2.0 * double(e.variance.back().total()) * sizeof(gpu::DepthState);
     }
     observer->on_keyframe(e);
   }
@@ -373,6 +419,8 @@ struct Odometry::Impl {
   Tracker tracker;
   Mapper mapper;
   std::mt19937 rng;
+  RigPriorFilter prior;
+  double bytes_read = 0;  // device-to-host bytes of keyframe maps since the last frame's report
 
   bool has_keyframe = false;
   bool initialised = false;
@@ -417,6 +465,10 @@ Odometry::Odometry(vk::Context& ctx, const Rig& rig, const OdometryOptions& opti
   impl_ = std::make_unique<Impl>(ctx, pinhole_rig_, options_, *model_, observer);
   impl_->theta_prev = model_->rest_params();
   impl_->theta_kf = impl_->theta_prev;
+  impl_->prior = RigPriorFilter(
+      model_->rest_params(),
+      options_.rig_prior.sigmas_rad(model_->num_params(), "rig_prior.sigma_deg"),
+      options_.rig_prior.time_constant_s);
 }
 
 Odometry::~Odometry() = default;
@@ -435,8 +487,25 @@ OdometryResult Odometry::track(const FrameBundle& bundle, const FrameOracle* ora
                 std::to_string(s.last_timestamp) + " ns (frames must arrive in time order)");
   OdometryResult r;
   r.timestamp_ns = bundle.timestamp_ns;
+  const std::vector<cv::Mat> images = prepare_frame(bundle, r);
+  if (!s.initialised) {
+    initialise(bundle, images, oracle, r);
+  } else {
+    const Motion m = estimate_motion(bundle, oracle, r);
+    update_map(bundle, images, m, oracle, r);
+  }
+  s.last_timestamp = bundle.timestamp_ns;
+  r.counters["bytes_read_back"] += s.bytes_read;
+  s.bytes_read = 0;
+  r.keyframe_id = s.keyframe_id;
+  r.total_ms = ms_since(t_start);
+  if (s.observer) s.observer->on_frame(r);
+  return r;
+}
 
-  auto t0 = std::chrono::steady_clock::now();
+std::vector<cv::Mat> Odometry::prepare_frame(const FrameBundle& bundle, OdometryResult& r) {
+  auto& s = *impl_;
+  const auto t0 = std::chrono::steady_clock::now();
   if (bundle.images.size() != undistorters_.size())
     throw Error("frame " + std::to_string(bundle.index) + ": " + std::to_string(bundle.images.size()) +
                 " image(s) for a rig of " + std::to_string(undistorters_.size()) + " camera(s)");
@@ -445,122 +514,161 @@ OdometryResult Odometry::track(const FrameBundle& bundle, const FrameOracle* ora
     if (undistorters_[c]) images[c] = undistorters_[c]->apply(images[c]);
   s.frame.upload_and_record(s.stream, images);
   s.stream.submit_and_wait();
+  double bytes = 0;
+  for (const auto& im : images) bytes += double(im.total() * im.elemSize());
+  r.counters["bytes_uploaded"] += bytes;
+  r.counters["submissions"] += 1;
   r.times.ms["upload"] = ms_since(t0);
+  return images;
+}
 
+void Odometry::initialise(const FrameBundle& bundle, const std::vector<cv::Mat>& images,
+                          const FrameOracle* oracle, OdometryResult& r) {
+  auto& s = *impl_;
   const bool oracle_pose = oracle && oracle->world_from_rig;
   const bool oracle_theta = oracle && oracle->rig_params;
+  const Eigen::Isometry3d world_from_rig =
+      oracle_pose ? *oracle->world_from_rig : Eigen::Isometry3d::Identity();
+  Eigen::VectorXd theta = oracle_theta ? *oracle->rig_params : model_->rest_params();
+  if (!oracle_theta && !Impl::oracle_has_depth(oracle) && options_.calibrate_first_frame)
+    theta = calibrate_static_params(s.frame, *model_, s.mapper.pairs().static_pairs, theta);
+  const auto t0 = std::chrono::steady_clock::now();
+  s.make_first_keyframe(theta, oracle);
+  s.start_keyframe(bundle, images, world_from_rig, theta, ++s.keyframe_id);
+  r.times.ms["map"] = ms_since(t0);
+  ++keyframe_count_;
+  s.initialised = true;
+  s.world_prev = s.world_prev2 = world_from_rig;
+  s.theta_prev = theta;
+  s.prior.reset(theta);
+  r.status = OdometryStatus::kInitialising;
+  r.world_from_rig = world_from_rig;
+  r.rig_params = theta;
+  r.rig_params_sigma = s.prior.covariance().diagonal().cwiseSqrt();
+  r.is_keyframe = true;
+  r.valid_share = 1.0;
+}
 
-  if (!s.initialised) {
-    Eigen::Isometry3d world_from_rig =
-        oracle_pose ? *oracle->world_from_rig : Eigen::Isometry3d::Identity();
-    Eigen::VectorXd theta = oracle_theta ? *oracle->rig_params : model_->rest_params();
-    if (!oracle_theta && !(oracle && !oracle->inverse_depth.empty()) && options_.calibrate_first_frame)
-      theta = calibrate_static_params(s.frame, *model_, s.mapper.pairs().static_pairs, theta);
-    t0 = std::chrono::steady_clock::now();
-    s.make_first_keyframe(theta, oracle);
-    s.start_keyframe(bundle, images, world_from_rig, theta, ++s.keyframe_id);
-    r.times.ms["map"] = ms_since(t0);
-    ++keyframe_count_;
-    s.initialised = true;
-    s.world_prev = s.world_prev2 = world_from_rig;
-    s.theta_prev = theta;
-    s.last_timestamp = bundle.timestamp_ns;
-    r.status = OdometryStatus::kInitialising;
-    r.world_from_rig = world_from_rig;
-    r.rig_params = theta;
-    r.is_keyframe = true;
-    r.keyframe_id = s.keyframe_id;
-    r.valid_share = 1.0;
-    r.total_ms = ms_since(t_start);
-    if (s.observer) s.observer->on_frame(r);
-    return r;
-  }
-
-  // Track (or take the oracle's pose).
-  Eigen::Isometry3d world_from_rig;
-  Eigen::VectorXd theta;
-  Eigen::Isometry3d rigf_from_rigk;
-  bool lost = false;
-  t0 = std::chrono::steady_clock::now();
-  if (oracle_pose) {
-    world_from_rig = *oracle->world_from_rig;
-    theta = oracle_theta ? *oracle->rig_params : s.theta_prev;
-    rigf_from_rigk = world_from_rig.inverse() * s.world_from_kf;
+Odometry::Motion Odometry::estimate_motion(const FrameBundle& bundle, const FrameOracle* oracle,
+                                           OdometryResult& r) {
+  auto& s = *impl_;
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool oracle_theta = oracle && oracle->rig_params;
+  Motion m;
+  const double dt = double(bundle.timestamp_ns - s.last_timestamp) * 1e-9;
+  if (oracle && oracle->world_from_rig) {
+    m.world_from_rig = *oracle->world_from_rig;
+    m.theta = oracle_theta ? *oracle->rig_params : s.theta_prev;
+    m.rigf_from_rigk = m.world_from_rig.inverse() * s.world_from_kf;
     r.valid_share = 1.0;
     r.status = OdometryStatus::kOk;
+    r.rig_params_sigma = Eigen::VectorXd::Zero(m.theta.size());
   } else {
+    const RigPrior prior = s.prior.predict(dt);
+    const RigPrior* use_prior = s.prior.enabled() ? &prior : nullptr;
     const Eigen::Isometry3d guess =
         constant_velocity_guess(s.world_prev2, s.world_prev, s.world_from_kf);
-    const auto tr = s.tracker.track(s.frame, guess, s.theta_prev);
-    rigf_from_rigk = tr.rigf_from_rigk;
-    theta = oracle_theta ? *oracle->rig_params : tr.theta;
+    TrackResult tr = s.tracker.track(s.frame, guess, s.theta_prev, use_prior);
+    int tracks = 1;
+    double points = tr.points_evaluated, submissions = tr.submissions;
+    if (tr.status != TrackStatus::kOk && options_.max_hypotheses > 0) {
+      // A weak or lost result from the constant-velocity guess may be a wrong basin (a turn
+      // that starts from rest, a sudden stop): score other starting points on a coarse level,
+      // track the best in full and keep the best result (DSO's recovery idea).
+      for (const auto& start : s.best_hypotheses(guess, s.theta_prev, options_.max_hypotheses,
+                                                 options_.hypothesis_angle_deg, submissions)) {
+        TrackResult alt = s.tracker.track(s.frame, start, s.theta_prev, use_prior);
+        ++tracks;
+        points += alt.points_evaluated;
+        submissions += alt.submissions;
+        if (Impl::better(alt, tr)) tr = std::move(alt);
+        if (tr.status == TrackStatus::kOk) break;
+      }
+    }
+    m.rigf_from_rigk = tr.rigf_from_rigk;
+    m.theta = oracle_theta ? *oracle->rig_params : tr.theta;
     r.iterations = tr.iterations;
     r.residual_rms = tr.residual_rms;
     r.valid_share = tr.valid_share;
     r.brightness = tr.brightness;
-    lost = tr.status == TrackStatus::kLost || !finite_pose(tr.rigf_from_rigk) || !theta.allFinite();
+    r.counters["track_points_evaluated"] = points;
+    r.counters["track_hypotheses"] = tracks;
+    r.counters["submissions"] += submissions;
+    r.counters["dispatches"] += submissions;
+    for (size_t l = 0; l < tr.iterations_per_level.size(); ++l)
+      r.counters["lm_iterations_level" + std::to_string(l)] = tr.iterations_per_level[l];
+    m.lost = tr.status == TrackStatus::kLost || !finite_pose(tr.rigf_from_rigk) || !m.theta.allFinite();
     // A diverged solution: the rig moved farther from the keyframe than the mean scene depth
     // (scale-free distance > 1; keyframes are made at keyframe.distance, far below), or a rig
-    // parameter left +-20 deg (flex of a few degrees is the model's domain). Seen with the rigid
-    // model on flex-3deg, which otherwise ran off to 1e5 m.
+    // parameter ran away from rest (beyond rig_prior.max_sigmas of its prior, or 20 deg).
     const double jump = tr.rigf_from_rigk.translation().norm() * s.mean_idepth;
-    lost = lost || !(jump <= 1.0) || (theta.size() && !(theta.cwiseAbs().maxCoeff() <= 20 * M_PI / 180));
+    m.lost = m.lost || !(jump <= 1.0) ||
+             (m.theta.size() && !(m.theta.cwiseAbs().maxCoeff() <= 20 * M_PI / 180)) ||
+             s.prior.max_sigmas_from_rest(m.theta) > options_.rig_prior.max_sigmas;
     r.status = tr.status == TrackStatus::kWeak ? OdometryStatus::kWeak : OdometryStatus::kOk;
-    if (lost) {
+    if (m.lost) {
       // Never return a NaN pose: continue from the constant-velocity prediction.
-      rigf_from_rigk = guess;
-      theta = s.theta_prev;
+      m.rigf_from_rigk = guess;
+      m.theta = s.theta_prev;
+      s.prior.reset(m.theta);
+    } else if (!oracle_theta) {
+      s.prior.update(m.theta, tr.theta_covariance);
     }
-    world_from_rig = normalized(s.world_from_kf * rigf_from_rigk.inverse());
+    r.rig_params_sigma = s.prior.covariance().diagonal().cwiseSqrt();
+    m.world_from_rig = normalized(s.world_from_kf * m.rigf_from_rigk.inverse());
   }
   r.times.ms["track"] = ms_since(t0);
   ++s.frames_since_kf;
+  return m;
+}
 
-  t0 = std::chrono::steady_clock::now();
-  if (lost) {
+void Odometry::update_map(const FrameBundle& bundle, const std::vector<cv::Mat>& images,
+                          const Motion& m, const FrameOracle* oracle, OdometryResult& r) {
+  auto& s = *impl_;
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool oracle_depth = Impl::oracle_has_depth(oracle);
+  if (m.lost) {
     // Re-initialise from static stereo (or random depth) at the current frame.
     s.emit_keyframe();
-    s.make_first_keyframe(theta, nullptr);
-    s.start_keyframe(bundle, images, world_from_rig, theta, ++s.keyframe_id);
+    s.make_first_keyframe(m.theta, nullptr);
+    s.start_keyframe(bundle, images, m.world_from_rig, m.theta, ++s.keyframe_id);
     ++keyframe_count_;
     r.status = OdometryStatus::kReinitialised;
     r.is_keyframe = true;
+  } else if (r.status == OdometryStatus::kWeak) {
+    // A weak frame neither refines depth nor becomes a keyframe: its pose may be a wrong
+    // basin, and depth triangulated from it would bake the error into the map.
   } else {
-    const Eigen::Isometry3d& T = rigf_from_rigk;
+    const Eigen::Isometry3d& T = m.rigf_from_rigk;
     const double dist = T.translation().norm() * s.mean_idepth;
     const double angle = Eigen::AngleAxisd(T.rotation()).angle() * 180.0 / M_PI;
     const bool new_kf = dist > options_.keyframe.distance ||
                         angle > options_.keyframe.angle_deg ||
                         r.valid_share < options_.keyframe.min_valid_share ||
                         s.frames_since_kf >= options_.keyframe.max_frames;
-    const auto cfr = s.cam_from_rig(theta);
+    const auto cfr = s.cam_from_rig(m.theta);
     if (new_kf) {
       s.emit_keyframe();
-      if (oracle && !oracle->inverse_depth.empty()) {
+      if (oracle_depth) {
         s.mapper.set_keyframe(s.frame, cfr);
         s.set_oracle_depth(oracle->inverse_depth);
       } else {
-        s.mapper.propagate_to(s.frame, rigf_from_rigk, cfr);
+        s.mapper.propagate_to(s.frame, m.rigf_from_rigk, cfr);
       }
-      s.start_keyframe(bundle, images, world_from_rig, theta, ++s.keyframe_id);
+      s.start_keyframe(bundle, images, m.world_from_rig, m.theta, ++s.keyframe_id);
       ++keyframe_count_;
       r.is_keyframe = true;
-    } else if (!(oracle && !oracle->inverse_depth.empty())) {
-      s.mapper.update(s.frame, rigf_from_rigk, cfr);
+    } else if (!oracle_depth) {
+      s.mapper.update(s.frame, m.rigf_from_rigk, cfr);
     }
+    for (const auto& [name, value] : s.mapper.counters()) r.counters[name] += value;
   }
   r.times.ms["map"] = ms_since(t0);
-
   s.world_prev2 = s.world_prev;
-  s.world_prev = world_from_rig;
-  s.theta_prev = theta;
-  s.last_timestamp = bundle.timestamp_ns;
-  r.world_from_rig = world_from_rig;
-  r.rig_params = theta;
-  r.keyframe_id = s.keyframe_id;
-  r.total_ms = ms_since(t_start);
-  if (s.observer) s.observer->on_frame(r);
-  return r;
+  s.world_prev = m.world_from_rig;
+  s.theta_prev = m.theta;
+  r.world_from_rig = m.world_from_rig;
+  r.rig_params = m.theta;
 }
 
 }  // namespace flexvo

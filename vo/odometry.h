@@ -25,6 +25,7 @@
 #include "runtime/context.h"
 #include "vo/dataset.h"
 #include "vo/mapper.h"
+#include "vo/rig_prior.h"
 #include "vo/track_options.h"
 #include "vo/tracker.h"
 
@@ -66,6 +67,14 @@ struct OdometryOptions {
   // keeps >= 10 px in its smaller dimension (kitti-like 620x188: 5 levels).
   int pyramid_levels = 6;
   KeyframeOptions keyframe;
+  // Prior on the rig parameters inside tracking (vo/rig_prior.h).
+  RigPriorOptions rig_prior;
+  // When a frame tracks weak or lost from the constant-velocity guess, further starting
+  // points (zero motion, double and half the velocity, rotations of +-hypothesis_angle_deg
+  // about each rig axis) are scored on a coarse level and the best are tracked in full; the
+  // best result is kept. 0 turns this off.
+  int max_hypotheses = 3;
+  double hypothesis_angle_deg = 2.0;
   TrackerOptions tracker;
   MapperOptions mapper;
   // Estimate the first frame's rig parameters from its static pairs' epipolar geometry before
@@ -164,6 +173,21 @@ class Odometry {
   int keyframe_count() const { return keyframe_count_; }
 
  private:
+  // One frame's motion estimate (tracked or from the oracle).
+  struct Motion {
+    Eigen::Isometry3d world_from_rig = Eigen::Isometry3d::Identity();
+    Eigen::Isometry3d rigf_from_rigk = Eigen::Isometry3d::Identity();
+    Eigen::VectorXd theta;
+    bool lost = false;
+  };
+  // The steps of track(), in order.
+  std::vector<cv::Mat> prepare_frame(const FrameBundle& bundle, OdometryResult& r);
+  void initialise(const FrameBundle& bundle, const std::vector<cv::Mat>& images,
+                  const FrameOracle* oracle, OdometryResult& r);
+  Motion estimate_motion(const FrameBundle& bundle, const FrameOracle* oracle, OdometryResult& r);
+  void update_map(const FrameBundle& bundle, const std::vector<cv::Mat>& images, const Motion& m,
+                  const FrameOracle* oracle, OdometryResult& r);
+
   struct Impl;
   std::unique_ptr<Impl> impl_;
   OdometryOptions options_;

@@ -54,6 +54,15 @@ std::vector<Field> fields(OdometryOptions& o) {
        [](const OdometryOptions& x) { return share(x.keyframe.min_valid_share); }},
       {"keyframe.max_frames", &k.max_frames,
        [](const OdometryOptions& x) { return x.keyframe.max_frames >= 1 ? "" : "expected an integer >= 1"; }},
+      {"rig_prior.sigma_deg", &o.rig_prior.sigma_deg, nullptr},
+      {"rig_prior.time_constant_s", &o.rig_prior.time_constant_s,
+       [](const OdometryOptions& x) { return positive(x.rig_prior.time_constant_s); }},
+      {"rig_prior.max_sigmas", &o.rig_prior.max_sigmas,
+       [](const OdometryOptions& x) { return positive(x.rig_prior.max_sigmas); }},
+      {"max_hypotheses", &o.max_hypotheses,
+       [](const OdometryOptions& x) { return x.max_hypotheses >= 0 && x.max_hypotheses <= 16 ? "" : "expected an integer in [0, 16]"; }},
+      {"hypothesis_angle_deg", &o.hypothesis_angle_deg,
+       [](const OdometryOptions& x) { return positive(x.hypothesis_angle_deg); }},
       {"tracker.points.block_size", &t.points.block_size, nullptr},
       {"tracker.points.gradient_offset", &t.points.gradient_offset, nullptr},
       {"tracker.points.min_gradient", &t.points.min_gradient, nullptr},
@@ -78,6 +87,7 @@ std::vector<Field> fields(OdometryOptions& o) {
       {"tracker.weak_rms", &t.weak_rms, nullptr},
       {"tracker.workgroup_size", &t.workgroup_size, nullptr},
       {"tracker.points_per_invocation", &t.points_per_invocation, nullptr},
+      {"tracker.reduction", &t.reduction, nullptr},
       {"mapper.min_idepth", &m.min_idepth, nullptr},
       {"mapper.max_idepth", &m.max_idepth, nullptr},
       {"mapper.prior_sigmas", &m.prior_sigmas, nullptr},
@@ -194,6 +204,7 @@ void OdometryOptions::validate(const std::string& source) const {
       if (!e.empty()) throw Error(source + ": " + f.key + ": " + e + ", found " + to_text(f.ptr));
     }
   if (auto e = tracker.validate(); !e.empty()) throw Error(source + ": tracker." + e);
+  rig_prior.sigmas_rad(-1, source + ": rig_prior.sigma_deg");  // syntax; the count is checked per model
   try {
     mapper.validate();
   } catch (const Error& e) {

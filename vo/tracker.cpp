@@ -67,7 +67,7 @@ void Tracker::set_keyframe(const GpuFrame& keyframe, const std::vector<cv::Mat>&
 }
 
 Tracker::Evaluation Tracker::evaluate(const GpuFrame& frame, int level, const State& state,
-                                      TrackResult& result) {
+                                      TrackResult& result, const RigPrior* prior) {
   const int k = model_.num_params();
   const bool bright = options_.estimate_brightness;
   const int n = 6 + k + (bright ? 2 * static_cast<int>(pairs_.size()) : 0);
@@ -104,11 +104,32 @@ Tracker::Evaluation Tracker::evaluate(const GpuFrame& frame, int level, const St
     ev.energy += sys.energy;
     ev.count += sys.count;
   }
+  if (prior && k > 0) {
+    // The photometric terms are sums of squared intensity residuals (likelihood
+    // exp(-E / 2 sigma^2)), so the prior enters scaled by sigma^2 to share their units.
+    const double s2 = options_.noise_sigma * options_.noise_sigma;
+    const Eigen::VectorXd d = state.theta - prior->mean;
+    ev.H.block(6, 6, k, k) += s2 * prior->information;
+    ev.g.segment(6, k) += s2 * prior->information * d;
+    ev.prior_energy = s2 * d.dot(prior->information * d);
+  }
   return ev;
 }
 
+double Tracker::energy_at(const GpuFrame& frame, int level, const Eigen::Isometry3d& rigf_from_rigk,
+                          const Eigen::VectorXd& theta) {
+  if (!has_keyframe_) throw Error("Tracker::energy_at: no keyframe set");
+  TrackResult scratch;
+  frame_recorded_ = false;
+  State state{rigf_from_rigk, theta, brightness_};
+  if (!options_.estimate_brightness) state.brightness.assign(pairs_.size(), Eigen::Vector2d(1.0, 0.0));
+  const int lv = std::clamp(level, 0, std::min(frame.num_levels(), points_.num_levels()) - 1);
+  const Evaluation ev = evaluate(frame, lv, state, scratch, nullptr);
+  return ev.count > 0 ? ev.energy / ev.count : std::numeric_limits<double>::infinity();
+}
+
 TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk_guess,
-                           const Eigen::VectorXd& theta_guess) {
+                           const Eigen::VectorXd& theta_guess, const RigPrior* prior) {
   const auto t0 = std::chrono::steady_clock::now();
   if (!has_keyframe_) throw Error("Tracker::track: no keyframe set");
   const int k = model_.num_params();
@@ -127,7 +148,7 @@ TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_
   const int levels = std::min({options_.levels, frame.num_levels(), points_.num_levels()});
   Evaluation last;
   for (int level = levels - 1; level >= options_.finest_level; --level) {
-    Evaluation cur = evaluate(frame, level, state, result);
+    Evaluation cur = evaluate(frame, level, state, result, prior);
     double lambda = options_.initial_lambda;
     int it = 0;
     while (it < options_.max_iterations && cur.count > 0) {
@@ -142,10 +163,9 @@ TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_
       if (k > 0) cand.theta += delta.segment(6, k);
       if (bright)
         for (int p = 0; p < np; ++p) cand.brightness[p] += delta.segment<2>(6 + k + 2 * p);
-      Evaluation next = evaluate(frame, level, cand, result);
-      const double e_cur = cur.energy / cur.count;
-      const double e_next = next.count > 0 ? next.energy / next.count
-                                           : std::numeric_limits<double>::infinity();
+      Evaluation next = evaluate(frame, level, cand, result, prior);
+      const double e_cur = cur.total();
+      const double e_next = next.total();
       if (e_next < e_cur) {
         state = cand;
         cur = std::move(next);
@@ -180,6 +200,13 @@ TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_
   else
     result.status = TrackStatus::kLost;
   result.theta = state.theta;
+  result.theta_covariance = Eigen::MatrixXd::Zero(k, k);
+  if (k > 0 && last.count > 0) {
+    const Eigen::MatrixXd cov = last.H.ldlt().solve(Eigen::MatrixXd::Identity(n, n));
+    if (cov.allFinite())
+      result.theta_covariance =
+          options_.noise_sigma * options_.noise_sigma * cov.block(6, 6, k, k);
+  }
   if (options_.apply_post_step && result.status != TrackStatus::kLost) model_.post_step(result.theta);
   if (result.status != TrackStatus::kLost && bright) brightness_ = state.brightness;
   result.wall_ms =

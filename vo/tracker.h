@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -29,10 +30,20 @@ class TrackKernels;
 enum class TrackStatus { kOk, kWeak, kLost };
 const char* track_status_name(TrackStatus status);  // "ok", "weak", "lost"
 
+// Gaussian prior on the frame's rig parameters (radians): mean and information (inverse
+// covariance), added to the normal equations at every level (vo/rig_prior.h builds it).
+struct RigPrior {
+  Eigen::VectorXd mean;
+  Eigen::MatrixXd information;
+};
+
 struct TrackResult {
   Eigen::Isometry3d rigf_from_rigk = Eigen::Isometry3d::Identity();
   Eigen::VectorXd theta;            // after the rig model's post_step
   Eigen::VectorXd theta_optimized;  // as the LM left it (before post_step)
+  // Posterior covariance of theta (radians^2): noise_sigma^2 times the theta block of the
+  // inverse of the finest level's normal matrix (prior included). k x k.
+  Eigen::MatrixXd theta_covariance;
   std::vector<Eigen::Vector2d> brightness;  // (a, b) per tracked pair, r = I_j - (a I_i + b)
   std::vector<CameraPair> pairs;            // the tracked pairs, same order
   int iterations = 0;                       // LM iterations over all levels (incl. rejected)
@@ -65,8 +76,14 @@ class Tracker {
   void set_keyframe(const GpuFrame& keyframe, const std::vector<cv::Mat>& inv_depth_per_cam,
                     const Eigen::VectorXd& theta_kf);
 
+  // prior: optional Gaussian prior on theta (without one, a parameter the tracked pairs cannot
+  // see is held only by the LM damping).
   TrackResult track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk_guess,
-                    const Eigen::VectorXd& theta_guess);
+                    const Eigen::VectorXd& theta_guess, const RigPrior* prior = nullptr);
+  // Mean robust photometric energy per valid point of one pose at one level (no LM): used to
+  // compare starting hypotheses on a coarse level.
+  double energy_at(const GpuFrame& frame, int level, const Eigen::Isometry3d& rigf_from_rigk,
+                   const Eigen::VectorXd& theta);
 
   const TrackerOptions& options() const { return options_; }
   const std::vector<CameraPair>& pairs() const { return pairs_; }
@@ -83,8 +100,11 @@ class Tracker {
     Eigen::MatrixXd H;
     Eigen::VectorXd g;
     double energy = 0, count = 0, points = 0;
+    double prior_energy = 0;  // noise_sigma^2 * (theta - mean)^T information (theta - mean)
+    double total() const { return count > 0 ? (energy + prior_energy) / count : INFINITY; }
   };
-  Evaluation evaluate(const GpuFrame& frame, int level, const State& state, TrackResult& result);
+  Evaluation evaluate(const GpuFrame& frame, int level, const State& state, TrackResult& result,
+                      const RigPrior* prior);
 
   vk::Context& ctx_;
   const Rig& rig_;

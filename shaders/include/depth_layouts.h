@@ -33,6 +33,15 @@ struct DepthObs {
 #define FLEXVO_OBS_AMBIGUOUS 3    // second best minimum too close to the best
 #define FLEXVO_OBS_BAD_MATCH 4    // best SSD above the limit, or best at an end of the segment
 
+// Work counters of one pair of a depth_search dispatch (atomics; zeroed before each search).
+// ssd_terms counts window samples compared (steps * window) as a 64-bit value lo + 2^32 hi.
+struct DepthSearchCounters {
+  uint searched;      // pixels whose line was searched
+  uint ssd_terms_lo;
+  uint ssd_terms_hi;
+  uint pad;
+};
+
 // A camera of the rig: where its pixels live in the packed per-rig buffers.
 struct DepthCamera {
   uint width;
