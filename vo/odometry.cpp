@@ -229,6 +229,7 @@ struct Odometry::Impl {
   Impl(vk::Context& c, const Rig& r, const OdometryOptions& o, RigModel& m, OdometryObserver* obs)
       : ctx(c), rig(r), options(o), model(m), observer(obs), ops(c),
         frame(c, ops, rig, usable_levels(r, o.pyramid_levels)), stream(c),
+        key_copy(c, ops, rig, usable_levels(r, o.pyramid_levels)),
         tracker(c, rig, m, tracker_options(o, r)),
         mapper(c, rig, mapper_options(o, r.num_cameras())), rng(o.seed) {}
 
@@ -416,10 +417,12 @@ struct Odometry::Impl {
   vk::ImageOps ops;
   GpuFrame frame;
   vk::Stream stream;
+  GpuFrame key_copy;  // the first keyframe's frame, rebuilt for settle_initial_pan
   Tracker tracker;
   Mapper mapper;
   std::mt19937 rng;
   RigPriorFilter prior;
+  bool pan_settled = false;  // settle_initial_pan ran (or does not apply)
   double bytes_read = 0;  // device-to-host bytes of keyframe maps since the last frame's report
 
   bool has_keyframe = false;
@@ -622,9 +625,88 @@ Odometry::Motion Odometry::estimate_motion(const FrameBundle& bundle, const Fram
   return m;
 }
 
-void Odometry::update_map(const FrameBundle& bundle, const std::vector<cv::Mat>& images,
-                          const Motion& m, const FrameOracle* oracle, OdometryResult& r) {
+void Odometry::settle_initial_pan(Motion& m, OdometryResult& r) {
   auto& s = *impl_;
+  s.pan_settled = true;
+  const auto names = model_->param_names();
+  const auto it = std::find(names.begin(), names.end(), "pan");
+  if (it == names.end() || options_.initial_pan_range_deg <= 0 ||
+      s.mapper.pairs().static_pairs.empty())
+    return;
+  const int ip = int(it - names.begin());
+  // The first keyframe's frame again (its images are kept for the observer).
+  s.key_copy.upload_and_record(s.stream, s.pending.images);
+  s.stream.submit_and_wait();
+  const Eigen::VectorXd theta_kf0 = s.theta_kf;
+  // theta of the current frame relative to the keyframe's is kept while the keyframe's pan moves.
+  const Eigen::VectorXd dtheta = m.theta - theta_kf0;
+  const RigPrior prior = s.prior.predict(0.0);
+  auto score = [&](double pan_offset, TrackResult* out) {
+    Eigen::VectorXd th = theta_kf0;
+    th[ip] += pan_offset;
+    s.mapper.initialise(s.key_copy, s.cam_from_rig(th));
+    const auto depth = s.mapper_depth();
+    s.tracker.set_keyframe(s.key_copy, depth, th);
+    TrackResult tr = s.tracker.track(s.frame, m.rigf_from_rigk, th + dtheta, nullptr);
+    r.counters["initial_pan_candidates"] += 1;
+    r.counters["track_points_evaluated"] += tr.points_evaluated;
+    r.counters["submissions"] += tr.submissions + 2;
+    for (const auto& [name, value] : s.mapper.counters())
+      if (name != "submissions") r.counters[name] += value;
+    const double e = tr.status == TrackStatus::kLost ? INFINITY : tr.residual_rms;
+    if (out) *out = std::move(tr);
+    return e;
+  };
+  const double step = options_.initial_pan_step_deg * M_PI / 180.0;
+  const int n = std::max(1, int(std::floor(options_.initial_pan_range_deg / options_.initial_pan_step_deg + 1e-9)));
+  std::vector<double> offsets, energy;
+  for (int i = -n; i <= n; ++i) {
+    offsets.push_back(i * step);
+    energy.push_back(score(i * step, nullptr));
+  }
+  // Coarse grid, then a grid of a fifth of the step around its best, then a parabola through
+  // the best fine point and its neighbours.
+  int b = int(std::min_element(energy.begin(), energy.end()) - energy.begin());
+  const double fine = step / 5;
+  std::vector<double> fo, fe;
+  for (int i = -5; i <= 5; ++i) {
+    if (i == 0) {
+      fo.push_back(offsets[b]), fe.push_back(energy[b]);
+      continue;
+    }
+    fo.push_back(offsets[b] + i * fine);
+    fe.push_back(std::abs(i) == 5 && b - i / 5 >= 0 && b + i / 5 < int(energy.size())
+                     ? energy[b + i / 5]
+                     : score(offsets[b] + i * fine, nullptr));
+  }
+  b = int(std::min_element(fe.begin(), fe.end()) - fe.begin());
+  double best = fo[b];
+  if (b > 0 && b + 1 < int(fe.size()) && std::isfinite(fe[b - 1]) && std::isfinite(fe[b + 1])) {
+    const double den = fe[b - 1] - 2 * fe[b] + fe[b + 1];
+    if (den > 0) best += std::clamp(0.5 * (fe[b - 1] - fe[b + 1]) / den, -0.5, 0.5) * fine;
+  }
+  TrackResult tr;
+  if (!std::isfinite(score(best, &tr))) {
+    score(0.0, &tr);  // nothing tracked: keep the calibration's pan
+    best = 0.0;
+  }
+  s.theta_kf[ip] = theta_kf0[ip] + best;
+  s.pending.rig_params = s.theta_kf;
+  s.pending.cam_from_rig = s.cam_from_rig(s.theta_kf);
+  s.mean_idepth = s.mean_inverse_depth(s.mapper_depth());
+  m.rigf_from_rigk = tr.rigf_from_rigk;
+  m.theta = tr.theta;
+  m.world_from_rig = normalized(s.world_from_kf * m.rigf_from_rigk.inverse());
+  s.prior.reset(m.theta);
+  r.residual_rms = tr.residual_rms;
+  r.valid_share = tr.valid_share;
+  r.counters["initial_pan_deg"] = best * 180.0 / M_PI;
+}
+
+void Odometry::update_map(const FrameBundle& bundle, const std::vector<cv::Mat>& images,
+                          const Motion& m_in, const FrameOracle* oracle, OdometryResult& r) {
+  auto& s = *impl_;
+  Motion m = m_in;
   const auto t0 = std::chrono::steady_clock::now();
   const bool oracle_depth = Impl::oracle_has_depth(oracle);
   if (m.lost) {
@@ -646,6 +728,7 @@ void Odometry::update_map(const FrameBundle& bundle, const std::vector<cv::Mat>&
                         angle > options_.keyframe.angle_deg ||
                         r.valid_share < options_.keyframe.min_valid_share ||
                         s.frames_since_kf >= options_.keyframe.max_frames;
+    if (new_kf && !s.pan_settled && !oracle) settle_initial_pan(m, r);
     const auto cfr = s.cam_from_rig(m.theta);
     if (new_kf) {
       s.emit_keyframe();

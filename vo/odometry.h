@@ -75,6 +75,15 @@ struct OdometryOptions {
   // best result is kept. 0 turns this off.
   int max_hypotheses = 3;
   double hypothesis_angle_deg = 2.0;
+  // Static stereo cannot tell pan (toe-in) from an inverse-depth offset, so the first
+  // keyframe keeps the calibration's pan; a rig already bent there starts with a depth error
+  // that pan and depth then keep between them. When the first keyframe is replaced (the rig
+  // has moved: temporal parallax), its static stereo is redone for pans within
+  // +-initial_pan_range_deg of the estimate and the pan whose depth tracks the current frame
+  // with the lowest photometric error is kept (the paper's observation: the error is always
+  // lowest at the right pan). 0 turns this off. Rig models without a pan parameter skip it.
+  double initial_pan_range_deg = 1.0;
+  double initial_pan_step_deg = 0.25;
   TrackerOptions tracker;
   MapperOptions mapper;
   // Estimate the first frame's rig parameters from its static pairs' epipolar geometry before
@@ -187,6 +196,8 @@ class Odometry {
   Motion estimate_motion(const FrameBundle& bundle, const FrameOracle* oracle, OdometryResult& r);
   void update_map(const FrameBundle& bundle, const std::vector<cv::Mat>& images, const Motion& m,
                   const FrameOracle* oracle, OdometryResult& r);
+  // The first keyframe's pan from temporal consistency (see initial_pan_range_deg); updates m.
+  void settle_initial_pan(Motion& m, OdometryResult& r);
 
   struct Impl;
   std::unique_ptr<Impl> impl_;
