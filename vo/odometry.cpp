@@ -302,6 +302,39 @@ struct Odometry::Impl {
     return out;
   }
 
+  // Inverse depth of every keyframe camera estimated with rig parameters th0, triangulated
+  // again with th (the same pixel matched in the camera's first static partner).
+  std::vector<cv::Mat> retriangulate(const std::vector<cv::Mat>& depth, const Eigen::VectorXd& th0,
+                                     const Eigen::VectorXd& th) const {
+    std::vector<cv::Mat> out;
+    for (const auto& d : depth) out.push_back(d.clone());
+    std::vector<bool> done(rig.num_cameras(), false);
+    for (const auto& pr : mapper.pairs().static_pairs) {
+      const int i = pr.key_cam, j = pr.frame_cam;
+      if (done[i]) continue;
+      done[i] = true;
+      const Eigen::Isometry3d T0 = model.cam_from_rig(j, th0) * model.cam_from_rig(i, th0).inverse();
+      const Eigen::Isometry3d Tp = model.cam_from_rig(j, th) * model.cam_from_rig(i, th).inverse();
+      const CameraCalibration& ki = rig.cameras[i];
+      const Eigen::Vector3d t = Tp.translation();
+      cv::Mat& o = out[i];
+      for (int y = 0; y < o.rows; ++y)
+        for (int x = 0; x < o.cols; ++x) {
+          float& v = o.at<float>(y, x);
+          if (!(std::isfinite(v) && v > 0)) continue;
+          const Eigen::Vector3d ray((x - ki.cx) / ki.fx, (y - ki.cy) / ki.fy, 1.0);
+          const Eigen::Vector3d X = T0 * (ray / double(v));
+          const Eigen::Vector3d a = Tp.linear() * ray;
+          const double u = X.x() / X.z(), w = X.y() / X.z();
+          const double dx = u * t.z() - t.x(), dy = w * t.z() - t.y();
+          const double rho = std::abs(dx) >= std::abs(dy) ? (a.x() - u * a.z()) / dx
+                                                          : (a.y() - w * a.z()) / dy;
+          v = X.z() > 0 && rho > 0 && std::isfinite(rho) ? float(rho) : NAN;
+        }
+    }
+    return out;
+  }
+
   std::vector<Eigen::Isometry3d> cam_from_rig(const Eigen::VectorXd& theta) const {
     std::vector<Eigen::Isometry3d> out;
     for (int c = 0; c < rig.num_cameras(); ++c) out.push_back(model.cam_from_rig(c, theta));
@@ -640,56 +673,77 @@ void Odometry::settle_initial_pan(Motion& m, OdometryResult& r) {
   const Eigen::VectorXd theta_kf0 = s.theta_kf;
   // theta of the current frame relative to the keyframe's is kept while the keyframe's pan moves.
   const Eigen::VectorXd dtheta = m.theta - theta_kf0;
-  const RigPrior prior = s.prior.predict(0.0);
-  auto score = [&](double pan_offset, TrackResult* out) {
-    Eigen::VectorXd th = theta_kf0;
-    th[ip] += pan_offset;
-    s.mapper.initialise(s.key_copy, s.cam_from_rig(th));
-    const auto depth = s.mapper_depth();
+  // Static stereo once at the current pan; a pan change only rotates each camera about its
+  // centre, so the matched pixel pairs stay and the candidates re-triangulate them (exact for
+  // the match, on the host, far cheaper than a search per candidate).
+  s.mapper.initialise(s.key_copy, s.cam_from_rig(theta_kf0));
+  for (const auto& [name, value] : s.mapper.counters())
+    if (name != "submissions") r.counters[name] += value;
+  const std::vector<cv::Mat> depth0 = s.mapper_depth();
+  auto track_with = [&](const Eigen::VectorXd& th, const std::vector<cv::Mat>& depth) {
     s.tracker.set_keyframe(s.key_copy, depth, th);
     TrackResult tr = s.tracker.track(s.frame, m.rigf_from_rigk, th + dtheta, nullptr);
     r.counters["initial_pan_candidates"] += 1;
     r.counters["track_points_evaluated"] += tr.points_evaluated;
-    r.counters["submissions"] += tr.submissions + 2;
+    r.counters["submissions"] += tr.submissions;
+    return tr;
+  };
+  // Coarse grid: re-triangulated depth. Fine grid (a fifth of the step, +-2 points around the
+  // coarse best): static stereo searched again, which the re-triangulation only approximates
+  // (regularisation and range clipping are not pan-invariant). Then a parabola.
+  auto coarse = [&](double pan_offset) {
+    Eigen::VectorXd th = theta_kf0;
+    th[ip] += pan_offset;
+    const TrackResult tr = track_with(th, s.retriangulate(depth0, theta_kf0, th));
+    return tr.status == TrackStatus::kLost ? INFINITY : tr.residual_rms;
+  };
+  auto searched = [&](double pan_offset) {
+    Eigen::VectorXd th = theta_kf0;
+    th[ip] += pan_offset;
+    s.mapper.initialise(s.key_copy, s.cam_from_rig(th));
     for (const auto& [name, value] : s.mapper.counters())
       if (name != "submissions") r.counters[name] += value;
-    const double e = tr.status == TrackStatus::kLost ? INFINITY : tr.residual_rms;
-    if (out) *out = std::move(tr);
-    return e;
+    const TrackResult tr = track_with(th, s.mapper_depth());
+    return tr.status == TrackStatus::kLost ? INFINITY : tr.residual_rms;
   };
   const double step = options_.initial_pan_step_deg * M_PI / 180.0;
   const int n = std::max(1, int(std::floor(options_.initial_pan_range_deg / options_.initial_pan_step_deg + 1e-9)));
   std::vector<double> offsets, energy;
   for (int i = -n; i <= n; ++i) {
     offsets.push_back(i * step);
-    energy.push_back(score(i * step, nullptr));
+    energy.push_back(coarse(i * step));
   }
-  // Coarse grid, then a grid of a fifth of the step around its best, then a parabola through
-  // the best fine point and its neighbours.
   int b = int(std::min_element(energy.begin(), energy.end()) - energy.begin());
   const double fine = step / 5;
   std::vector<double> fo, fe;
-  for (int i = -5; i <= 5; ++i) {
-    if (i == 0) {
-      fo.push_back(offsets[b]), fe.push_back(energy[b]);
-      continue;
-    }
+  for (int i = -2; i <= 2; ++i) {
     fo.push_back(offsets[b] + i * fine);
-    fe.push_back(std::abs(i) == 5 && b - i / 5 >= 0 && b + i / 5 < int(energy.size())
-                     ? energy[b + i / 5]
-                     : score(offsets[b] + i * fine, nullptr));
+    fe.push_back(searched(offsets[b] + i * fine));
   }
   b = int(std::min_element(fe.begin(), fe.end()) - fe.begin());
+  // A minimum at an end of the fine grid: extend the grid that way (a few steps at most).
+  for (int extra = 0; extra < 4 && (b == 0 || b + 1 == int(fe.size())) && std::isfinite(fe[b]); ++extra) {
+    if (b == 0) {
+      fo.insert(fo.begin(), fo.front() - fine);
+      fe.insert(fe.begin(), searched(fo.front()));
+    } else {
+      fo.push_back(fo.back() + fine);
+      fe.push_back(searched(fo.back()));
+    }
+    b = int(std::min_element(fe.begin(), fe.end()) - fe.begin());
+  }
   double best = fo[b];
   if (b > 0 && b + 1 < int(fe.size()) && std::isfinite(fe[b - 1]) && std::isfinite(fe[b + 1])) {
     const double den = fe[b - 1] - 2 * fe[b] + fe[b + 1];
     if (den > 0) best += std::clamp(0.5 * (fe[b - 1] - fe[b + 1]) / den, -0.5, 0.5) * fine;
   }
-  TrackResult tr;
-  if (!std::isfinite(score(best, &tr))) {
-    score(0.0, &tr);  // nothing tracked: keep the calibration's pan
-    best = 0.0;
-  }
+  if (!std::isfinite(fe[b])) best = 0.0;  // nothing tracked: keep the calibration's pan
+  Eigen::VectorXd th = theta_kf0;
+  th[ip] += best;
+  s.mapper.initialise(s.key_copy, s.cam_from_rig(th));
+  for (const auto& [name, value] : s.mapper.counters())
+    if (name != "submissions") r.counters[name] += value;
+  TrackResult tr = track_with(th, s.mapper_depth());
   s.theta_kf[ip] = theta_kf0[ip] + best;
   s.pending.rig_params = s.theta_kf;
   s.pending.cam_from_rig = s.cam_from_rig(s.theta_kf);
