@@ -31,6 +31,13 @@ struct MapperOptions {
   double prior_sigmas = 2.0;  // prior range: D +- prior_sigmas * sigma
   double min_search_px = 5.0; // shorter prior ranges are widened so the parabola has room
   int max_search_steps = 2048;
+  // Searches run from the far end of the range (the smallest inverse depth) for at most this
+  // share of the image width: the largest disparity (temporal or static) searched. Longer lines
+  // mostly add wrong minima: real KITTI 06 (1226 px) L2L+S with 192 px instead of the whole
+  // line: ATE 0.26% -> 0.08% of path, 30% less search work. A scene nearer than
+  // fx * baseline / (fraction * width) is not matched at once (it is reached by propagation
+  // and temporal pairs as the rig approaches, or raise this).
+  double max_search_fraction = 0.16;
   // |grad . line direction| in intensity/px to search. Low on purpose: the observation's
   // variance already grows as 1 / (grad . line)^2, so weak pixels get weak weights instead of
   // none (paper-720p at 640x360, 7 frames with true poses: recall@3% 0.56 at 5, 0.72 at 1).
