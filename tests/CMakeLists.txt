@@ -2,6 +2,8 @@
 #   runtime_*.cpp / kernels_*.cpp -> flexvo_test_runtime (labels runtime, kernels)
 #   rigs_*.cpp                    -> flexvo_test_rigs    (label rigs)
 #   vo_*.cpp                      -> flexvo_test_vo      (label vo)
+#   host_*.cpp                    -> flexvo_test_host    (label host: host-side vo and run
+#                                    outputs, no device; also run under the sanitizers)
 #   cli_*.cpp                     -> flexvo_test_cli     (label cli)
 # CPU references of the kernels live in reference/ (double precision, written for clarity).
 find_package(GTest REQUIRED)
@@ -38,6 +40,9 @@ endfunction()
 flexvo_test_binary(flexvo_test_runtime "runtime;kernels" 600 "flexvo_runtime" runtime kernels)
 flexvo_test_binary(flexvo_test_rigs "rigs" 300 "flexvo_rigs" rigs)
 flexvo_test_binary(flexvo_test_vo "vo" 900 "flexvo_test_reference;flexvo" vo)
+if(TARGET flexvo_run_outputs)
+  flexvo_test_binary(flexvo_test_host "host" 300 "flexvo_run_outputs;flexvo" host)
+endif()
 if(TARGET flexvo_cli)
   flexvo_test_binary(flexvo_test_cli "cli" 600 "flexvo" cli)
   if(TARGET flexvo_test_cli)

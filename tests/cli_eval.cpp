@@ -223,6 +223,8 @@ TEST(CliEval, RunFolderAgainstSyntheticTruth) {
     const Eigen::VectorXd theta = dataset->gt_rig_params(i);
     for (Eigen::Index k = 0; k < theta.size(); ++k) row.push_back(theta[k] * 180 / M_PI + 0.01);
     params.rows.push_back(row);
+    // Sigma columns as flexvo run writes them: not parameters, and plotted as a band.
+    params.sigma_rows.push_back(std::vector<double>(row.size(), i == 3 ? NAN : 0.02));
   }
   write_param_table(run / "rig_params.csv", params);
 
@@ -245,6 +247,14 @@ TEST(CliEval, RunFolderAgainstSyntheticTruth) {
   ASSERT_EQ(j["rig_param_rmse_deg"].size(), params.names.size());
   for (const auto& name : params.names)
     EXPECT_NEAR(j["rig_param_rmse_deg"][name].get<double>(), 0.01, 1e-6) << name;
+  const auto series = read_json(run / "eval_series.json");
+  ASSERT_TRUE(series["rig_params_est"].contains("sigma_deg"));
+  EXPECT_EQ(series["rig_params_est"]["sigma_deg"][0][0], 0.02);
+  EXPECT_TRUE(series["rig_params_est"]["sigma_deg"][3][0].is_null());
+  EXPECT_TRUE(j["run_complete"].is_null());  // no summary.json: said on stderr
+  EXPECT_NE(out.find("summary.json is missing: cannot tell whether the run completed"),
+            std::string::npos)
+      << out;
   ASSERT_FALSE(j["depth_recall_3pct"].is_null());
   EXPECT_GT(j["depth_recall_3pct"].get<double>(), 0.99);
   EXPECT_TRUE(fs::exists(run / "depth_eval.json"));

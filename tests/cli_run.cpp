@@ -1,15 +1,38 @@
-// `flexvo run` end to end through the command line: outputs, oracle modes and bad input.
+// `flexvo run` end to end through the command line: outputs, frame steps, stopping by signal,
+// kill -9 and full disks, oracle modes and bad input.
 #include <gtest/gtest.h>
 
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <tuple>
 
 #include "support/test_support.h"
+#include "vo/dataset.h"
+#include "vo/eval.h"
+#include "vo/pfm.h"
+#include "vo/trajectory_io.h"
 
 namespace flexvo {
 namespace {
 
 std::string cli() { return test::cli_path().string(); }
+
+nlohmann::json read_json(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+// cloud.ply: the vertex count in its header and the bytes after the header.
+std::pair<size_t, size_t> ply_counts(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  const size_t at = text.find("element vertex "), end = text.find("end_header\n");
+  if (at == std::string::npos || end == std::string::npos) {
+    ADD_FAILURE() << path << ": no PLY header";
+    return {0, 0};
+  }
+  return {std::stoul(text.substr(at + 15)), text.size() - end - 11};
+}
 
 const std::filesystem::path& dataset() {
   static const std::filesystem::path dir = [] {
@@ -23,12 +46,27 @@ const std::filesystem::path& dataset() {
   return dir;
 }
 
+// 60 frames: long enough to be stopped from outside after a few.
+const std::filesystem::path& long_dataset() {
+  static const std::filesystem::path dir = [] {
+    auto d = test::temp_dir("cli_run_long_data");
+    std::string out;
+    const int rc = test::run_command(cli() + " synth --preset kitti-like --frames 60 --size 310x94 --quiet --out " +
+                                         d.string(), &out);
+    EXPECT_EQ(rc, 0) << out;
+    return d;
+  }();
+  return dir;
+}
+
 TEST(CliRun, WritesEveryOutput) {
   const auto out = test::temp_dir("cli_run_out");
-  // A keyframe map left by an earlier run into the same folder is removed (and said so), so
-  // flexvo eval never scores it with this run's.
+  // Files an earlier run (and its evaluation) left in the same folder are removed (and said
+  // so), so flexvo eval never scores them with this run's; other files stay.
   std::filesystem::create_directories(out / "keyframes");
-  std::ofstream(out / "keyframes" / "000999_cam0_invdepth.pfm") << "stale";
+  std::filesystem::create_directories(out / "plots");
+  for (const char* f : {"keyframes/000999_cam0_invdepth.pfm", "eval.json", "plots/rig_params.png"})
+    std::ofstream(out / f) << "stale";
   std::ofstream(out / "keyframes" / "notes.txt") << "kept";
   std::string text;
   ASSERT_EQ(test::run_command(cli() + " run " + dataset().string() + " --out " + out.string() +
@@ -36,30 +74,188 @@ TEST(CliRun, WritesEveryOutput) {
                               &text),
             0)
       << text;
-  EXPECT_FALSE(std::filesystem::exists(out / "keyframes" / "000999_cam0_invdepth.pfm"));
+  for (const char* f : {"keyframes/000999_cam0_invdepth.pfm", "eval.json", "plots/rig_params.png"})
+    EXPECT_FALSE(std::filesystem::exists(out / f)) << f;
   EXPECT_TRUE(std::filesystem::exists(out / "keyframes" / "notes.txt"));
-  EXPECT_NE(text.find("note: removed 1 keyframe files of an earlier run"), std::string::npos)
+  EXPECT_NE(text.find("note: removed 3 file(s) of an earlier run from " + out.string()),
+            std::string::npos)
       << text;
   for (const char* f : {"trajectory_tum.txt", "trajectory_kitti.txt", "rig_params.csv",
                         "frames.jsonl", "cloud.ply", "summary.json",
                         "keyframes/000000_cam0_invdepth.pfm", "keyframes/000000_cam1_invdepth.png"})
     EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
-  std::ifstream s(out / "summary.json");
-  const auto summary = nlohmann::json::parse(s);
+  const auto summary = read_json(out / "summary.json");
   EXPECT_EQ(summary["frames"], 8);
   EXPECT_EQ(summary["complete"], true);
+  EXPECT_EQ(summary["stopped"], "finished");
+  EXPECT_TRUE(summary["counters_total"].is_object());
   EXPECT_GE(summary["keyframes"].get<int>(), 1);
+  EXPECT_EQ(summary["keyframes_written"], summary["keyframes"]);
   EXPECT_FALSE(summary["device"].get<std::string>().empty());
   // One TUM line per frame; the first pose is the ground truth's first (identity here).
-  std::ifstream tum(out / "trajectory_tum.txt");
-  int lines = 0;
-  for (std::string line; std::getline(tum, line);) lines += !line.empty() && line[0] != '#';
-  EXPECT_EQ(lines, 8);
+  EXPECT_EQ(read_tum_trajectory(out / "trajectory_tum.txt").size(), 8u);
   std::ifstream jl(out / "frames.jsonl");
   std::string first;
   std::getline(jl, first);
   EXPECT_EQ(nlohmann::json::parse(first)["status"], "initialising");
+  EXPECT_TRUE(nlohmann::json::parse(first)["counters"].is_object());
   EXPECT_NE(text.find("options as used:"), std::string::npos);
+  // The cloud's vertex count matches its body (13 bytes a vertex).
+  const auto [count, body] = ply_counts(out / "cloud.ply");
+  EXPECT_EQ(count, summary["cloud_points"].get<size_t>());
+  EXPECT_EQ(body, 13 * count);
+}
+
+// --frames A:B:S: every S-th frame, with the dataset's timestamps.
+TEST(CliRun, FrameStepKeepsTimestamps) {
+  const auto out = test::temp_dir("cli_run_step");
+  std::string text;
+  ASSERT_EQ(test::run_command(cli() + " run " + dataset().string() + " --out " + out.string() +
+                                  " --pairs L2L+S --rig-model rigid --quiet --frames 1:8:3",
+                              &text),
+            0)
+      << text;
+  const auto ds = open_dataset(dataset());
+  const auto est = read_tum_trajectory(out / "trajectory_tum.txt");
+  ASSERT_EQ(est.size(), 3u);
+  for (size_t k = 0; k < 3; ++k) EXPECT_EQ(est[k].timestamp_ns, ds->timestamp_ns(1 + 3 * k));
+  EXPECT_EQ(read_json(out / "summary.json")["frames_planned"], 3);
+  std::ifstream jl(out / "frames.jsonl");
+  std::string line;
+  std::getline(jl, line);
+  EXPECT_EQ(nlohmann::json::parse(line)["frame"], 1);
+}
+
+// A run of 60 frames, stopped from outside once `frames` are written; returns the exit status.
+int run_and_signal(const std::filesystem::path& out, const std::string& signal, int frames) {
+  const std::string jl = (out / "frames.jsonl").string();
+  const std::string script =
+      cli() + " run " + long_dataset().string() + " --out " + out.string() +
+      " --pairs L2L+S --rig-model rigid --quiet & pid=$!; for i in $(seq 1200); do "
+      "n=$(cat " + jl + " 2>/dev/null | wc -l); [ \"$n\" -ge " + std::to_string(frames) +
+      " ] && break; sleep 0.05; done; kill -" + signal + " $pid; wait $pid; echo \"rc=$?\"";
+  std::string text;
+  test::run_command("bash -c '" + script + "'", &text);
+  const size_t at = text.rfind("rc=");
+  EXPECT_NE(at, std::string::npos) << text;
+  return at == std::string::npos ? -1 : std::stoi(text.substr(at + 3));
+}
+
+TEST(CliRun, SigintAndSigtermStopAfterTheFrame) {
+  for (const auto& [signal, code, stopped] :
+       {std::tuple<std::string, int, std::string>{"INT", 130, "interrupted (SIGINT)"},
+        {"TERM", 143, "terminated (SIGTERM)"}}) {
+    const auto out = test::temp_dir("cli_run_sig" + signal);
+    EXPECT_EQ(run_and_signal(out, signal, 3), code) << signal;
+    const auto summary = read_json(out / "summary.json");
+    EXPECT_EQ(summary["complete"], false);
+    EXPECT_EQ(summary["stopped"], stopped);
+    const size_t frames = summary["frames"].get<size_t>();
+    EXPECT_GE(frames, 3u);
+    EXPECT_LT(frames, 60u);
+    EXPECT_EQ(read_tum_trajectory(out / "trajectory_tum.txt").size(), frames);
+    EXPECT_EQ(read_kitti_poses(out / "trajectory_kitti.txt").size(), frames);
+  }
+}
+
+// kill -9 in the middle: every file is valid for the frames written, and flexvo eval says the
+// run is incomplete while it scores those frames.
+TEST(CliRun, KillNineLeavesValidFiles) {
+  const auto out = test::temp_dir("cli_run_kill9");
+  EXPECT_EQ(run_and_signal(out, "KILL", 12), 137);
+  const auto summary = read_json(out / "summary.json");
+  EXPECT_EQ(summary["complete"], false);
+  EXPECT_TRUE(summary["stopped"].is_null());
+  const size_t poses = read_tum_trajectory(out / "trajectory_tum.txt").size();
+  EXPECT_GE(poses, summary["frames"].get<size_t>());
+  EXPECT_GE(poses, 12u);
+  EXPECT_LT(poses, 60u);
+  const size_t kitti = read_kitti_poses(out / "trajectory_kitti.txt").size();
+  EXPECT_TRUE(kitti == poses || kitti + 1 == poses) << kitti << " " << poses;
+  read_param_table(out / "rig_params.csv");
+  std::ifstream jl(out / "frames.jsonl");
+  for (std::string line; std::getline(jl, line);) EXPECT_NO_THROW(nlohmann::json::parse(line));
+  const auto [count, body] = ply_counts(out / "cloud.ply");
+  EXPECT_GE(body, 13 * count);
+  EXPECT_GE(summary["keyframes_written"].get<size_t>(), 1u);
+  for (const auto& e : std::filesystem::directory_iterator(out / "keyframes"))
+    if (e.path().extension() == ".pfm") {
+      EXPECT_NO_THROW(read_pfm(e.path())) << e.path();
+    }
+
+  std::string text;
+  ASSERT_EQ(test::run_command(cli() + " eval --run " + out.string() + " --dataset " +
+                                  long_dataset().string(), &text),
+            0)
+      << text;
+  EXPECT_NE(text.find("note: " + out.string() + ": the run is incomplete (killed, or still "
+                      "running; " + std::to_string(poses) + " frames of 60 planned written); "
+                      "scoring the frames it holds"),
+            std::string::npos)
+      << text;
+  const auto ev = read_json(out / "eval.json");
+  EXPECT_EQ(ev["run_complete"], false);
+  EXPECT_EQ(ev["frames_est"], poses);
+  // A trajectory shorter than the summary says is a mix of runs: refused.
+  std::ofstream(out / "trajectory_tum.txt") << "0.0 0 0 0 0 0 0 1\n";
+  EXPECT_EQ(test::run_command(cli() + " eval --run " + out.string() + " --dataset " +
+                                  long_dataset().string(), &text),
+            1);
+  EXPECT_NE(text.find("error: " + (out / "trajectory_tum.txt").string() + ": holds 1 poses but "
+                      "summary.json says the run wrote "),
+            std::string::npos)
+      << text;
+}
+
+// A full disk (here a file-size limit): the run stops with the first failed write, naming the
+// file, exit status 1; summary.json says why.
+TEST(CliRun, WriteFailureStopsTheRun) {
+  const auto out = test::temp_dir("cli_run_full");
+  std::string text;
+  EXPECT_EQ(test::run_command("bash -c 'trap \"\" XFSZ; ulimit -f 64; exec " + cli() + " run " +
+                                  dataset().string() + " --out " + out.string() +
+                                  " --pairs L2L+S --rig-model rigid --quiet'",
+                              &text),
+            1)
+      << text;
+  // The first keyframe map (310x94 floats, 117 kB) is the first file over 64 kB.
+  EXPECT_NE(text.find("error: " + (out / "keyframes" / "000000_cam0_invdepth.pfm.tmp").string() +
+                      ": write failed: File too large"),
+            std::string::npos)
+      << text;
+  const auto summary = read_json(out / "summary.json");
+  EXPECT_EQ(summary["complete"], false);
+  EXPECT_EQ(summary["stopped"].get<std::string>().rfind("error: ", 0), 0u) << summary;
+}
+
+// Every option, the device and the dataset are checked before --out is touched.
+TEST(CliRun, ChecksComeBeforeTheOutputFolder) {
+  const auto base = test::temp_dir("cli_run_checks");
+  const auto old = base / "old_run";
+  std::filesystem::create_directories(old);
+  std::ofstream(old / "trajectory_tum.txt") << "0.0 0 0 0 0 0 0 1\n";
+  const std::string d = dataset().string();
+  struct Case {
+    std::string args, message;
+  };
+  const std::vector<Case> cases = {
+      {" run " + d + " --out ''", "error: --out: must not be empty"},
+      {" run " + d + " --out " + old.string() + " --set tracker.huber_k=x",
+       "error: --set: tracker.huber_k: expected a number, found 'x'"},
+      {" run " + d + " --out " + old.string() + " --frames 0:5:0",
+       "error: --frames: expected a step S >= 1 in A:B:S, found '0'"},
+      {" run /nonexistent/data --out " + old.string(), "/nonexistent/data"},
+      {" run " + d + " --out " + (base / "new").string() + " --pairs 0-3", "tracking_pairs"},
+      {" run " + d + " --out " + (old / "trajectory_tum.txt").string(),
+       "error: " + (old / "trajectory_tum.txt").string() + ": expected an output folder, found a file"},
+  };
+  for (const auto& c : cases) {
+    std::string text;
+    EXPECT_EQ(test::run_command(cli() + c.args, &text), 1) << c.args << "\n" << text;
+    EXPECT_NE(text.find(c.message), std::string::npos) << c.args << "\n" << text;
+    EXPECT_EQ(read_tum_trajectory(old / "trajectory_tum.txt").size(), 1u) << c.args;
+    EXPECT_FALSE(std::filesystem::exists(base / "new")) << c.args;
+  }
 }
 
 TEST(CliRun, OracleDepthAndPoses) {

@@ -112,7 +112,53 @@ json param_table_json(const ParamTable& table, int64_t t0_ns) {
   for (int64_t ns : table.timestamps_ns) t.push_back(static_cast<double>(ns - t0_ns) * 1e-9);
   j["time_s"] = t;
   j["values_deg"] = table.rows;
+  // NaN (no posterior in that row) becomes null.
+  if (!table.sigma_rows.empty()) j["sigma_deg"] = table.sigma_rows;
   return j;
+}
+
+// What a run folder's summary.json says about the run: flexvo run rewrites it atomically with
+// "complete": false from the first frame on, so a killed or interrupted run is recognised.
+// An incomplete run is scored over the frames its files hold, with a note; files that disagree
+// with the summary (fewer poses than it counts) are refused as a mix of runs.
+json check_run_summary(const fs::path& run, size_t poses) {
+  const fs::path path = run / "summary.json";
+  json status = {{"complete", nullptr}, {"stopped", nullptr}, {"frames", nullptr}};
+  if (!fs::exists(path)) {
+    std::cerr << "note: " << path.string()
+              << " is missing: cannot tell whether the run completed; scoring the " << poses
+              << " poses of trajectory_tum.txt\n";
+    return status;
+  }
+  json s;
+  {
+    std::ifstream in(path);
+    s = json::parse(in, nullptr, false);
+  }
+  if (s.is_discarded() || !s.is_object() || !s.contains("complete") || !s["complete"].is_boolean() ||
+      !s.contains("frames") || !s["frames"].is_number_unsigned())
+    throw Error(path.string() + ": expected the summary.json of flexvo run (with complete and "
+                "frames), found something else");
+  const size_t frames = s["frames"].get<size_t>();
+  status["complete"] = s["complete"];
+  status["frames"] = frames;
+  if (s.contains("stopped")) status["stopped"] = s["stopped"];
+  const bool complete = s["complete"].get<bool>();
+  if (poses < frames || (complete && poses != frames))
+    throw Error((run / "trajectory_tum.txt").string() + ": holds " + std::to_string(poses) +
+                " poses but summary.json says the run wrote " + std::to_string(frames) +
+                " frames (files of different runs?)");
+  if (!complete) {
+    const std::string why = s.contains("stopped") && s["stopped"].is_string()
+                                ? s["stopped"].get<std::string>()
+                                : std::string("killed, or still running");
+    std::string planned;
+    if (s.contains("frames_planned") && s["frames_planned"].is_number_unsigned())
+      planned = " of " + std::to_string(s["frames_planned"].get<size_t>()) + " planned";
+    std::cerr << "note: " << run.string() << ": the run is incomplete (" << why << "; "
+              << poses << " frames" << planned << " written); scoring the frames it holds\n";
+  }
+  return status;
 }
 
 void write_json(const fs::path& path, const json& j) {
@@ -345,6 +391,7 @@ void run_run(const EvalArgs& a) {
   }
   const fs::path est_path = run / "trajectory_tum.txt";
   const auto est = read_tum_trajectory(est_path);
+  const json run_status = check_run_summary(run, est.size());
   std::vector<StampedPose> gt;
   for (size_t i = 0; i < dataset->size(); ++i)
     gt.push_back({dataset->timestamp_ns(i), dataset->gt_world_from_rig(i)});
@@ -359,6 +406,8 @@ void run_run(const EvalArgs& a) {
   json j = trajectory_json(ev, poses);
   j["run"] = a.run;
   j["dataset"] = a.dataset;
+  j["run_complete"] = run_status["complete"];
+  j["run_stopped"] = run_status["stopped"];
   json series = series_json(ev, poses);
   const int64_t t0 = poses.timestamps_ns.front();
 

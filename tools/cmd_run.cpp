@@ -1,33 +1,54 @@
-// `flexvo run`: the odometry over a dataset, with progress, Ctrl-C handling and every output
-// (trajectories, rig parameters, per-frame stats, keyframe depth, point cloud, summary).
+// `flexvo run`: the odometry over a dataset, with progress, Ctrl-C / SIGTERM handling and every
+// output (trajectories, rig parameters, per-frame stats, keyframe depth, point cloud, summary).
+// Every option, the device and the dataset are checked before --out is touched.
 #include <unistd.h>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
-#include <atomic>
-#include <chrono>
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
-#include <fstream>
+#include <cstring>
+#include <filesystem>
 #include <iostream>
+#include <sstream>
 
-#include "rigs/se3.h"
 #include "runtime/error.h"
-#include "tools/bench_util.h"
 #include "tools/commands.h"
 #include "tools/run_outputs.h"
 #include "vo/dataset.h"
 #include "vo/odometry.h"
-#include "vo/pfm.h"
-#include "vo/trajectory_io.h"
 
 namespace flexvo::cli {
 namespace {
 
-// The one process-wide flag: a signal handler can reach nothing else.
-volatile std::sig_atomic_t g_interrupted = 0;
-void on_sigint(int) { g_interrupted = 1; }
+namespace fs = std::filesystem;
+
+// The one process-wide flag: a signal handler can reach nothing else. Holds the signal number.
+volatile std::sig_atomic_t g_signal = 0;
+void on_signal(int signo) { g_signal = signo; }
+
+// SIGINT and SIGTERM stop the run after the current frame; the handlers reset themselves, so
+// a second signal ends the process at once (the files stay valid: each frame is flushed).
+class StopSignals {
+ public:
+  StopSignals() {
+    g_signal = 0;
+    struct sigaction sa {};
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~StopSignals() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
 
 struct RunOptions {
   std::string dataset;
@@ -44,40 +65,29 @@ struct RunOptions {
   bool quiet = false;
 };
 
-std::pair<size_t, size_t> parse_range(const std::string& spec, size_t n) {
-  if (spec.empty()) return {0, n};
-  const auto colon = spec.find(':');
-  auto num = [&](const std::string& t, size_t def) -> size_t {
-    if (t.empty()) return def;
-    size_t used = 0;
-    long long v = -1;
-    try {
-      v = std::stoll(t, &used);
-    } catch (...) {
-    }
-    if (used != t.size() || v < 0)
-      throw Error("--frames: expected A:B with non-negative frame indices, found '" + spec + "'");
-    return size_t(v);
-  };
-  if (colon == std::string::npos)
-    throw Error("--frames: expected A:B (B exclusive, either may be empty), found '" + spec + "'");
-  const size_t a = num(spec.substr(0, colon), 0);
-  const size_t b = std::min(num(spec.substr(colon + 1), n), n);
-  if (a >= b)
-    throw Error("--frames: range '" + spec + "' selects no frame of the " + std::to_string(n) +
-                " in the dataset");
-  return {a, b};
+// --out, checked without creating or changing anything: a folder (or a path whose nearest
+// existing parent is a folder) this process may write.
+void check_out_folder(const std::string& out) {
+  if (out.empty()) throw Error("--out: must not be empty");
+  std::error_code ec;
+  fs::path p = fs::absolute(out, ec);
+  if (ec) throw Error(out + ": cannot use as the output folder: " + ec.message());
+  if (fs::exists(p, ec) && !fs::is_directory(p, ec))
+    throw Error(out + ": expected an output folder, found a file");
+  while (!fs::exists(p, ec) && p.has_parent_path() && p.parent_path() != p) p = p.parent_path();
+  if (!fs::is_directory(p, ec))
+    throw Error(out + ": cannot create the output folder: " + p.string() + " is not a folder");
+  if (::access(p.c_str(), W_OK | X_OK) != 0)
+    throw Error(out + ": cannot create the output folder: " + p.string() + ": " +
+                std::strerror(errno));
 }
 
 void run(const RunOptions& o) {
+  if (o.out.empty()) throw Error("--out: must not be empty");
   if (o.oracle_depth && o.oracle_poses)
     throw Error("--oracle-depth and --oracle-poses exclude each other");
   if (o.rig_params != "true" && o.rig_params != "rest")
     throw Error("--rig-params: expected true or rest, found '" + o.rig_params + "'");
-  DatasetOptions dopt;
-  auto dataset = open_dataset(o.dataset, parse_dataset_format(o.format), dopt);
-  const Rig& rig = dataset->rig();
-
   OdometryOptions options = o.config.empty() ? OdometryOptions{} : OdometryOptions::from_yaml(o.config);
   if (!o.pairs.empty()) {
     options.pairs = o.pairs;
@@ -90,6 +100,9 @@ void run(const RunOptions& o) {
     if (eq == std::string::npos) throw Error("--set: expected key=value, found '" + kv + "'");
     options.set(kv.substr(0, eq), kv.substr(eq + 1), "--set");
   }
+  DatasetOptions dopt;
+  auto dataset = open_dataset(o.dataset, parse_dataset_format(o.format), dopt);
+  const Rig& rig = dataset->rig();
   if ((o.oracle_depth || o.oracle_poses) && dataset->format() != DatasetFormat::kSynth &&
       !(o.oracle_poses && dataset->has_gt_poses()))
     throw Error(o.dataset + ": oracle runs need ground truth (a synthetic dataset from flexvo synth)");
@@ -101,72 +114,86 @@ void run(const RunOptions& o) {
       dataset->has_gt_rig_params())
     options.rig_model = dataset->gt_rig_model();
   options.validate(o.config.empty() ? "options" : o.config);
-
-  const auto [first, last] = parse_range(o.frames, dataset->size());
-  RunWriter writer(o.out, rig);  // checks the folder is writable before any work
+  const std::vector<size_t> frames = parse_frames(o.frames, dataset->size());
+  check_out_folder(o.out);
 
   vk::Context ctx(vk::ContextOptions::from_env());
   if (!o.quiet) {
     std::cerr << "flexvo run: " << dataset_format_name(dataset->format()) << " dataset " << o.dataset
-              << ", " << rig.num_cameras() << " camera(s), frames " << first << ".." << last - 1
-              << ", device " << ctx.info().name << "\n";
+              << ", " << rig.num_cameras() << " camera(s), frames " << frames.front() << ".."
+              << frames.back();
+    if (frames.size() > 1 && frames[1] - frames[0] > 1)
+      std::cerr << " every " << frames[1] - frames[0] << " (" << frames.size() << " frames)";
+    std::cerr << ", device " << ctx.info().name << "\n";
     std::cerr << "options as used:\n";
     std::ostringstream ss;
     options.print(ss);
     std::istringstream in(ss.str());
     for (std::string line; std::getline(in, line);) std::cerr << "  " << line << "\n";
   }
+  RunWriter writer(o.out);
   writer.set_device(ctx.info().name);
   Odometry odo(ctx, rig, options, &writer);
   writer.set_rig(odo.pinhole_rig());
   writer.set_param_names(odo.rig_model().param_names());
   writer.set_rig_model(odo.rig_model().name());
-
+  writer.set_frames_planned(frames.size());
   // The estimate starts at the ground truth's first pose where there is one.
-  const Eigen::Isometry3d world_from_start =
-      dataset->has_gt_poses() ? dataset->gt_world_from_rig(first) : Eigen::Isometry3d::Identity();
+  const Eigen::Isometry3d world_from_start = dataset->has_gt_poses()
+                                                 ? dataset->gt_world_from_rig(frames.front())
+                                                 : Eigen::Isometry3d::Identity();
   writer.set_world_from_start(world_from_start);
 
-  g_interrupted = 0;
-  auto previous = std::signal(SIGINT, on_sigint);
-  Progress progress(last - first, isatty(STDERR_FILENO) && !o.quiet, o.quiet);
+  // Everything is checked: only now is --out touched.
+  writer.start();
   size_t done = 0;
-  try {
-    for (size_t i = first; i < last && !g_interrupted; ++i) {
-      FrameBundle bundle = dataset->frame(i);
-      FrameOracle oracle;
-      const FrameOracle* use = nullptr;
-      if (o.oracle_depth) {
-        for (int c = 0; c < rig.num_cameras(); ++c) oracle.inverse_depth.push_back(dataset->gt_inverse_depth(i, c));
-        use = &oracle;
+  int stopped_by = 0;
+  {
+    StopSignals signals;
+    Progress progress(frames.size(), isatty(STDERR_FILENO) && !o.quiet, o.quiet);
+    try {
+      for (size_t i : frames) {
+        if (g_signal) break;
+        FrameBundle bundle = dataset->frame(i);
+        FrameOracle oracle;
+        const FrameOracle* use = nullptr;
+        if (o.oracle_depth) {
+          for (int c = 0; c < rig.num_cameras(); ++c) oracle.inverse_depth.push_back(dataset->gt_inverse_depth(i, c));
+          use = &oracle;
+        }
+        if (o.oracle_poses) {
+          oracle.world_from_rig = world_from_start.inverse() * dataset->gt_world_from_rig(i);
+          if (o.rig_params == "true" && dataset->has_gt_rig_params() &&
+              dataset->gt_rig_model() == odo.rig_model().name())
+            oracle.rig_params = dataset->gt_rig_params(i);
+          else
+            oracle.rig_params = odo.rig_model().rest_params();
+          use = &oracle;
+        }
+        const auto r = odo.track(bundle, use);
+        writer.add_frame(bundle.index, r);
+        ++done;
+        progress.update(done, odometry_status_name(r.status));
       }
-      if (o.oracle_poses) {
-        oracle.world_from_rig = world_from_start.inverse() * dataset->gt_world_from_rig(i);
-        if (o.rig_params == "true" && dataset->has_gt_rig_params() &&
-            dataset->gt_rig_model() == odo.rig_model().name())
-          oracle.rig_params = dataset->gt_rig_params(i);
-        else
-          oracle.rig_params = odo.rig_model().rest_params();
-        use = &oracle;
-      }
-      const auto r = odo.track(bundle, use);
-      writer.add_frame(bundle.index, r);
-      ++done;
-      progress.update(done, odometry_status_name(r.status));
+      odo.finish();
+      // A signal after the last frame changes nothing: the run is complete.
+      if (done < frames.size()) stopped_by = g_signal;
+      writer.finish(stopped_by == SIGINT    ? "interrupted (SIGINT)"
+                    : stopped_by == SIGTERM ? "terminated (SIGTERM)"
+                                            : "finished");
+    } catch (const std::exception& e) {
+      writer.abandon(e.what());
+      throw;
     }
-    odo.finish();
-  } catch (...) {
-    std::signal(SIGINT, previous);
-    writer.finish(false, done);
-    throw;
+    if (!stopped_by) progress.done();
   }
-  std::signal(SIGINT, previous);
-  progress.done();
-  writer.finish(!g_interrupted, done);
-  if (g_interrupted)
-    std::cerr << "flexvo run: interrupted after " << done << " frame(s); the files in " << o.out
+  if (stopped_by) {
+    std::cerr << "\nflexvo run: " << (stopped_by == SIGINT ? "interrupted (SIGINT)" : "terminated (SIGTERM)")
+              << " after " << done << " frame(s); the files in " << o.out
               << " are complete for those frames\n";
-  else if (!o.quiet)
+    throw ExitStatus{128 + stopped_by};
+  }
+  if (!o.quiet)
     std::cerr << "flexvo run: " << done << " frames, " << odo.keyframe_count() << " keyframes -> "
               << o.out << "\n";
 }
@@ -183,7 +210,7 @@ void register_run(CLI::App& app) {
   cmd->add_option("--config", o->config, "Options YAML (keys as printed at start-up)");
   cmd->add_option("--pairs", o->pairs, "Camera pairs: L2L, intra, all, each optionally +S, or a list like 0-0,0-1");
   cmd->add_option("--rig-model", o->rig_model, "rigid, stereo5, stereo3, free_rotation (default: stereo3 for stereo, rigid otherwise)");
-  cmd->add_option("--frames", o->frames, "Frame range A:B (B exclusive)");
+  cmd->add_option("--frames", o->frames, "Frames A:B (B exclusive) or A:B:S (every S-th)");
   cmd->add_option("--set", o->sets, "Override one option, key=value (repeatable), e.g. tracker.huber_k=2");
   cmd->add_flag("--oracle-depth", o->oracle_depth, "Synthetic data: keyframes take the true inverse depth (tracking only)");
   cmd->add_flag("--oracle-poses", o->oracle_poses, "Synthetic data: poses come from the truth (mapping only)");

@@ -5,6 +5,12 @@
 
 namespace flexvo::cli {
 
+// Thrown by a subcommand to end the program with this exit status after it has said why
+// (`flexvo run` stopped by SIGINT: 130, by SIGTERM: 143).
+struct ExitStatus {
+  int code;
+};
+
 void register_devices(CLI::App& app);
 void register_bench(CLI::App& app);
 void register_rig(CLI::App& app);

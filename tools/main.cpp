@@ -35,6 +35,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     // --help and --version exit 0; every usage error (unknown option, missing argument) 2.
     return app.exit(e) == 0 ? 0 : 2;
+  } catch (const flexvo::cli::ExitStatus& e) {
+    return e.code;
   } catch (const flexvo::Error& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 1;

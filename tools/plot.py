@@ -97,8 +97,16 @@ def plot_rig_params(ev, series, out):
                                             (est, EST_COLOUR, "estimate", "-")):
             if table and name in table["names"]:
                 k = table["names"].index(name)
-                ax.plot(table["time_s"], [row[k] for row in table["values_deg"]], color=colour,
-                        ls=style, lw=1.4, label=label)
+                values = [row[k] for row in table["values_deg"]]
+                ax.plot(table["time_s"], values, color=colour, ls=style, lw=1.4, label=label)
+                if table.get("sigma_deg"):
+                    # +-1 sigma of the posterior; null where a frame had none.
+                    sigma = [row[k] for row in table["sigma_deg"]]
+                    nan = float("nan")
+                    lo = [v - s if s is not None else nan for v, s in zip(values, sigma)]
+                    hi = [v + s if s is not None else nan for v, s in zip(values, sigma)]
+                    ax.fill_between(table["time_s"], lo, hi, color=colour, alpha=0.2, lw=0,
+                                    label=label + " +-1 sigma")
         title = name
         if name in rmse:
             title += "  (RMSE %.4f deg)" % rmse[name]

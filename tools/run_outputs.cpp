@@ -1,10 +1,16 @@
-// Writers for the outputs of `flexvo run`.
+// Writers for the outputs of `flexvo run`: each frame's lines appended and flushed as it
+// finishes, keyframes streamed to disk, summary.json replaced atomically (see run_outputs.h).
 #include "tools/run_outputs.h"
+
+#include <fcntl.h>
+#include <unistd.h>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -15,6 +21,8 @@
 
 namespace flexvo::cli {
 namespace {
+
+namespace fs = std::filesystem;
 
 std::string frame_name(int index) {
   char buf[32];
@@ -51,52 +59,297 @@ cv::Mat preview(const cv::Mat& idepth) {
   return out;
 }
 
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+// The vertex count of cloud.ply is patched in place after every keyframe: a fixed-width field.
+constexpr int kCountWidth = 12;
+
+std::string padded_count(size_t n) {
+  std::string s = std::to_string(n);
+  return s + std::string(kCountWidth - s.size(), ' ');
+}
+
 }  // namespace
 
-RunWriter::RunWriter(const std::filesystem::path& dir, const Rig& rig) : dir_(dir), rig_(rig) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir / "keyframes", ec);
-  if (ec) throw Error(dir.string() + ": cannot create the output folder: " + ec.message());
-  // Keyframe maps of an earlier run into the same folder would be evaluated with this run's:
-  // remove them (only the files this writer makes).
-  size_t stale = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(dir / "keyframes", ec)) {
-    const std::string name = entry.path().filename().string();
-    const bool ours = name.ends_with("_invdepth.pfm") || name.ends_with("_invdepth.png");
-    if (ours && std::filesystem::remove(entry.path(), ec)) ++stale;
+// ---- OutputFile ----------------------------------------------------------------------------
+
+OutputFile::~OutputFile() {
+  if (f_) std::fclose(f_);
+}
+
+void OutputFile::open(const fs::path& path, const char* mode) {
+  close();
+  path_ = path;
+  f_ = std::fopen(path.string().c_str(), mode);
+  if (!f_) throw Error(path.string() + ": cannot create: " + std::strerror(errno));
+}
+
+void OutputFile::fail(const char* what) const {
+  throw Error(path_.string() + ": " + what + ": " + std::strerror(errno));
+}
+
+void OutputFile::write(std::string_view bytes) {
+  if (std::fwrite(bytes.data(), 1, bytes.size(), f_) != bytes.size()) fail("write failed");
+}
+
+void OutputFile::write_at(long offset, std::string_view bytes) {
+  if (std::fseek(f_, offset, SEEK_SET) != 0) fail("seek failed");
+  write(bytes);
+  if (std::fseek(f_, 0, SEEK_END) != 0) fail("seek failed");
+}
+
+long OutputFile::tell() const {
+  const long pos = std::ftell(f_);
+  if (pos < 0) fail("tell failed");
+  return pos;
+}
+
+void OutputFile::flush() {
+  if (std::fflush(f_) != 0) fail("write failed");
+}
+
+void OutputFile::sync() {
+  flush();
+  if (::fsync(::fileno(f_)) != 0) fail("write failed (fsync)");
+}
+
+void OutputFile::close() {
+  if (!f_) return;
+  std::FILE* f = f_;
+  f_ = nullptr;
+  if (std::fclose(f) != 0) fail("write failed");
+}
+
+void write_file_atomic(const fs::path& path, std::string_view text) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    OutputFile f;
+    f.open(tmp);
+    f.write(text);
+    f.sync();
+    f.close();
   }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw Error(path.string() + ": cannot rename " + tmp.filename().string() + " to it: " +
+                std::strerror(errno));
+}
+
+const std::vector<std::string>& run_output_files() {
+  static const std::vector<std::string> files = {
+      "trajectory_tum.txt", "trajectory_kitti.txt", "rig_params.csv", "frames.jsonl",
+      "summary.json", "summary.json.tmp", "cloud.ply",
+      // flexvo eval --run / eval depth
+      "eval.json", "eval_series.json", "depth_eval.json", "plots/trajectory_top.png",
+      "plots/translation_error.png", "plots/rig_params.png", "plots/depth_roc.png"};
+  return files;
+}
+
+bool is_keyframe_output(const std::string& name) {
+  for (const char* end : {"_invdepth.pfm", "_invdepth.png", "_invdepth.pfm.tmp", "_invdepth.png.tmp"})
+    if (name.ends_with(end)) return true;
+  return false;
+}
+
+// --frames A:B[:S]: every S-th frame of [A, B), A and B may be empty (0 and the end).
+std::vector<size_t> parse_frames(const std::string& spec, size_t n) {
+  std::vector<size_t> frames;
+  if (spec.empty()) {
+    for (size_t i = 0; i < n; ++i) frames.push_back(i);
+    return frames;
+  }
+  std::vector<std::string> parts;
+  for (size_t b = 0;;) {
+    const size_t colon = spec.find(':', b);
+    parts.push_back(spec.substr(b, colon == std::string::npos ? std::string::npos : colon - b));
+    if (colon == std::string::npos) break;
+    b = colon + 1;
+  }
+  if (parts.size() < 2 || parts.size() > 3)
+    throw Error("--frames: expected A:B or A:B:S (B exclusive, A and B may be empty), found '" +
+                spec + "'");
+  auto integer = [](const std::string& t, long long* v) {
+    if (t.empty() || t.find_first_not_of("0123456789") != std::string::npos) return false;
+    try {
+      size_t used = 0;
+      *v = std::stoll(t, &used);
+      return used == t.size();
+    } catch (const std::exception&) {
+      return false;
+    }
+  };
+  auto index = [&](const std::string& t, size_t def) -> size_t {
+    if (t.empty()) return def;
+    long long v = 0;
+    if (!integer(t, &v))
+      throw Error("--frames: expected non-negative frame indices A:B, found '" + spec + "'");
+    return static_cast<size_t>(v);
+  };
+  const size_t a = index(parts[0], 0);
+  const size_t b = std::min(index(parts[1], n), n);
+  size_t step = 1;
+  if (parts.size() == 3) {
+    long long v = 0;
+    if (!integer(parts[2], &v) || v < 1)
+      throw Error("--frames: expected a step S >= 1 in A:B:S, found '" + parts[2] + "'");
+    step = static_cast<size_t>(v);
+  }
+  if (a >= b)
+    throw Error("--frames: range '" + spec + "' selects no frame of the " + std::to_string(n) +
+                " in the dataset");
+  for (size_t i = a; i < b; i += step) frames.push_back(i);
+  return frames;
+}
+
+// ---- RunWriter -----------------------------------------------------------------------------
+
+RunWriter::RunWriter(const fs::path& dir) : dir_(dir) {}
+
+void RunWriter::start() {
+  std::error_code ec;
+  fs::create_directories(dir_ / "keyframes", ec);
+  if (ec) throw Error(dir_.string() + ": cannot create the output folder: " + ec.message());
+  // Files of an earlier run into the same folder would be read as this run's (a trajectory
+  // longer than this one, keyframe maps, an old eval.json): remove them, and only them.
+  size_t stale = 0;
+  auto remove = [&](const fs::path& p) {
+    if (!fs::is_regular_file(fs::symlink_status(p)) && !fs::is_symlink(fs::symlink_status(p))) return;
+    if (!fs::remove(p, ec) || ec)
+      throw Error(p.string() + ": cannot remove this file of an earlier run: " + ec.message());
+    ++stale;
+  };
+  for (const auto& name : run_output_files()) remove(dir_ / name);
+  std::vector<fs::path> maps;
+  for (const auto& entry : fs::directory_iterator(dir_ / "keyframes", ec))
+    if (is_keyframe_output(entry.path().filename().string())) maps.push_back(entry.path());
+  if (ec) throw Error((dir_ / "keyframes").string() + ": cannot list: " + ec.message());
+  for (const auto& p : maps) remove(p);
   if (stale > 0)
-    std::cerr << "note: removed " << stale << " keyframe files of an earlier run from "
-              << (dir / "keyframes").string() << "\n";
-  frames_jsonl_.open(dir / "frames.jsonl");
-  if (!frames_jsonl_)
-    throw Error((dir / "frames.jsonl").string() + ": cannot open for writing (is the folder writable?)");
+    std::cerr << "note: removed " << stale << " file(s) of an earlier run from " << dir_.string()
+              << "\n";
+
+  tum_.open(dir_ / "trajectory_tum.txt");
+  tum_.write(kTumHeader);
+  tum_.flush();
+  kitti_.open(dir_ / "trajectory_kitti.txt");
+  params_.open(dir_ / "rig_params.csv");
+  frames_jsonl_.open(dir_ / "frames.jsonl");
+  cloud_.open(dir_ / "cloud.ply");
+  cloud_.write("ply\nformat binary_little_endian 1.0\n"
+               "comment flexvo semi-dense keyframe points (world frame)\nelement vertex ");
+  cloud_count_offset_ = cloud_.tell();
+  cloud_.write(padded_count(0) +
+               "\nproperty float x\nproperty float y\nproperty float z\n"
+               "property uchar intensity\nend_header\n");
+  cloud_.flush();
+  started_ = true;
+  write_summary(false, nullptr);
+}
+
+void RunWriter::rethrow_pending() {
+  if (pending_) {
+    failed_ = true;
+    std::rethrow_exception(pending_);
+  }
+}
+
+void RunWriter::write_param_header(const OdometryResult& first) {
+  with_sigma_ = first.rig_params_sigma.size() > 0 &&
+                first.rig_params_sigma.size() == static_cast<Eigen::Index>(param_names_.size());
+  std::string header = "timestamp";
+  for (const auto& n : param_names_) header += "," + n;
+  if (with_sigma_)
+    for (const auto& n : param_names_) header += "," + n + "_sigma";
+  params_.write(header + "\n");
+  param_header_ = true;
 }
 
 void RunWriter::add_frame(int index, const OdometryResult& r) {
-  rows_.push_back({index, r});
-  nlohmann::json j;
-  j["frame"] = index;
-  j["timestamp"] = double(r.timestamp_ns) * 1e-9;
-  j["status"] = odometry_status_name(r.status);
-  j["keyframe"] = r.is_keyframe;
-  j["keyframe_id"] = r.keyframe_id;
-  j["iterations"] = r.iterations;
-  j["residual_rms"] = r.residual_rms;
-  j["valid_share"] = r.valid_share;
-  j["ms"] = r.times.ms;
-  j["ms"]["total"] = r.total_ms;
-  frames_jsonl_ << j.dump() << "\n";
-  frames_jsonl_.flush();
+  rethrow_pending();
+  try {
+    const Eigen::Isometry3d T = world_from_start_ * r.world_from_rig;
+    tum_.write(tum_pose_line({r.timestamp_ns, T}));
+    tum_.flush();
+    kitti_.write(kitti_pose_line(T));
+    kitti_.flush();
+
+    if (!param_header_) write_param_header(r);
+    std::string row = format_seconds(r.timestamp_ns);
+    char buf[64];
+    for (Eigen::Index i = 0; i < r.rig_params.size(); ++i) {
+      std::snprintf(buf, sizeof(buf), ",%.9g", r.rig_params[i] * kRadToDeg);
+      row += buf;
+    }
+    if (with_sigma_) {
+      const bool have = r.rig_params_sigma.size() == static_cast<Eigen::Index>(param_names_.size());
+      for (size_t i = 0; i < param_names_.size(); ++i) {
+        if (have) {
+          std::snprintf(buf, sizeof(buf), ",%.6g", r.rig_params_sigma[i] * kRadToDeg);
+          row += buf;
+        } else {
+          row += ",";  // this frame has no posterior (e.g. a re-initialisation)
+        }
+      }
+    }
+    params_.write(row + "\n");
+    params_.flush();
+
+    nlohmann::json j;
+    j["frame"] = index;
+    j["timestamp"] = double(r.timestamp_ns) * 1e-9;
+    j["status"] = odometry_status_name(r.status);
+    j["keyframe"] = r.is_keyframe;
+    j["keyframe_id"] = r.keyframe_id;
+    j["iterations"] = r.iterations;
+    j["residual_rms"] = r.residual_rms;
+    j["valid_share"] = r.valid_share;
+    j["ms"] = r.times.ms;
+    j["ms"]["total"] = r.total_ms;
+    j["counters"] = nlohmann::json::object();
+    for (const auto& [k, v] : r.counters) j["counters"][k] = v;
+    frames_jsonl_.write(j.dump() + "\n");
+    frames_jsonl_.flush();
+
+    ++frames_;
+    keyframes_ += r.is_keyframe;
+    lost_ += r.status == OdometryStatus::kLost;
+    reinit_ += r.status == OdometryStatus::kReinitialised;
+    weak_ += r.status == OdometryStatus::kWeak;
+    total_ms_.push_back(r.total_ms);
+    for (const auto& [k, v] : r.times.ms) stage_ms_[k].push_back(v);
+    for (const auto& [k, v] : r.counters) counters_total_[k] += v;
+    if (frames_ == 1 || r.is_keyframe || ++since_summary_ >= kSummaryEveryFrames) {
+      write_summary(false, nullptr);
+      since_summary_ = 0;
+    }
+  } catch (...) {
+    failed_ = true;
+    throw;
+  }
 }
 
 void RunWriter::on_keyframe(const KeyframeEvent& e) {
+  // Called from inside Odometry::track: a failure waits for add_frame or finish, so that it
+  // is not thrown through the pipeline.
+  if (failed_ || pending_ || !started_) return;
+  try {
+    write_keyframe(e);
+  } catch (...) {
+    pending_ = std::current_exception();
+  }
+}
+
+void RunWriter::write_keyframe(const KeyframeEvent& e) {
   const Eigen::Isometry3d world_from_rig = world_from_start_ * e.world_from_rig;
+  std::string vertices;
   for (int c = 0; c < rig_.num_cameras(); ++c) {
     const std::string stem = frame_name(e.frame_index) + "_cam" + std::to_string(c);
-    write_pfm(dir_ / "keyframes" / (stem + "_invdepth.pfm"), e.inverse_depth[c]);
-    if (!cv::imwrite((dir_ / "keyframes" / (stem + "_invdepth.png")).string(), preview(e.inverse_depth[c])))
-      throw Error((dir_ / "keyframes" / (stem + "_invdepth.png")).string() + ": cannot write");
+    write_file_atomic(dir_ / "keyframes" / (stem + "_invdepth.pfm"), encode_pfm(e.inverse_depth[c]));
+    std::vector<uint8_t> png;
+    if (!cv::imencode(".png", preview(e.inverse_depth[c]), png))
+      throw Error((dir_ / "keyframes" / (stem + "_invdepth.png")).string() +
+                  ": cannot encode the preview");
+    write_file_atomic(dir_ / "keyframes" / (stem + "_invdepth.png"),
+                      std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
     const auto& cam = rig_.cameras[c];
     const Eigen::Isometry3d world_from_cam = world_from_rig * e.cam_from_rig[c].inverse();
     const cv::Mat& d = e.inverse_depth[c];
@@ -107,87 +360,72 @@ void RunWriter::on_keyframe(const KeyframeEvent& e) {
         const double z = 1.0 / v;
         const Eigen::Vector3d p = world_from_cam * Eigen::Vector3d((x - cam.cx) / cam.fx * z,
                                                                    (y - cam.cy) / cam.fy * z, z);
-        cloud_.push_back({float(p.x()), float(p.y()), float(p.z()),
-                          float(e.images[c].at<uint8_t>(y, x))});
+        const float xyz[3] = {float(p.x()), float(p.y()), float(p.z())};
+        vertices.append(reinterpret_cast<const char*>(xyz), sizeof(xyz));
+        vertices.push_back(static_cast<char>(e.images[c].at<uint8_t>(y, x)));
+        ++cloud_points_;
       }
   }
+  // Points first, then the count that makes them visible: a kill in between leaves a valid
+  // file with a few trailing bytes.
+  cloud_.write(vertices);
+  cloud_.flush();
+  cloud_.write_at(cloud_count_offset_, padded_count(cloud_points_));
+  cloud_.flush();
   ++keyframes_written_;
 }
 
-void RunWriter::finish(bool complete, size_t frames_done) {
-  if (finished_) return;
-  finished_ = true;
-  std::vector<StampedPose> tum;
-  std::vector<Eigen::Isometry3d> kitti;
-  for (const auto& row : rows_) {
-    const Eigen::Isometry3d T = world_from_start_ * row.r.world_from_rig;
-    tum.push_back({row.r.timestamp_ns, T});
-    kitti.push_back(T);
-  }
-  write_tum_trajectory(dir_ / "trajectory_tum.txt", tum);
-  write_kitti_poses(dir_ / "trajectory_kitti.txt", kitti);
-
-  {
-    std::ofstream csv(dir_ / "rig_params.csv");
-    if (!csv) throw Error((dir_ / "rig_params.csv").string() + ": cannot open for writing");
-    csv << "timestamp";
-    for (const auto& n : param_names_) csv << "," << n;
-    csv << "\n";
-    char buf[64];
-    for (const auto& row : rows_) {
-      csv << format_seconds(row.r.timestamp_ns);
-      for (int i = 0; i < row.r.rig_params.size(); ++i) {
-        std::snprintf(buf, sizeof(buf), ",%.9g", row.r.rig_params[i] * 180.0 / M_PI);
-        csv << buf;
-      }
-      csv << "\n";
-    }
-  }
-
-  {
-    std::ofstream ply(dir_ / "cloud.ply", std::ios::binary);
-    if (!ply) throw Error((dir_ / "cloud.ply").string() + ": cannot open for writing");
-    ply << "ply\nformat binary_little_endian 1.0\ncomment flexvo semi-dense keyframe points (world frame)\n"
-        << "element vertex " << cloud_.size()
-        << "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar intensity\nend_header\n";
-    for (const auto& p : cloud_) {
-      ply.write(reinterpret_cast<const char*>(p.data()), 3 * sizeof(float));
-      const uint8_t i = uint8_t(std::clamp(p[3], 0.0f, 255.0f));
-      ply.write(reinterpret_cast<const char*>(&i), 1);
-    }
-  }
-
+void RunWriter::write_summary(bool complete, const std::string* stopped) {
   nlohmann::json s;
   s["complete"] = complete;
-  s["frames"] = frames_done;
-  int keyframes = 0, lost = 0, reinit = 0, weak = 0;
-  std::map<std::string, std::vector<double>> stage;
-  std::vector<double> total;
-  for (const auto& row : rows_) {
-    keyframes += row.r.is_keyframe;
-    lost += row.r.status == OdometryStatus::kLost;
-    reinit += row.r.status == OdometryStatus::kReinitialised;
-    weak += row.r.status == OdometryStatus::kWeak;
-    total.push_back(row.r.total_ms);
-    for (const auto& [k, v] : row.r.times.ms) stage[k].push_back(v);
-  }
-  s["keyframes"] = keyframes;
+  // null while the run goes on: a summary that stays so belongs to a killed run.
+  s["stopped"] = stopped ? nlohmann::json(*stopped) : nlohmann::json(nullptr);
+  s["frames"] = frames_;
+  s["frames_planned"] = frames_planned_;
+  s["keyframes"] = keyframes_;
   s["keyframes_written"] = keyframes_written_;
-  s["lost"] = lost + reinit;
-  s["reinitialised"] = reinit;
-  s["weak"] = weak;
+  s["cloud_points"] = cloud_points_;
+  s["lost"] = lost_ + reinit_;
+  s["reinitialised"] = reinit_;
+  s["weak"] = weak_;
   s["device"] = device_;
   s["rig_model"] = rig_model_;
   s["rig_params"] = param_names_;
-  const auto t = stats_of(total);
+  const auto t = stats_of(total_ms_);
   s["ms_per_frame"] = {{"median", t.median}, {"p95", t.p95}};
-  for (const auto& [k, v] : stage) {
+  s["ms_per_stage"] = nlohmann::json::object();
+  for (const auto& [k, v] : stage_ms_) {
     const auto st = stats_of(v);
     s["ms_per_stage"][k] = {{"median", st.median}, {"p95", st.p95}};
   }
-  std::ofstream f(dir_ / "summary.json");
-  if (!f) throw Error((dir_ / "summary.json").string() + ": cannot open for writing");
-  f << s.dump(2) << "\n";
+  s["counters_total"] = nlohmann::json::object();
+  for (const auto& [k, v] : counters_total_) s["counters_total"][k] = v;
+  write_file_atomic(dir_ / "summary.json", s.dump(2) + "\n");
+}
+
+void RunWriter::finish(const std::string& stopped) {
+  if (!started_ || finished_) return;
+  rethrow_pending();
+  try {
+    if (!param_header_) write_param_header(OdometryResult{});
+    for (OutputFile* f : {&tum_, &kitti_, &params_, &frames_jsonl_, &cloud_}) f->close();
+    write_summary(stopped == "finished", &stopped);
+  } catch (...) {
+    failed_ = true;
+    throw;
+  }
+  finished_ = true;
+}
+
+void RunWriter::abandon(const std::string& message) noexcept {
+  if (!started_ || finished_) return;
+  finished_ = true;
+  try {
+    const std::string stopped = "error: " + message;
+    write_summary(false, &stopped);
+  } catch (...) {
+    // The first failure is the one the caller reports.
+  }
 }
 
 Progress::Progress(size_t total, bool terminal, bool quiet)

@@ -1,14 +1,22 @@
 // Outputs of `flexvo run`: trajectories (TUM, KITTI), rig_params.csv, frames.jsonl, keyframe
-// depth maps (PFM + colour preview), cloud.ply, summary.json; and the progress display.
+// depth maps (PFM + colour preview), cloud.ply, summary.json; the progress display; and the
+// --frames parser.
+//
+// Crash safety: every per-frame file gets its line as the frame finishes (flushed), keyframe
+// maps and cloud points as each keyframe finishes, and summary.json is replaced atomically
+// (temporary file, fsync, rename) with "complete": false from the start. So after a kill -9
+// the folder holds valid files for every frame finished before it. Every write is checked: a
+// failure throws flexvo::Error naming the file and the system's reason.
 #pragma once
 
 #include <Eigen/Geometry>
 
 #include <cstdio>
+#include <exception>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "rigs/rig.h"
@@ -16,10 +24,52 @@
 
 namespace flexvo::cli {
 
+// A file written in pieces; every write, flush and close is checked and a failure throws
+// flexvo::Error "<path>: write failed: <strerror>".
+class OutputFile {
+ public:
+  OutputFile() = default;
+  OutputFile(const OutputFile&) = delete;
+  OutputFile& operator=(const OutputFile&) = delete;
+  ~OutputFile();
+
+  // Creates (truncates) the file; "wb" or "w+b" (read back / seek).
+  void open(const std::filesystem::path& path, const char* mode = "wb");
+  bool is_open() const { return f_ != nullptr; }
+  void write(std::string_view bytes);
+  // Writes `bytes` at `offset` and returns to the end of the file.
+  void write_at(long offset, std::string_view bytes);
+  long tell() const;
+  void flush();
+  // flush + fsync: on disk even after a power cut.
+  void sync();
+  void close();
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  [[noreturn]] void fail(const char* what) const;
+  std::FILE* f_ = nullptr;
+  std::filesystem::path path_;
+};
+
+// Writes `text` to `path` atomically: `path`.tmp, fsync, rename over `path`.
+void write_file_atomic(const std::filesystem::path& path, std::string_view text);
+
+// Every file name RunWriter makes (and `flexvo eval --run` adds to a run folder), relative to
+// the run folder; the keyframe maps are matched by pattern (see is_keyframe_output).
+const std::vector<std::string>& run_output_files();
+// True for a file name in keyframes/ that a run writes (NNNNNN_camK_invdepth.pfm/.png and
+// their temporaries).
+bool is_keyframe_output(const std::string& name);
+
+// --frames A:B[:S] over a dataset of n frames: every S-th frame of [A, B); A and B may be
+// empty (0 and the end), "" is every frame. Throws flexvo::Error "--frames: ..." otherwise.
+std::vector<size_t> parse_frames(const std::string& spec, size_t n);
+
 class RunWriter : public OdometryObserver {
  public:
-  // Creates `dir` (and keyframes/), failing with a clear error when it cannot be written.
-  RunWriter(const std::filesystem::path& dir, const Rig& rig);
+  // Touches nothing: start() does, once every option, the device and the dataset are checked.
+  explicit RunWriter(const std::filesystem::path& dir);
 
   void set_device(const std::string& name) { device_ = name; }
   // The (pinhole) rig the keyframe maps refer to; distorted inputs are undistorted first.
@@ -27,27 +77,52 @@ class RunWriter : public OdometryObserver {
   void set_rig_model(const std::string& name) { rig_model_ = name; }
   void set_param_names(const std::vector<std::string>& names) { param_names_ = names; }
   void set_world_from_start(const Eigen::Isometry3d& T) { world_from_start_ = T; }
+  void set_frames_planned(size_t n) { frames_planned_ = n; }
 
+  // Creates the folder, removes every file an earlier run (or its evaluation) left there,
+  // opens the per-frame files and writes summary.json with "complete": false.
+  void start();
+  // Appends the frame to every per-frame file (flushed); rewrites summary.json at keyframes
+  // and every kSummaryEveryFrames frames. Throws the first write failure (also one of a
+  // keyframe written from inside Odometry::track).
   void add_frame(int index, const OdometryResult& r);
   void on_keyframe(const KeyframeEvent& e) override;
-  // Writes every file for the frames so far. complete=false marks summary.json as partial.
-  void finish(bool complete, size_t frames_done);
+  // The run stopped normally ("finished", "interrupted (SIGINT)", "terminated (SIGTERM)"):
+  // final summary.json; throws on a write failure.
+  void finish(const std::string& stopped);
+  // The run stopped on an error: a best-effort summary.json with "stopped": "error: ...";
+  // never throws (the first failure is the one reported).
+  void abandon(const std::string& message) noexcept;
+
+  size_t frames_written() const { return frames_; }
+  static constexpr size_t kSummaryEveryFrames = 20;
 
  private:
+  void rethrow_pending();
+  void write_keyframe(const KeyframeEvent& e);
+  void write_summary(bool complete, const std::string* stopped);
+  void write_param_header(const OdometryResult& first);
+
   std::filesystem::path dir_;
   Rig rig_;
   std::string device_, rig_model_;
   std::vector<std::string> param_names_;
   Eigen::Isometry3d world_from_start_ = Eigen::Isometry3d::Identity();
-  std::ofstream frames_jsonl_;
-  struct Row {
-    int index;
-    OdometryResult r;
-  };
-  std::vector<Row> rows_;
-  std::vector<std::array<float, 4>> cloud_;  // x y z intensity
-  int keyframes_written_ = 0;
-  bool finished_ = false;
+  size_t frames_planned_ = 0;
+  bool started_ = false, finished_ = false, failed_ = false;
+  std::exception_ptr pending_;  // a failure inside on_keyframe, thrown by the next add_frame
+
+  OutputFile tum_, kitti_, params_, frames_jsonl_, cloud_;
+  bool param_header_ = false, with_sigma_ = false;
+  long cloud_count_offset_ = 0;
+  size_t cloud_points_ = 0;
+
+  // Run totals for summary.json (no per-frame results are kept).
+  size_t frames_ = 0, since_summary_ = 0;
+  int keyframes_ = 0, keyframes_written_ = 0, lost_ = 0, reinit_ = 0, weak_ = 0;
+  std::vector<double> total_ms_;
+  std::map<std::string, std::vector<double>> stage_ms_;
+  std::map<std::string, double> counters_total_;
 };
 
 // A progress bar on a terminal (frames, fps, ETA, status); plain lines every few seconds

@@ -6,11 +6,13 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <tuple>
 
 #include "runtime/error.h"
+#include "runtime/excerpt.h"
 
 namespace flexvo {
 namespace {
@@ -346,6 +348,7 @@ ParamTable read_param_table(const std::filesystem::path& path) {
   std::ifstream in(path);
   if (!in) throw Error(path.string() + ": cannot open rig parameter table (missing or unreadable)");
   ParamTable table;
+  std::vector<size_t> sigma_of;  // per sigma column: the index of its parameter in names
   std::string line;
   int n = 0;
   bool header = false;
@@ -361,14 +364,28 @@ ParamTable read_param_table(const std::filesystem::path& path) {
       }
       for (size_t c = 1; c < cols.size(); ++c) {
         if (cols[c].empty()) throw Error(at + ": column " + std::to_string(c + 1) + " has no name");
-        table.names.push_back(cols[c]);
+        const std::string& name = cols[c];
+        const auto value = name.ends_with("_sigma")
+                               ? std::find(table.names.begin(), table.names.end(),
+                                           name.substr(0, name.size() - 6))
+                               : table.names.end();
+        if (value != table.names.end()) {
+          sigma_of.push_back(static_cast<size_t>(value - table.names.begin()));
+        } else {
+          if (!sigma_of.empty())
+            throw Error(at + ": column " + name + ": expected only <name>_sigma columns after "
+                        "the first sigma column");
+          table.names.push_back(name);
+        }
       }
       header = true;
       continue;
     }
-    if (cols.size() != table.names.size() + 1) {
-      throw Error(at + ": expected " + std::to_string(table.names.size() + 1) +
-                  " comma-separated values (timestamp and one per parameter), found " +
+    const size_t expected = table.names.size() + sigma_of.size() + 1;
+    if (cols.size() != expected) {
+      throw Error(at + ": expected " + std::to_string(expected) +
+                  " comma-separated values (timestamp and one per parameter" +
+                  (sigma_of.empty() ? "" : " and sigma") + "), found " +
                   std::to_string(cols.size()));
     }
     table.timestamps_ns.push_back(parse_seconds_ns(cols[0], at + " column timestamp"));
@@ -377,16 +394,31 @@ ParamTable read_param_table(const std::filesystem::path& path) {
       throw Error(at + ": timestamp goes backwards or repeats (expected increasing timestamps)");
     }
     std::vector<double> row;
-    for (size_t c = 1; c < cols.size(); ++c) {
+    for (size_t c = 1; c <= table.names.size(); ++c) {
       char* end = nullptr;
       const double v = std::strtod(cols[c].c_str(), &end);
       if (cols[c].empty() || end != cols[c].c_str() + cols[c].size() || !std::isfinite(v)) {
         throw Error(at + " column " + table.names[c - 1] + ": expected a number (degrees), found '" +
-                    cols[c] + "'");
+                    printable_excerpt(cols[c]) + "'");
       }
       row.push_back(v);
     }
     table.rows.push_back(std::move(row));
+    if (sigma_of.empty()) continue;
+    std::vector<double> sigma(table.names.size(), std::numeric_limits<double>::quiet_NaN());
+    for (size_t k = 0; k < sigma_of.size(); ++k) {
+      const std::string& t = cols[1 + table.names.size() + k];
+      if (t.empty()) continue;
+      char* end = nullptr;
+      const double v = std::strtod(t.c_str(), &end);
+      if (end != t.c_str() + t.size() || !std::isfinite(v) || v < 0) {
+        throw Error(at + " column " + table.names[sigma_of[k]] +
+                    "_sigma: expected a non-negative number (degrees) or nothing, found '" +
+                    printable_excerpt(t) + "'");
+      }
+      sigma[sigma_of[k]] = v;
+    }
+    table.sigma_rows.push_back(std::move(sigma));
   }
   if (!header) throw Error(path.string() + ": empty (expected the header 'timestamp,<name>,...')");
   return table;
@@ -395,8 +427,11 @@ ParamTable read_param_table(const std::filesystem::path& path) {
 void write_param_table(const std::filesystem::path& path, const ParamTable& table) {
   std::ofstream out(path);
   if (!out) throw Error(path.string() + ": cannot create rig parameter table");
+  const bool sigma = !table.sigma_rows.empty();
   out << "timestamp";
   for (const auto& name : table.names) out << "," << name;
+  if (sigma)
+    for (const auto& name : table.names) out << "," << name << "_sigma";
   out << "\n";
   char buf[64];
   for (size_t i = 0; i < table.rows.size(); ++i) {
@@ -405,6 +440,12 @@ void write_param_table(const std::filesystem::path& path, const ParamTable& tabl
       std::snprintf(buf, sizeof(buf), ",%.9g", v);
       out << buf;
     }
+    if (sigma)
+      for (double v : table.sigma_rows.at(i)) {
+        if (std::isfinite(v)) std::snprintf(buf, sizeof(buf), ",%.9g", v);
+        else std::snprintf(buf, sizeof(buf), ",");
+        out << buf;
+      }
     out << "\n";
   }
   if (!out) throw Error(path.string() + ": write failed");

@@ -150,15 +150,20 @@ RpeResult relative_pose_error(const std::vector<Eigen::Isometry3d>& gt,
                               const std::vector<Eigen::Isometry3d>& est, double delta_m,
                               double est_scale = 1.0);  // delta_m <= 0: next frame
 
-// A table of rig parameters over time (CSV "timestamp,<name>,...", seconds and degrees).
+// A table of rig parameters over time (CSV "timestamp,<name>,...[,<name>_sigma,...]", seconds
+// and degrees; the optional sigma columns, as `flexvo run` writes them, hold each value's
+// posterior 1-sigma and may be empty in a row).
 struct ParamTable {
   std::vector<std::string> names;
   std::vector<int64_t> timestamps_ns;
   std::vector<std::vector<double>> rows;  // degrees, rows[i][k] belongs to names[k]
+  // Empty without sigma columns; else sigma_rows[i][k] (degrees, NaN where the row has none).
+  std::vector<std::vector<double>> sigma_rows = {};
 };
 
 // Throws flexvo::Error naming the file and line (or column) for a missing file, a header that
 // does not start with "timestamp", a row with a different number of values or a non-number.
+// A column "<name>_sigma" after the value column <name> is a sigma column, not a parameter.
 ParamTable read_param_table(const std::filesystem::path& path);
 void write_param_table(const std::filesystem::path& path, const ParamTable& table);
 

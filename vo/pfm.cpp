@@ -2,7 +2,9 @@
 #include "vo/pfm.h"
 
 #include <bit>
+#include <cerrno>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -65,20 +67,30 @@ cv::Mat read_pfm(const std::filesystem::path& path) {
   return image;
 }
 
+std::string encode_pfm(const cv::Mat& image) {
+  if (image.type() != CV_32FC1 && image.type() != CV_32FC3)
+    throw Error("PFM: expected a CV_32FC1 or CV_32FC3 image");
+  const bool host_little = std::endian::native == std::endian::little;
+  std::string out = std::string(image.channels() == 3 ? "PF" : "Pf") + "\n" +
+                    std::to_string(image.cols) + " " + std::to_string(image.rows) + "\n" +
+                    (host_little ? "-1.0" : "1.0") + "\n";
+  const size_t row_bytes = static_cast<size_t>(image.cols) * image.channels() * 4;
+  out.reserve(out.size() + row_bytes * image.rows);
+  for (int y = image.rows - 1; y >= 0; --y)
+    out.append(reinterpret_cast<const char*>(image.ptr<float>(y)), row_bytes);
+  return out;
+}
+
 void write_pfm(const std::filesystem::path& path, const cv::Mat& image) {
   if (image.type() != CV_32FC1 && image.type() != CV_32FC3)
     throw Error(path.string() + ": write_pfm expects a CV_32FC1 or CV_32FC3 image");
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw Error(path.string() + ": cannot create PFM file");
-  const bool host_little = std::endian::native == std::endian::little;
-  out << (image.channels() == 3 ? "PF" : "Pf") << "\n"
-      << image.cols << " " << image.rows << "\n"
-      << (host_little ? "-1.0" : "1.0") << "\n";
-  const size_t row_bytes = static_cast<size_t>(image.cols) * image.channels() * 4;
-  for (int y = image.rows - 1; y >= 0; --y)
-    out.write(reinterpret_cast<const char*>(image.ptr<float>(y)),
-              static_cast<std::streamsize>(row_bytes));
-  if (!out) throw Error(path.string() + ": write failed (disk full?)");
+  const std::string bytes = encode_pfm(image);
+  std::FILE* f = std::fopen(path.string().c_str(), "wb");
+  if (!f) throw Error(path.string() + ": cannot create PFM file: " + std::strerror(errno));
+  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+  const int err = errno;
+  if (std::fclose(f) != 0 || !written)
+    throw Error(path.string() + ": write failed: " + std::strerror(written ? errno : err));
 }
 
 }  // namespace flexvo

@@ -3,8 +3,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -207,31 +209,46 @@ std::vector<StampedPose> read_trajectory(const std::filesystem::path& path) {
   return read_tum_trajectory(path);
 }
 
+std::string kitti_pose_line(const Eigen::Isometry3d& T) {
+  std::string line;
+  char buf[32];
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) {
+      std::snprintf(buf, sizeof(buf), "%s%.12e", (r || c) ? " " : "", T.matrix()(r, c));
+      line += buf;
+    }
+  return line + "\n";
+}
+
+std::string tum_pose_line(const StampedPose& p) {
+  const Eigen::Quaterniond q(p.pose.linear());
+  const Eigen::Vector3d t = p.pose.translation();
+  char buf[256];
+  std::snprintf(buf, sizeof(buf), "%s %.9f %.9f %.9f %.12f %.12f %.12f %.12f\n",
+                format_seconds(p.timestamp_ns).c_str(), t.x(), t.y(), t.z(), q.x(), q.y(), q.z(),
+                q.w());
+  return buf;
+}
+
 void write_kitti_poses(const std::filesystem::path& path,
                        const std::vector<Eigen::Isometry3d>& poses) {
   std::FILE* f = std::fopen(path.string().c_str(), "w");
-  if (!f) throw Error(path.string() + ": cannot create pose file");
-  for (const auto& T : poses) {
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 4; ++c) std::fprintf(f, "%s%.12e", (r || c) ? " " : "", T.matrix()(r, c));
-    std::fputc('\n', f);
-  }
-  if (std::fclose(f) != 0) throw Error(path.string() + ": write failed");
+  if (!f) throw Error(path.string() + ": cannot create pose file: " + std::strerror(errno));
+  for (const auto& T : poses) std::fputs(kitti_pose_line(T).c_str(), f);
+  const bool bad = std::ferror(f) != 0;
+  if (std::fclose(f) != 0 || bad)
+    throw Error(path.string() + ": write failed: " + std::strerror(errno));
 }
 
 void write_tum_trajectory(const std::filesystem::path& path,
                           const std::vector<StampedPose>& poses) {
   std::FILE* f = std::fopen(path.string().c_str(), "w");
-  if (!f) throw Error(path.string() + ": cannot create trajectory file");
-  std::fprintf(f, "# timestamp tx ty tz qx qy qz qw\n");
-  for (const auto& p : poses) {
-    const Eigen::Quaterniond q(p.pose.linear());
-    const Eigen::Vector3d t = p.pose.translation();
-    std::fprintf(f, "%s %.9f %.9f %.9f %.12f %.12f %.12f %.12f\n",
-                 format_seconds(p.timestamp_ns).c_str(), t.x(), t.y(), t.z(), q.x(), q.y(), q.z(),
-                 q.w());
-  }
-  if (std::fclose(f) != 0) throw Error(path.string() + ": write failed");
+  if (!f) throw Error(path.string() + ": cannot create trajectory file: " + std::strerror(errno));
+  std::fputs(kTumHeader, f);
+  for (const auto& p : poses) std::fputs(tum_pose_line(p).c_str(), f);
+  const bool bad = std::ferror(f) != 0;
+  if (std::fclose(f) != 0 || bad)
+    throw Error(path.string() + ": write failed: " + std::strerror(errno));
 }
 
 bool interpolate_pose(const std::vector<StampedPose>& traj, int64_t t, int64_t max_gap_ns,

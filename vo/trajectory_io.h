@@ -32,6 +32,12 @@ std::vector<StampedPose> read_euroc_trajectory(const std::filesystem::path& path
 // index), commas -> EuRoC, else TUM.
 std::vector<StampedPose> read_trajectory(const std::filesystem::path& path);
 
+// One line of each format, with the newline, as the writers below write them (so a run can
+// append its trajectory frame by frame).
+std::string kitti_pose_line(const Eigen::Isometry3d& pose);
+std::string tum_pose_line(const StampedPose& pose);
+inline constexpr const char* kTumHeader = "# timestamp tx ty tz qx qy qz qw\n";
+
 void write_kitti_poses(const std::filesystem::path& path,
                        const std::vector<Eigen::Isometry3d>& poses);
 void write_tum_trajectory(const std::filesystem::path& path, const std::vector<StampedPose>& poses);

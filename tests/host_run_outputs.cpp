@@ -1,0 +1,332 @@
+// The outputs of `flexvo run` without a device: RunWriter fed with made-up frame results and
+// keyframes (files valid after every frame, stale files removed, sigma and counter columns,
+// streamed cloud), checked writes (a full disk, a file-size limit), and the --frames parser.
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+
+#include <csignal>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+
+#include "runtime/error.h"
+#include "support/test_support.h"
+#include "tools/run_outputs.h"
+#include "vo/eval.h"
+#include "vo/pfm.h"
+#include "vo/trajectory_io.h"
+
+namespace flexvo {
+namespace {
+
+namespace fs = std::filesystem;
+using cli::RunWriter;
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+nlohmann::json read_json(const fs::path& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+std::vector<std::string> lines_of(const fs::path& path) {
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+Rig two_cameras() {
+  Rig rig;
+  for (int c = 0; c < 2; ++c) {
+    CameraCalibration cam;
+    cam.name = "cam" + std::to_string(c);
+    cam.width = 4;
+    cam.height = 3;
+    cam.fx = cam.fy = 4;
+    cam.cx = 1.5;
+    cam.cy = 1;
+    cam.rig_from_cam.translation() = Eigen::Vector3d(0.1 * c, 0, 0);
+    rig.cameras.push_back(cam);
+  }
+  return rig;
+}
+
+OdometryResult frame_result(int i, bool sigma = true) {
+  OdometryResult r;
+  r.status = i == 0 ? OdometryStatus::kInitialising : OdometryStatus::kOk;
+  r.timestamp_ns = 1'000'000'000LL + i * 100'000'000LL;
+  r.world_from_rig.translation() = Eigen::Vector3d(0, 0, 0.5 * i);
+  r.rig_params = Eigen::Vector2d(0.01 * i, -0.02);
+  if (sigma) r.rig_params_sigma = Eigen::Vector2d(0.001, 0.002);
+  r.is_keyframe = i % 3 == 0;
+  r.keyframe_id = i / 3;
+  r.total_ms = 10 + i;
+  r.times.ms["track"] = 5;
+  r.counters["points"] = 100 + i;
+  r.counters["dispatches"] = 7;
+  return r;
+}
+
+KeyframeEvent keyframe(const Rig& rig, int frame, int width = 4, int height = 3) {
+  KeyframeEvent e;
+  e.frame_index = frame;
+  e.world_from_rig = Eigen::Isometry3d::Identity();
+  for (int c = 0; c < rig.num_cameras(); ++c) {
+    e.cam_from_rig.push_back(rig.cam_from_rig(c));
+    e.images.push_back(cv::Mat(height, width, CV_8UC1, cv::Scalar(50 + c)));
+    cv::Mat d(height, width, CV_32FC1, cv::Scalar(0.5f));
+    d.at<float>(0, 0) = std::numeric_limits<float>::quiet_NaN();  // no estimate
+    e.inverse_depth.push_back(d);
+    e.variance.push_back(d.clone());
+  }
+  return e;
+}
+
+void configure(RunWriter& w, const Rig& rig) {
+  w.set_device("test device");
+  w.set_rig(rig);
+  w.set_rig_model("stereo3");
+  w.set_param_names({"roll", "pan"});
+  w.set_frames_planned(9);
+}
+
+// The vertex count of cloud.ply and the number of vertex bytes after its header.
+std::pair<size_t, size_t> cloud_counts(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  const size_t at = text.find("element vertex ");
+  const size_t end = text.find("end_header\n");
+  EXPECT_NE(at, std::string::npos);
+  EXPECT_NE(end, std::string::npos);
+  const size_t count = std::stoul(text.substr(at + 15));
+  return {count, text.size() - end - 11};
+}
+
+TEST(RunOutputs, EveryFileValidAfterEveryFrame) {
+  const fs::path dir = test::temp_dir("run_outputs_frames") / "run";
+  const Rig rig = two_cameras();
+  RunWriter w(dir);
+  configure(w, rig);
+  EXPECT_FALSE(fs::exists(dir)) << "the constructor touches nothing";
+  w.start();
+  auto s = read_json(dir / "summary.json");
+  EXPECT_EQ(s["complete"], false);
+  EXPECT_TRUE(s["stopped"].is_null());
+  EXPECT_EQ(s["frames"], 0);
+  EXPECT_EQ(cloud_counts(dir / "cloud.ply"), std::make_pair(size_t(0), size_t(0)));
+
+  for (int i = 0; i < 5; ++i) {
+    if (i == 3) w.on_keyframe(keyframe(rig, 0));  // keyframe 0 finished when frame 3 starts one
+    w.add_frame(i, frame_result(i));
+    // As after a kill -9 here: every file parses and holds every finished frame.
+    EXPECT_EQ(read_tum_trajectory(dir / "trajectory_tum.txt").size(), size_t(i + 1));
+    EXPECT_EQ(read_kitti_poses(dir / "trajectory_kitti.txt").size(), size_t(i + 1));
+    const ParamTable p = read_param_table(dir / "rig_params.csv");
+    EXPECT_EQ(p.names, (std::vector<std::string>{"roll", "pan"}));
+    ASSERT_EQ(p.rows.size(), size_t(i + 1));
+    ASSERT_EQ(p.sigma_rows.size(), size_t(i + 1));
+    EXPECT_NEAR(p.rows[i][0], 0.01 * i * 180 / M_PI, 1e-6);
+    EXPECT_NEAR(p.sigma_rows[i][1], 0.002 * 180 / M_PI, 1e-6);
+    const auto jl = lines_of(dir / "frames.jsonl");
+    ASSERT_EQ(jl.size(), size_t(i + 1));
+    EXPECT_EQ(nlohmann::json::parse(jl.back())["counters"]["points"], 100 + i);
+    s = read_json(dir / "summary.json");
+    EXPECT_EQ(s["complete"], false);
+    EXPECT_LE(s["frames"].get<size_t>(), size_t(i + 1));
+  }
+  EXPECT_EQ(lines_of(dir / "rig_params.csv")[0], "timestamp,roll,pan,roll_sigma,pan_sigma");
+  // Written at frame 0 (the first) and frame 3 (a keyframe).
+  EXPECT_EQ(read_json(dir / "summary.json")["frames"], 4);
+  // Keyframe 0: 11 of 12 pixels per camera have depth.
+  EXPECT_EQ(cloud_counts(dir / "cloud.ply"), std::make_pair(size_t(22), size_t(22 * 13)));
+  const cv::Mat map = read_pfm(dir / "keyframes" / "000000_cam1_invdepth.pfm");
+  EXPECT_EQ(map.at<float>(2, 3), 0.5f);
+  EXPECT_TRUE(fs::exists(dir / "keyframes" / "000000_cam0_invdepth.png"));
+  EXPECT_FALSE(fs::exists(dir / "keyframes" / "000000_cam0_invdepth.pfm.tmp"));
+
+  w.on_keyframe(keyframe(rig, 3));
+  w.finish("finished");
+  s = read_json(dir / "summary.json");
+  EXPECT_EQ(s["complete"], true);
+  EXPECT_EQ(s["stopped"], "finished");
+  EXPECT_EQ(s["frames"], 5);
+  EXPECT_EQ(s["keyframes"], 2);
+  EXPECT_EQ(s["keyframes_written"], 2);
+  EXPECT_EQ(s["cloud_points"], 44);
+  EXPECT_EQ(s["counters_total"]["points"], 510);
+  EXPECT_EQ(s["counters_total"]["dispatches"], 35);
+  EXPECT_EQ(s["ms_per_frame"]["median"], 12);
+  EXPECT_EQ(cloud_counts(dir / "cloud.ply"), std::make_pair(size_t(44), size_t(44 * 13)));
+  EXPECT_FALSE(fs::exists(dir / "summary.json.tmp"));
+}
+
+TEST(RunOutputs, NoSigmaColumnsWithoutPosterior) {
+  const fs::path dir = test::temp_dir("run_outputs_nosigma");
+  RunWriter w(dir);
+  configure(w, two_cameras());
+  w.start();
+  w.add_frame(0, frame_result(0, false));
+  w.finish("interrupted (SIGINT)");
+  EXPECT_EQ(lines_of(dir / "rig_params.csv")[0], "timestamp,roll,pan");
+  EXPECT_TRUE(read_param_table(dir / "rig_params.csv").sigma_rows.empty());
+  const auto s = read_json(dir / "summary.json");
+  EXPECT_EQ(s["complete"], false);
+  EXPECT_EQ(s["stopped"], "interrupted (SIGINT)");
+}
+
+TEST(RunOutputs, StaleFilesOfAnEarlierRunAreRemoved) {
+  const fs::path dir = test::temp_dir("run_outputs_stale");
+  fs::create_directories(dir / "keyframes");
+  fs::create_directories(dir / "plots");
+  {
+    std::ofstream tum(dir / "trajectory_tum.txt");
+    for (int i = 0; i < 100; ++i) tum << i << " 0 0 0 0 0 0 1\n";
+  }
+  for (const char* f : {"eval.json", "depth_eval.json", "summary.json", "cloud.ply",
+                        "plots/rig_params.png", "keyframes/000999_cam0_invdepth.pfm",
+                        "keyframes/000999_cam0_invdepth.png.tmp", "keyframes/notes.txt",
+                        "plots/mine.png", "my_notes.txt"})
+    std::ofstream(dir / f) << "old";
+  RunWriter w(dir);
+  configure(w, two_cameras());
+  w.start();
+  for (const char* f : {"eval.json", "depth_eval.json", "plots/rig_params.png",
+                        "keyframes/000999_cam0_invdepth.pfm",
+                        "keyframes/000999_cam0_invdepth.png.tmp"})
+    EXPECT_FALSE(fs::exists(dir / f)) << f;
+  for (const char* f : {"keyframes/notes.txt", "plots/mine.png", "my_notes.txt"})
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+  EXPECT_TRUE(read_tum_trajectory(dir / "trajectory_tum.txt").empty());
+  w.finish("finished");
+}
+
+// Lowers this process's file-size limit (writes beyond it fail with EFBIG instead of raising
+// SIGXFSZ) for the lifetime of the object.
+class FileSizeLimit {
+ public:
+  explicit FileSizeLimit(rlim_t bytes) {
+    getrlimit(RLIMIT_FSIZE, &old_);
+    previous_ = std::signal(SIGXFSZ, SIG_IGN);
+    rlimit l = old_;
+    l.rlim_cur = bytes;
+    setrlimit(RLIMIT_FSIZE, &l);
+  }
+  ~FileSizeLimit() {
+    setrlimit(RLIMIT_FSIZE, &old_);
+    std::signal(SIGXFSZ, previous_);
+  }
+
+ private:
+  rlimit old_{};
+  void (*previous_)(int) = nullptr;
+};
+
+TEST(RunOutputs, WriteFailureNamesTheFileAndIsTheOneReported) {
+  const fs::path dir = test::temp_dir("run_outputs_full");
+  const Rig rig = two_cameras();
+  RunWriter w(dir);
+  configure(w, rig);
+  w.start();
+  std::string message;
+  {
+    const FileSizeLimit limit(4096);
+    // trajectory_kitti.txt grows fastest (about 230 bytes a frame).
+    for (int i = 0; i < 100 && message.empty(); ++i) {
+      try {
+        w.add_frame(i, frame_result(i));
+      } catch (const Error& e) {
+        message = e.what();
+      }
+    }
+    w.abandon(message);
+  }
+  EXPECT_EQ(message,
+            (dir / "trajectory_kitti.txt").string() + ": write failed: " + std::strerror(EFBIG));
+  const auto s = read_json(dir / "summary.json");
+  EXPECT_EQ(s["complete"], false);
+  EXPECT_EQ(s["stopped"], "error: " + message);
+  // What was written is still valid.
+  EXPECT_EQ(read_tum_trajectory(dir / "trajectory_tum.txt").size(),
+            lines_of(dir / "frames.jsonl").size() + 1);
+}
+
+TEST(RunOutputs, KeyframeWriteFailureComesOutOfTheNextFrame) {
+  const fs::path dir = test::temp_dir("run_outputs_keyframe_full");
+  const Rig rig = two_cameras();
+  RunWriter w(dir);
+  configure(w, rig);
+  w.start();
+  w.add_frame(0, frame_result(0));
+  const FileSizeLimit limit(8192);
+  // A 64x64 map is 16 kB: over the limit. The failure waits inside the writer.
+  Rig big = rig;
+  for (auto& c : big.cameras) c.width = c.height = 64;
+  w.set_rig(big);
+  EXPECT_NO_THROW(w.on_keyframe(keyframe(big, 0, 64, 64)));
+  const std::string first = error_of([&] { w.add_frame(1, frame_result(1)); });
+  EXPECT_EQ(first, (dir / "keyframes" / "000000_cam0_invdepth.pfm.tmp").string() +
+                       ": write failed: " + std::strerror(EFBIG));
+  EXPECT_EQ(lines_of(dir / "frames.jsonl").size(), 1u) << "no frame after the failure";
+}
+
+TEST(RunOutputs, CheckedWritesAndAtomicReplace) {
+  cli::OutputFile f;
+  f.open("/dev/full");
+  f.write("x");
+  EXPECT_EQ(error_of([&] { f.flush(); }), "/dev/full: write failed: No space left on device");
+  EXPECT_EQ(error_of([] { cli::OutputFile g; g.open("/nonexistent/dir/file"); }),
+            "/nonexistent/dir/file: cannot create: No such file or directory");
+  const fs::path dir = test::temp_dir("run_outputs_atomic");
+  cli::write_file_atomic(dir / "a.json", "one\n");
+  cli::write_file_atomic(dir / "a.json", "two\n");
+  EXPECT_EQ(lines_of(dir / "a.json"), std::vector<std::string>{"two"});
+  EXPECT_FALSE(fs::exists(dir / "a.json.tmp"));
+}
+
+TEST(RunFrames, RangesAndSteps) {
+  using cli::parse_frames;
+  using V = std::vector<size_t>;
+  EXPECT_EQ(parse_frames("", 3), (V{0, 1, 2}));
+  EXPECT_EQ(parse_frames("2:8:3", 10), (V{2, 5}));
+  EXPECT_EQ(parse_frames("2:9:3", 10), (V{2, 5, 8}));
+  EXPECT_EQ(parse_frames(":3", 10), (V{0, 1, 2}));
+  EXPECT_EQ(parse_frames("7:", 10), (V{7, 8, 9}));
+  EXPECT_EQ(parse_frames("::4", 10), (V{0, 4, 8}));
+  EXPECT_EQ(parse_frames("8:100", 10), (V{8, 9}));
+  EXPECT_EQ(parse_frames("1:3:1000", 10), (V{1}));
+  const std::string form =
+      "expected A:B or A:B:S (B exclusive, A and B may be empty), found '";
+  const std::pair<std::string, std::string> bad[] = {
+      {"5", "--frames: " + form + "5'"},
+      {"1:2:3:4", "--frames: " + form + "1:2:3:4'"},
+      {"1:5:0", "--frames: expected a step S >= 1 in A:B:S, found '0'"},
+      {"1:5:-2", "--frames: expected a step S >= 1 in A:B:S, found '-2'"},
+      {"1:5:x", "--frames: expected a step S >= 1 in A:B:S, found 'x'"},
+      {"1:5:", "--frames: expected a step S >= 1 in A:B:S, found ''"},
+      {"1:5:2.5", "--frames: expected a step S >= 1 in A:B:S, found '2.5'"},
+      {"1:5:99999999999999999999", "--frames: expected a step S >= 1 in A:B:S, found "
+                                   "'99999999999999999999'"},
+      {"a:5", "--frames: expected non-negative frame indices A:B, found 'a:5'"},
+      {"-1:5", "--frames: expected non-negative frame indices A:B, found '-1:5'"},
+      {"1:+5", "--frames: expected non-negative frame indices A:B, found '1:+5'"},
+      {" 1:5", "--frames: expected non-negative frame indices A:B, found ' 1:5'"},
+      {"99999999999999999999:5",
+       "--frames: expected non-negative frame indices A:B, found '99999999999999999999:5'"},
+      {"9:3", "--frames: range '9:3' selects no frame of the 10 in the dataset"},
+      {"10:", "--frames: range '10:' selects no frame of the 10 in the dataset"},
+  };
+  for (const auto& [spec, message] : bad)
+    EXPECT_EQ(error_of([&] { parse_frames(spec, 10); }), message) << spec;
+}
+
+}  // namespace
+}  // namespace flexvo
