@@ -4,6 +4,7 @@
 #include <cmath>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "runtime/error.h"
 
@@ -53,6 +54,11 @@ RigFormat parse_rig_format(const std::string& name) {
 
 namespace {
 
+// Focal lengths outside this range are no camera (a 1e-300 px focal length turns every
+// projection into inf).
+constexpr double kMinFocalPx = 1;
+constexpr double kMaxFocalPx = 1e6;
+
 std::string num(double v) {
   std::ostringstream s;
   s.precision(10);
@@ -80,12 +86,24 @@ void Rig::validate(const std::string& source) const {
     if (c.width <= 0) fail(source, at + ".width", "a positive integer", std::to_string(c.width));
     if (c.height <= 0) fail(source, at + ".height", "a positive integer", std::to_string(c.height));
     const std::pair<const char*, double> focal[] = {{"fx", c.fx}, {"fy", c.fy}};
-    for (const auto& [field, v] : focal)
+    for (const auto& [field, v] : focal) {
       if (!std::isfinite(v) || v <= 0.0)
         fail(source, at + "." + field, "a positive number", num(v));
-    const std::pair<const char*, double> centre[] = {{"cx", c.cx}, {"cy", c.cy}};
-    for (const auto& [field, v] : centre)
+      if (v < kMinFocalPx || v > kMaxFocalPx)
+        fail(source, at + "." + field,
+             "a focal length in [" + num(kMinFocalPx) + ", " + num(kMaxFocalPx) + "] pixels",
+             num(v));
+    }
+    const std::tuple<const char*, double, int> centre[] = {{"cx", c.cx, c.width},
+                                                           {"cy", c.cy, c.height}};
+    for (const auto& [field, v, size] : centre) {
       if (!std::isfinite(v)) fail(source, at + "." + field, "a finite number", num(v));
+      if (v < -size || v > 2.0 * size)
+        fail(source, at + "." + field,
+             "a principal point within one image size of the image, [" + num(-size) + ", " +
+                 num(2.0 * size) + "]",
+             num(v));
+    }
     const size_t nd = c.distortion.size();
     switch (c.model) {
       case CameraModel::kPinhole:
@@ -107,6 +125,15 @@ void Rig::validate(const std::string& source) const {
       if (!std::isfinite(c.distortion[k]))
         fail(source, at + ".distortion[" + std::to_string(k) + "]", "a finite number",
              num(c.distortion[k]));
+    for (size_t j = 0; j < i; ++j) {
+      const Eigen::Isometry3d d = cameras[j].rig_from_cam.inverse() * c.rig_from_cam;
+      if (d.translation().norm() < 1e-9 &&
+          (d.linear() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-9)
+        fail(source, at + ".rig_from_cam",
+             "a pose other than cameras[" + std::to_string(j) + "]'s (the same pose is a zero "
+             "baseline)",
+             "the same pose");
+    }
     const Eigen::Matrix4d m = c.rig_from_cam.matrix();
     if (!m.allFinite()) fail(source, at + ".rig_from_cam", "finite numbers", "NaN or inf");
     const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();

@@ -62,11 +62,13 @@
 #include <opencv2/imgcodecs.hpp>
 #include <optional>
 #include <regex>
+#include <set>
 #include <sstream>
 
 #include "rigs/rig.h"
 #include "rigs/se3.h"
 #include "runtime/error.h"
+#include "runtime/excerpt.h"
 
 namespace flexvo {
 namespace {
@@ -80,11 +82,21 @@ std::string num(double v) {
   return s.str();
 }
 
+// A file quoted in a message: printable, short.
+std::string in_quotes(const std::string& s) { return "'" + printable_excerpt(s) + "'"; }
+
+// Calibration files are small; a bigger file is not one (and is not parsed).
+constexpr uintmax_t kMaxCalibrationBytes = 1 << 20;
+
 std::string read_text(const fs::path& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw Error(path.string() + ": no such file");
   if (fs::is_directory(path, ec))
     throw Error(path.string() + ": expected a calibration file, found a directory");
+  const uintmax_t bytes = fs::file_size(path, ec);
+  if (!ec && bytes > kMaxCalibrationBytes)
+    throw Error(path.string() + ": expected a calibration file of at most 1 MiB, found " +
+                std::to_string(bytes) + " bytes");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path.string() + ": cannot open for reading");
   std::ostringstream s;
@@ -135,7 +147,7 @@ class YamlReader {
     } else {
       char* end = nullptr;
       v = std::strtod(s.c_str(), &end);
-      if (s.empty() || end != s.c_str() + s.size()) fail(field, "a number", "'" + s + "'");
+      if (s.empty() || end != s.c_str() + s.size()) fail(field, "a number", in_quotes(s));
     }
     if (!std::isfinite(v)) fail(field, "a finite number", s);
     return v;
@@ -149,7 +161,8 @@ class YamlReader {
 
   int positive_int(const YAML::Node& n, const std::string& field) const {
     const double v = number(n, field);
-    if (v <= 0.0 || v != std::floor(v) || v > 1e6) fail(field, "a positive integer", n.Scalar());
+    if (v <= 0.0 || v != std::floor(v) || v > 1e6)
+      fail(field, "a positive integer", printable_excerpt(n.Scalar()));
     return static_cast<int>(v);
   }
 
@@ -215,12 +228,29 @@ class YamlReader {
     return normalized(T);
   }
 
+  // Every key of `map` is one of `known` and appears once (yaml-cpp keeps duplicates and
+  // looks up the first, so a second value would be silently ignored).
+  void check_keys(const YAML::Node& map, const std::string& field,
+                  const std::vector<std::string>& known) const {
+    std::set<std::string> seen;
+    std::string list;
+    for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+    for (const auto& kv : map) {
+      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("?");
+      const std::string at = (field.empty() ? "" : field + ".") + printable_excerpt(key);
+      const std::string line = "line " + std::to_string(kv.first.Mark().line + 1);
+      if (std::find(known.begin(), known.end(), key) == known.end())
+        fail(at, "one of the keys " + list, "an unknown key at " + line);
+      if (!seen.insert(key).second) fail(at, "one value", "a second one at " + line);
+    }
+  }
+
   const std::string& file() const { return file_; }
 
  private:
   static std::string describe(const YAML::Node& n) {
     if (!n.IsDefined() || n.IsNull()) return "nothing";
-    if (n.IsScalar()) return "'" + n.Scalar() + "'";
+    if (n.IsScalar()) return in_quotes(n.Scalar());
     if (n.IsSequence()) return "a list";
     return "a map";
   }
@@ -231,7 +261,7 @@ CameraModel parse_model(const YamlReader& y, const std::string& name, const std:
   if (name == "pinhole") return CameraModel::kPinhole;
   if (name == "radtan") return CameraModel::kRadTan;
   if (name == "equidistant") return CameraModel::kEquidistant;
-  y.fail(field, "one of pinhole, radtan, equidistant", "'" + name + "'");
+  y.fail(field, "one of pinhole, radtan, equidistant", in_quotes(name));
 }
 
 std::vector<size_t> distortion_sizes(CameraModel model) {
@@ -275,6 +305,7 @@ Rig load_flexvo(const fs::path& path) {
     const double version = y.number(root["flexvo_rig"], "flexvo_rig");
     if (version != 1) y.fail("flexvo_rig", "format version 1", num(version));
   }
+  y.check_keys(root, "", {"flexvo_rig", "rig_frame", "cameras"});
   if (root["rig_frame"]) rig.rig_frame = y.text(root["rig_frame"], "rig_frame");
   const YAML::Node cams = y.require(root, "cameras", "(top level)", "a list of cameras");
   if (!cams.IsSequence() || cams.size() == 0)
@@ -283,12 +314,16 @@ Rig load_flexvo(const fs::path& path) {
     const YAML::Node c = cams[i];
     const std::string at = "cameras[" + std::to_string(i) + "]";
     CameraCalibration cal;
+    if (c.IsMap())
+      y.check_keys(c, at,
+                   {"name", "model", "width", "height", "fx", "fy", "cx", "cy", "distortion",
+                    "rig_from_cam"});
     cal.name = y.text(y.require(c, "name", at, "a camera name"), at + ".name");
     if (cal.name.empty()) y.fail(at + ".name", "a non-empty name", "an empty string");
     for (size_t j = 0; j < i; ++j)
       if (rig.cameras[j].name == cal.name)
         y.fail(at + ".name", "a name no other camera has",
-               "'" + cal.name + "', also the name of cameras[" + std::to_string(j) + "]");
+               in_quotes(cal.name) + ", also the name of cameras[" + std::to_string(j) + "]");
     cal.model = parse_model(
         y, y.text(y.require(c, "model", at, "pinhole, radtan or equidistant"), at + ".model"),
         at + ".model");
@@ -307,6 +342,7 @@ Rig load_flexvo(const fs::path& path) {
     const YAML::Node p =
         y.require(c, "rig_from_cam", at, "a 4x4 matrix or {translation, quaternion}");
     if (p.IsMap()) {
+      y.check_keys(p, pf, {"translation", "quaternion"});
       const std::vector<double> t = y.numbers(y.require(p, "translation", pf, "3 numbers"),
                                               pf + ".translation", {3}, "3 numbers");
       const std::vector<double> q =
@@ -344,7 +380,7 @@ Rig load_kalibr(const fs::path& path) {
     cal.name = at;
     const std::string model =
         y.text(y.require(c, "camera_model", at, "pinhole"), at + ".camera_model");
-    if (model != "pinhole") y.fail(at + ".camera_model", "pinhole", "'" + model + "'");
+    if (model != "pinhole") y.fail(at + ".camera_model", "pinhole", in_quotes(model));
     const std::vector<double> k = y.numbers(y.require(c, "intrinsics", at, "[fu, fv, pu, pv]"),
                                             at + ".intrinsics", {4}, "4 numbers [fu, fv, pu, pv]");
     cal.fx = k[0];
@@ -357,8 +393,9 @@ Rig load_kalibr(const fs::path& path) {
     const std::vector<double> res = y.numbers(y.require(c, "resolution", at, "[width, height]"),
                                               at + ".resolution", {2}, "2 numbers [width, height]");
     for (int j = 0; j < 2; ++j)
-      if (res[j] <= 0 || res[j] != std::floor(res[j]))
-        y.fail(at + ".resolution[" + std::to_string(j) + "]", "a positive integer", num(res[j]));
+      if (res[j] <= 0 || res[j] != std::floor(res[j]) || res[j] > 1e6)
+        y.fail(at + ".resolution[" + std::to_string(j) + "]", "a positive integer up to 1000000",
+               num(res[j]));
     cal.width = static_cast<int>(res[0]);
     cal.height = static_cast<int>(res[1]);
     const std::string dm = c["distortion_model"]
@@ -371,7 +408,7 @@ Rig load_kalibr(const fs::path& path) {
     } else if (dm == "none") {
       cal.model = CameraModel::kPinhole;
     } else {
-      y.fail(at + ".distortion_model", "one of radtan, equidistant, none", "'" + dm + "'");
+      y.fail(at + ".distortion_model", "one of radtan, equidistant, none", in_quotes(dm));
     }
     if (cal.model != CameraModel::kPinhole)
       cal.distortion = y.numbers(y.require(c, "distortion_coeffs", at, distortion_what(cal.model)),
@@ -385,6 +422,17 @@ Rig load_kalibr(const fs::path& path) {
     }
     cal.rig_from_cam = rig_from_prev;
     rig.cameras.push_back(cal);
+  }
+  // cam0, cam2 without cam1: the chain T_cn_cnm1 has a hole.
+  const std::regex cam_key("cam([0-9]+)");
+  for (const auto& kv : root) {
+    std::smatch m;
+    const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string();
+    if (std::regex_match(key, m, cam_key) && m[1].length() < 6 &&
+        std::stoi(m[1]) >= rig.num_cameras())
+      y.fail("cam" + std::to_string(rig.num_cameras()),
+             "a camera entry (cameras are cam0..camN in order, and the file has " + key + ")",
+             "nothing (missing key)");
   }
   finish(rig, path.string());
   return rig;
@@ -424,7 +472,7 @@ Rig load_kitti(const fs::path& path) {
       char* end = nullptr;
       const double d = std::strtod(tok.c_str(), &end);
       if (end != tok.c_str() + tok.size())
-        throw Error(file + ": " + field + ": expected 12 numbers, found '" + tok + "'");
+        throw Error(file + ": " + field + ": expected 12 numbers, found '" + printable_excerpt(tok) + "'");
       if (!std::isfinite(d))
         throw Error(file + ": " + field + "[" + std::to_string(v.size()) +
                     "]: expected a finite number, found " + tok);
@@ -465,6 +513,10 @@ Rig load_kitti(const fs::path& path) {
     cal.cy = K(1, 2);
     const Eigen::Vector3d centre = -(K.inverse() * P.col(3));
     if (k == 0) centre0 = centre;
+    for (int j = 0; j < k; ++j)
+      if ((centre - centre0 - rig.cameras[j].rig_from_cam.translation()).norm() < 1e-9)
+        throw Error(file + ": " + field + ": expected a camera displaced from P" +
+                    std::to_string(j) + " (a non-zero baseline), found the same camera centre");
     cal.rig_from_cam.translation() = centre - centre0;
     const std::optional<cv::Size> size =
         first_image_size(path.parent_path() / ("image_" + std::to_string(k)));
@@ -498,7 +550,7 @@ CameraCalibration load_euroc_camera(const fs::path& path, int index) {
   cal.name = folder.empty() || folder == "." ? "cam" + std::to_string(index) : folder;
   if (root["camera_model"]) {
     const std::string m = y.text(root["camera_model"], "camera_model");
-    if (m != "pinhole") y.fail("camera_model", "pinhole", "'" + m + "'");
+    if (m != "pinhole") y.fail("camera_model", "pinhole", in_quotes(m));
   }
   const YAML::Node tbs = y.require(root, "T_BS", "(top level)", "a 4x4 matrix {rows, cols, data}");
   if (tbs.IsMap()) {
@@ -525,8 +577,9 @@ CameraCalibration load_euroc_camera(const fs::path& path, int index) {
       y.numbers(y.require(root, "resolution", "(top level)", "[width, height]"), "resolution", {2},
                 "2 numbers [width, height]");
   for (int j = 0; j < 2; ++j)
-    if (res[j] <= 0 || res[j] != std::floor(res[j]))
-      y.fail("resolution[" + std::to_string(j) + "]", "a positive integer", num(res[j]));
+    if (res[j] <= 0 || res[j] != std::floor(res[j]) || res[j] > 1e6)
+      y.fail("resolution[" + std::to_string(j) + "]", "a positive integer up to 1000000",
+             num(res[j]));
   cal.width = static_cast<int>(res[0]);
   cal.height = static_cast<int>(res[1]);
   const std::string dm = root["distortion_model"]
@@ -539,7 +592,7 @@ CameraCalibration load_euroc_camera(const fs::path& path, int index) {
   } else if (dm == "none") {
     cal.model = CameraModel::kPinhole;
   } else {
-    y.fail("distortion_model", "one of radial-tangential, equidistant, none", "'" + dm + "'");
+    y.fail("distortion_model", "one of radial-tangential, equidistant, none", in_quotes(dm));
   }
   if (cal.model != CameraModel::kPinhole)
     cal.distortion = y.numbers(
@@ -598,7 +651,7 @@ Rig load_middlebury(const fs::path& path) {
         !s.empty() && std::all_of(static_cast<const char*>(end), s.c_str() + s.size(), [](char ch) {
           return std::isspace(static_cast<unsigned char>(ch)) != 0;
         });
-    if (!whole) throw Error(file + ": " + key + ": expected " + expected + ", found '" + s + "'");
+    if (!whole) throw Error(file + ": " + key + ": expected " + expected + ", found '" + printable_excerpt(s) + "'");
     if (!std::isfinite(v) || (positive && v <= 0))
       throw Error(file + ": " + key + ": expected " + expected + ", found " + s);
     return v;
@@ -607,7 +660,7 @@ Rig load_middlebury(const fs::path& path) {
     const std::string expected = "a 3x3 matrix [f 0 cx; 0 f cy; 0 0 1]";
     std::string s = get(key, expected);
     if (s.size() < 2 || s.front() != '[' || s.back() != ']')
-      throw Error(file + ": " + key + ": expected " + expected + ", found '" + s + "'");
+      throw Error(file + ": " + key + ": expected " + expected + ", found '" + printable_excerpt(s) + "'");
     s = s.substr(1, s.size() - 2);
     std::replace(s.begin(), s.end(), ';', ' ');
     std::istringstream values(s);

@@ -175,6 +175,38 @@ TEST(CliEval, BadInputNamesFileAndField) {
                    (dir / "est_kitti.txt").string(),
                {"est_kitti.txt: 150 poses", "gt_kitti.txt has 201"});
 
+  // Non-finite numbers, rotations that are none, times beyond int64 ns, binary garbage: each
+  // refused with the file and line.
+  struct Bad {
+    std::string name, text, format, message;
+  };
+  const std::string range = "expected a time in seconds within +-9223372035 s (int64 nanoseconds)";
+  const Bad bad[] = {
+      {"nan_t.txt", "1.0 0 0 0 0 0 0 1\n1.1 nan 0 0 0 0 0 1\n", "tum",
+       ":2: expected a finite number, found 'nan'"},
+      {"inf_q.txt", "1.0 0 0 0 0 0 0 inf\n", "tum", ":1: expected a finite number, found 'inf'"},
+      {"nan_q.txt", "1.0 0 0 0 -nan 0 0 1\n", "tum", ":1: expected a finite number, found '-nan'"},
+      {"big_t.txt", "99999999999.5 0 0 0 0 0 0 1\n", "tum", ":1: " + range + ", found '99999999999.5'"},
+      {"junk.txt", "1.0 0 \x01\x02\x1b[2J 0 0 0 0 1\n", "tum",
+       ":1: expected a number, found '\\x01\\x02\\x1b[2J'"},
+      {"inf_k.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 inf 0 1 0 0 0 0 1 0\n", "kitti",
+       ":2: expected a finite number, found 'inf'"},
+      {"nan_k.txt", "1 0 0 0 0 NaN 0 0 0 0 1 0\n", "kitti", ":1: expected a finite number, found 'NaN'"},
+      {"rot_k.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n1 0.5 0 0 0 1 0 0 0 0 1 0\n", "kitti",
+       ":2: expected a rotation in the left 3x3 (max|R^T R - I| <= 0.0001, det +1), found "
+       "max|R^T R - I| = 0.5, det 1"},
+      {"mirror_k.txt", "-1 0 0 0 0 1 0 0 0 0 1 0\n", "kitti",
+       ":1: expected a rotation in the left 3x3 (max|R^T R - I| <= 0.0001, det +1), found "
+       "max|R^T R - I| = 0, det -1"},
+  };
+  write_kitti_poses(dir / "gt_k2.txt", std::vector<Eigen::Isometry3d>(2, Eigen::Isometry3d::Identity()));
+  for (const auto& b : bad) {
+    std::ofstream(dir / b.name, std::ios::binary) << b.text;
+    const std::string gt_file = b.format == "kitti" ? (dir / "gt_k2.txt").string() : g;
+    expect_error("--format " + b.format + " --gt " + gt_file + " --est " + (dir / b.name).string(),
+                 {"error: " + (dir / b.name).string() + b.message + "\n"});
+  }
+
   expect_error("--format xyz --gt " + g + " --est " + e, {"--format", "'xyz'", "tum or kitti"});
   expect_error("--align affine --gt " + g + " --est " + e, {"--align", "'affine'", "se3"});
   expect_error("--gt " + g, {"--gt and --est"});

@@ -246,6 +246,8 @@ TEST(CliRun, ChecksComeBeforeTheOutputFolder) {
        "error: --frames: expected a step S >= 1 in A:B:S, found '0'"},
       {" run /nonexistent/data --out " + old.string(), "/nonexistent/data"},
       {" run " + d + " --out " + (base / "new").string() + " --pairs 0-3", "tracking_pairs"},
+      {" run " + d + " --out " + old.string() + " --config " + base.string(),
+       "error: " + base.string() + ": expected a config file, found a folder\n"},
       {" run " + d + " --out " + (old / "trajectory_tum.txt").string(),
        "error: " + (old / "trajectory_tum.txt").string() + ": expected an output folder, found a file"},
   };

@@ -60,6 +60,21 @@ TEST(CliSynth, BadArguments) {
       {"synth --preset mono --flex-deg 1 --out " + (dir / "e").string(), "one camera"},
       {"synth --noise -1 --out " + (dir / "f").string(), "--noise"},
       {"synth --flex-model wobbly --out " + (dir / "g").string(), "--flex-model"},
+      // Exact messages: 0 frames is not the preset's default, non-finite numbers are refused.
+      {"synth --frames 0 --out " + (dir / "h").string(),
+       "error: --frames: expected 1 to 100000, found 0\n"},
+      {"synth --flex-deg nan --out " + (dir / "i").string(),
+       "error: --flex-deg: expected degrees in [0, 20], found nan\n"},
+      {"synth --flex-deg inf --out " + (dir / "j").string(),
+       "error: --flex-deg: expected degrees in [0, 20], found inf\n"},
+      {"synth --noise nan --out " + (dir / "k").string(),
+       "error: --noise: expected a sigma in [0, 100], found nan\n"},
+      {"synth --exposure -inf --out " + (dir / "l").string(),
+       "error: --exposure: expected a relative amplitude in [0, 0.5], found -inf\n"},
+      {"synth --vignette nan --out " + (dir / "m").string(),
+       "error: --vignette: expected a fraction in [0, 0.9], found nan\n"},
+      {"synth --size 99999999999x5 --out " + (dir / "n").string(),
+       "error: --size: expected WxH (e.g. 640x360), found '99999999999x5'\n"},
   };
   for (const auto& c : cases) {
     std::string out;
@@ -67,7 +82,7 @@ TEST(CliSynth, BadArguments) {
     EXPECT_NE(out.find("error: "), std::string::npos) << out;
     EXPECT_NE(out.find(c.message), std::string::npos) << c.args << "\n" << out;
   }
-  for (const char* d : {"a", "b", "c", "d", "e", "f", "g"})
+  for (const char* d : {"a", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l", "m", "n"})
     EXPECT_FALSE(fs::exists(dir / d / "dataset.yaml"));
 }
 

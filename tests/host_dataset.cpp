@@ -161,7 +161,7 @@ TEST(TrajectoryIo, TumRoundTripAndBadLines) {
   const auto kb = read_kitti_poses(dir / "k.txt");
   ASSERT_EQ(kb.size(), 2u);
   EXPECT_TRUE(kb[1].isApprox(k[1], 1e-10));
-  std::ofstream(dir / "bad.txt") << "1 2 3 4 5 6 7 8 9 10 11 12\n1 2 3\n";
+  std::ofstream(dir / "bad.txt") << "1 0 0 4 0 1 0 8 0 0 1 12\n1 2 3\n";
   expect_error([&] { read_kitti_poses(dir / "bad.txt"); },
                {"bad.txt:2", "expected 12 numbers", "found 3"});
   std::ofstream(dir / "back.txt") << "2.0 0 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n";
@@ -223,6 +223,57 @@ TEST(DatasetBadInput, ImageSizeDiffersFromCalibration) {
   cv::imwrite((dir / "image_1" / "000001.png").string(), cv::Mat(31, 40, CV_8UC1, cv::Scalar(0)));
   auto ds = open_dataset(dir);
   expect_error([&] { ds->frame(1); }, {"image_1/000001.png", "is 40x31", "says 40x30"});
+}
+
+// The message of the flexvo::Error `f` throws.
+template <typename F>
+std::string message_of(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(DatasetBadInput, TimesNotFiniteNegativeOrBeyondInt64) {
+  const fs::path dir = make_tiny_kitti("ds_bad_times");
+  const std::string t = (dir / "times.txt").string();
+  const std::string range = "expected a time in seconds within +-9223372035 s (int64 nanoseconds)";
+  const std::pair<std::string, std::string> cases[] = {
+      {"0.0\nnan\n0.2\n", t + ":2: expected a time in seconds, found 'nan'"},
+      {"0.0\n0.1\ninf\n", t + ":3: expected a time in seconds, found 'inf'"},
+      {"-0.1\n0.0\n0.1\n", t + ":1: expected a time in seconds >= 0, found '-0.1'"},
+      {"0.0\n0.1\n9300000000.5\n", t + ":3: " + range + ", found '9300000000.5'"},
+      {"0.0\n0.1\n99999999999999999999999\n",
+       t + ":3: " + range + ", found '99999999999999999999999'"},
+      {"0.0\n0.1\n1e300\n", t + ":3: " + range + ", found '1e300'"},
+      {"0.0\n0.1\n\x01\x02\xff\n", t + ":3: expected a time in seconds, found '\\x01\\x02\\xff'"},
+  };
+  for (const auto& [text, message] : cases) {
+    std::ofstream(dir / "times.txt") << text;
+    EXPECT_EQ(message_of([&] { open_dataset(dir); }), message);
+  }
+}
+
+TEST(DatasetBadInput, TimesShorterOrLongerThanTheImages) {
+  const fs::path dir = make_tiny_kitti("ds_times_count");
+  std::ofstream(dir / "times.txt") << "0.0\n0.1\n";
+  EXPECT_EQ(message_of([&] { open_dataset(dir); }),
+            (dir / "times.txt").string() + ": has 2 timestamps but " + (dir / "image_0").string() +
+                " has 3 images (expected one timestamp per image)");
+  std::ofstream(dir / "times.txt") << "0.0\n0.1\n0.2\n0.3\n";
+  EXPECT_EQ(message_of([&] { open_dataset(dir); }),
+            (dir / "image_0" / "000003.png").string() +
+                ": missing image (times.txt lists 4 frames, image_0/ has 3 images)");
+}
+
+TEST(DatasetBadInput, UnreadableFolderGivesPathAndReason) {
+  const fs::path dir = make_tiny_kitti("ds_unreadable_folder");
+  fs::remove_all(dir / "image_1");
+  fs::create_directory_symlink("image_1", dir / "image_1");  // a loop: nothing can read it
+  EXPECT_EQ(message_of([&] { open_dataset(dir); }),
+            (dir / "image_1").string() + ": cannot read: Too many levels of symbolic links");
 }
 
 TEST(DatasetBadInput, TimestampsBackwards) {

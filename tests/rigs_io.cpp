@@ -408,6 +408,63 @@ TEST_F(RigBadInput, Kalibr) {
             "camchain.yaml: cam0.camera_model: expected pinhole, found 'omni'");
 }
 
+TEST_F(RigBadInput, KalibrCameraMissingFromTheChain) {
+  const std::string cam =
+      "  camera_model: pinhole\n  intrinsics: [100, 100, 5, 5]\n  resolution: [10, 10]\n";
+  EXPECT_EQ(error_of("cam0:\n" + cam + "cam2:\n" + cam +
+                         "  T_cn_cnm1: [[1, 0, 0, 0.1], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]\n",
+                     "camchain.yaml"),
+            "camchain.yaml: cam1: expected a camera entry (cameras are cam0..camN in order, and "
+            "the file has cam2), found nothing (missing key)");
+}
+
+TEST_F(RigBadInput, UnknownAndRepeatedKeys) {
+  EXPECT_EQ(error_of(replaced(kRigYaml, "    fy: 501\n", "    fy: 501\n    fxx: 3\n")),
+            "rig.yaml: cameras[0].fxx: expected one of the keys name, model, width, height, fx, "
+            "fy, cx, cy, distortion, rig_from_cam, found an unknown key at line 10");
+  EXPECT_EQ(error_of(replaced(kRigYaml, "rig_frame: cam0", "rig_fram: cam0")),
+            "rig.yaml: rig_fram: expected one of the keys flexvo_rig, rig_frame, cameras, found "
+            "an unknown key at line 2");
+  EXPECT_EQ(error_of(replaced(kRigYaml, "    fy: 501\n", "    fy: 501\n    fx: 600\n")),
+            "rig.yaml: cameras[0].fx: expected one value, found a second one at line 10");
+  EXPECT_EQ(error_of(replaced(kRigYaml, "quaternion: [1, 0, 0, 0]",
+                              "quaternion: [1, 0, 0, 0]\n      scale: 2")),
+            "rig.yaml: cameras[1].rig_from_cam.scale: expected one of the keys translation, "
+            "quaternion, found an unknown key at line 25");
+}
+
+TEST_F(RigBadInput, OversizedFileIsNotParsed) {
+  EXPECT_EQ(error_of(std::string(kRigYaml) + "#" + std::string(1 << 20, 'x') + "\n"),
+            "rig.yaml: expected a calibration file of at most 1 MiB, found " +
+                std::to_string(std::string(kRigYaml).size() + (1 << 20) + 2) + " bytes");
+}
+
+TEST_F(RigBadInput, DegenerateCalibrations) {
+  EXPECT_EQ(error_of(replaced(kRigYaml, "fx: 500\n    fy: 501", "fx: 1e-300\n    fy: 501")),
+            "rig.yaml: cameras[0].fx: expected a focal length in [1, 1000000] pixels, found "
+            "1e-300");
+  EXPECT_EQ(error_of(replaced(kRigYaml, "cx: 319.5", "cx: 1e12")),
+            "rig.yaml: cameras[0].cx: expected a principal point within one image size of the "
+            "image, [-640, 1280], found 1e+12");
+  EXPECT_EQ(error_of(replaced(kRigYaml, "translation: [0.12, 0, 0]", "translation: [0, 0, 0]")),
+            "rig.yaml: cameras[1].rig_from_cam: expected a pose other than cameras[0]'s (the "
+            "same pose is a zero baseline), found the same pose");
+  const std::string p0 = "P0: 700 0 600 0 0 700 180 0 0 0 1 0\n";
+  EXPECT_EQ(error_of(p0 + "P1: 700 0 600 0 0 700 180 0 0 0 1 0\n", "calib.txt"),
+            "calib.txt: P1: expected a camera displaced from P0 (a non-zero baseline), found the "
+            "same camera centre");
+}
+
+TEST_F(RigBadInput, BinaryGarbageIsNotEchoed) {
+  const std::string garbage = "\x01\x02\x7f" + std::string(100, 'z');
+  EXPECT_EQ(error_of(replaced(kRigYaml, "cx: 319.5", "cx: \"" + garbage + "\"")),
+            "rig.yaml: cameras[0].cx: expected a number, found '\\x01\\x02\\x7f" +
+                std::string(37, 'z') + "...'");
+  const std::string p0 = "P0: 700 0 600 0 0 700 180 0 0 0 1 0\n";
+  EXPECT_EQ(error_of(p0 + "P1: 700 0 600 \xff\xfe 0 700 180 0 0 0 1 0\n", "calib.txt"),
+            "calib.txt: P1: expected 12 numbers, found '\\xff\\xfe'");
+}
+
 TEST_F(RigBadInput, SeveralFilesOnlyForEuroc) {
   const fs::path a = write(dir_, "a.yaml", kRigYaml);
   EXPECT_EQ(load_error({a, a}), a.string() +

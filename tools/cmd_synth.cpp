@@ -15,10 +15,10 @@ struct SynthArgs {
   bool list = false;
   std::string out;
   std::string preset = "paper-720p";
-  int frames = 0;
+  std::optional<int> frames;
   uint64_t seed = 1;
   std::string size;
-  double flex_deg = -1;
+  std::optional<double> flex_deg;
   std::string flex_model;
   double noise = 0, exposure = 0, vignette = 0;
   bool no_depth = false;
@@ -36,16 +36,16 @@ void run_synth(const SynthArgs& a) {
     throw Error("--out: required (the folder to write the sequence to), unless --list");
   synth::SynthOptions o;
   o.preset = a.preset;
-  if (a.frames != 0) o.frames = a.frames;
+  o.frames = a.frames;  // make_plan refuses 0 and negative counts
   o.seed = a.seed;
   if (!a.size.empty()) {
     std::smatch m;
-    if (!std::regex_match(a.size, m, std::regex(R"((\d+)x(\d+))")))
+    if (!std::regex_match(a.size, m, std::regex(R"((\d{1,6})x(\d{1,6}))")))
       throw Error("--size: expected WxH (e.g. 640x360), found '" + a.size + "'");
     o.width = std::stoi(m[1]);
     o.height = std::stoi(m[2]);
   }
-  if (a.flex_deg >= 0) o.flex_deg = a.flex_deg;
+  o.flex_deg = a.flex_deg;
   if (!a.flex_model.empty()) o.flex_model = a.flex_model;
   o.noise_sigma = a.noise;
   o.exposure = a.exposure;

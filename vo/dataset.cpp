@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "runtime/error.h"
+#include "runtime/excerpt.h"
 #include "vo/pfm.h"
 #include "vo/trajectory_io.h"
 
@@ -45,6 +46,13 @@ std::function<void(const std::string&)> warner(const DatasetOptions& o) {
   return [](const std::string& m) { std::cerr << "warning: " << m << "\n"; };
 }
 
+// A folder or file the system refuses to read (permissions, a symbolic link loop, an I/O
+// error): the path and the reason, not the library's exception text.
+[[noreturn]] void rethrow_filesystem_error(const fs::filesystem_error& e) {
+  const std::string path = e.path1().empty() ? std::string("dataset") : e.path1().string();
+  throw Error(path + ": cannot read: " + e.code().message());
+}
+
 // times.txt: one time in seconds per line, increasing.
 std::vector<int64_t> read_times(const fs::path& path) {
   std::ifstream in(path);
@@ -56,7 +64,10 @@ std::vector<int64_t> read_times(const fs::path& path) {
     if (b == std::string::npos || line[b] == '#') continue;
     const size_t e = line.find_last_not_of(" \t\r");
     const std::string at = path.string() + ":" + std::to_string(n);
-    const int64_t t = parse_seconds_ns(line.substr(b, e - b + 1), at);
+    const std::string text = line.substr(b, e - b + 1);
+    const int64_t t = parse_seconds_ns(text, at);
+    if (t < 0)
+      throw Error(at + ": expected a time in seconds >= 0, found '" + printable_excerpt(text) + "'");
     if (!times.empty() && t <= times.back()) {
       throw Error(at + ": timestamp " + format_seconds(t) +
                   " s goes backwards or repeats (previous " + format_seconds(times.back()) +
@@ -66,6 +77,22 @@ std::vector<int64_t> read_times(const fs::path& path) {
   }
   return times;
 }
+
+// NNNNNN.png files in a KITTI-style image folder.
+size_t count_frame_images(const fs::path& dir) {
+  size_t n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    n += name.size() == 10 && name.ends_with(".png") &&
+         name.find_first_not_of("0123456789") == 6;
+  }
+  return n;
+}
+
+std::string dir_name(const fs::path& file) { return file.parent_path().filename().string() + "/"; }
+
+// Configuration-like files (dataset.yaml) are read whole; a bigger one is not one.
+constexpr uintmax_t kMaxTextFileBytes = 1 << 20;
 
 cv::Mat read_gray(const fs::path& path, const CameraCalibration& cam) {
   cv::Mat img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
@@ -204,13 +231,23 @@ class KittiDataset final : public ImageDataset {
                   ": mismatched camera counts: " + std::to_string(rig_.num_cameras()) +
                   " cameras, dataset.yaml says " + std::to_string(meta_cameras_));
     }
+    for (int c = 0; c < rig_.num_cameras(); ++c) {
+      const fs::path dir = root / ("image_" + std::to_string(c));
+      const size_t images = count_frame_images(dir);
+      if (images > times_.size()) {
+        throw Error((root / "times.txt").string() + ": has " + std::to_string(times_.size()) +
+                    " timestamps but " + dir.string() + " has " + std::to_string(images) +
+                    " images (expected one timestamp per image)");
+      }
+    }
     for (size_t i = 0; i < times_.size(); ++i) {
       std::vector<fs::path> bundle;
       for (int c = 0; c < rig_.num_cameras(); ++c) {
         fs::path p = root / ("image_" + std::to_string(c)) / frame_file(i, "png");
         if (!fs::exists(p)) {
           throw Error(p.string() + ": missing image (times.txt lists " +
-                      std::to_string(times_.size()) + " frames)");
+                      std::to_string(times_.size()) + " frames, " + dir_name(p) + " has " +
+                      std::to_string(count_frame_images(p.parent_path())) + " images)");
         }
         bundle.push_back(std::move(p));
       }
@@ -251,6 +288,10 @@ class KittiDataset final : public ImageDataset {
  private:
   void read_synth_meta(const fs::path& path) {
     require_file(path, "dataset description");
+    const uintmax_t bytes = fs::file_size(path);
+    if (bytes > kMaxTextFileBytes)
+      throw Error(path.string() + ": expected a dataset description of at most 1 MiB, found " +
+                  std::to_string(bytes) + " bytes");
     YAML::Node y;
     try {
       y = YAML::LoadFile(path.string());
@@ -523,8 +564,10 @@ DatasetFormat detect_dataset_format(const fs::path& root) {
               "EuRoC mav0/, synthetic dataset.yaml + rig.yaml, or Middlebury im0.png + calib.txt)");
 }
 
-std::unique_ptr<Dataset> open_dataset(const fs::path& root, DatasetFormat format,
-                                      const DatasetOptions& options) {
+namespace {
+
+std::unique_ptr<Dataset> open_dataset_unchecked(const fs::path& root, DatasetFormat format,
+                                                const DatasetOptions& options) {
   if (format == DatasetFormat::kAuto) format = detect_dataset_format(root);
   switch (format) {
     case DatasetFormat::kKitti:
@@ -539,6 +582,17 @@ std::unique_ptr<Dataset> open_dataset(const fs::path& root, DatasetFormat format
       break;
   }
   throw Error(root.string() + ": unknown dataset format");
+}
+
+}  // namespace
+
+std::unique_ptr<Dataset> open_dataset(const fs::path& root, DatasetFormat format,
+                                      const DatasetOptions& options) {
+  try {
+    return open_dataset_unchecked(root, format, options);
+  } catch (const fs::filesystem_error& e) {
+    rethrow_filesystem_error(e);
+  }
 }
 
 }  // namespace flexvo

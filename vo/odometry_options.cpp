@@ -6,14 +6,19 @@
 #include <fstream>
 #include <functional>
 #include <iomanip>
+#include <set>
 #include <sstream>
 #include <variant>
 
 #include "runtime/error.h"
+#include "runtime/excerpt.h"
 #include "vo/odometry.h"
 
 namespace flexvo {
 namespace {
+
+// A config file is small; a bigger one is not one (and is not parsed).
+constexpr uintmax_t kMaxConfigBytes = 1 << 20;
 
 using FieldPtr = std::variant<double*, int*, bool*, std::string*, uint32_t*>;
 
@@ -128,7 +133,7 @@ void assign(const FieldPtr& p, const std::string& value, const std::string& wher
         } else if constexpr (std::is_same_v<T, bool>) {
           if (value == "true" || value == "1" || value == "yes") *v = true;
           else if (value == "false" || value == "0" || value == "no") *v = false;
-          else throw Error(where + ": expected true or false, found '" + value + "'");
+          else throw Error(where + ": expected true or false, found '" + printable_excerpt(value) + "'");
         } else {
           std::istringstream in(value);
           T parsed{};
@@ -137,12 +142,13 @@ void assign(const FieldPtr& p, const std::string& value, const std::string& wher
             throw Error(where + ": expected " +
                         (std::is_floating_point_v<T> ? std::string("a number")
                                                      : std::string("an integer")) +
-                        ", found '" + value + "'");
+                        ", found '" + printable_excerpt(value) + "'");
           if constexpr (std::is_floating_point_v<T>)
-            if (!std::isfinite(parsed)) throw Error(where + ": expected a finite number, found '" + value + "'");
+            if (!std::isfinite(parsed))
+              throw Error(where + ": expected a finite number, found '" + printable_excerpt(value) + "'");
           if constexpr (std::is_same_v<T, uint32_t>)
             if (value.find('-') != std::string::npos)
-              throw Error(where + ": expected a non-negative integer, found '" + value + "'");
+              throw Error(where + ": expected a non-negative integer, found '" + printable_excerpt(value) + "'");
           *v = parsed;
         }
       },
@@ -155,8 +161,16 @@ void walk(const YAML::Node& node, const std::string& prefix, OdometryOptions& o,
     throw Error(file + ": " + (prefix.empty() ? std::string("top level") : prefix) +
                 ": expected a mapping of option names to values");
   auto table = fields(o);
+  std::set<std::string> seen;
   for (const auto& kv : node) {
-    const std::string key = prefix + kv.first.as<std::string>();
+    if (!kv.first.IsScalar())
+      throw Error(file + ": line " + std::to_string(kv.first.Mark().line + 1) +
+                  ": expected an option name, found a list or map as a key");
+    const std::string key = prefix + printable_excerpt(kv.first.Scalar());
+    // yaml-cpp keeps both values of a repeated key; one would silently win.
+    if (!seen.insert(key).second)
+      throw Error(file + ": " + key + ": expected once, found again at line " +
+                  std::to_string(kv.first.Mark().line + 1));
     if (kv.second.IsMap()) {
       walk(kv.second, key + ".", o, file);
       continue;
@@ -203,12 +217,25 @@ void OdometryOptions::validate(const std::string& source) const {
 
 OdometryOptions OdometryOptions::from_yaml(const std::filesystem::path& path) {
   OdometryOptions o;
-  if (!std::filesystem::exists(path)) throw Error(path.string() + ": config file not found");
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw Error(path.string() + ": config file not found");
+  if (std::filesystem::is_directory(path, ec))
+    throw Error(path.string() + ": expected a config file, found a folder");
+  const uintmax_t bytes = std::filesystem::file_size(path, ec);
+  if (ec) throw Error(path.string() + ": cannot read the config file: " + ec.message());
+  if (bytes > kMaxConfigBytes)
+    throw Error(path.string() + ": expected a config file of at most 1 MiB, found " +
+                std::to_string(bytes) + " bytes");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path.string() + ": cannot read the config file (unreadable)");
+  std::ostringstream text;
+  text << in.rdbuf();
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path.string());
+    root = YAML::Load(text.str());
   } catch (const YAML::Exception& e) {
-    throw Error(path.string() + ": not valid YAML: " + e.what());
+    throw Error(path.string() + ": line " + std::to_string(e.mark.line + 1) +
+                ": not valid YAML (" + e.msg + ")");
   }
   if (!root.IsNull()) walk(root, "", o, path.string());
   o.validate(path.string());

@@ -252,6 +252,17 @@ std::vector<PresetInfo> list_presets() {
   return out;
 }
 
+namespace {
+
+// A number as a message quotes it: "0.5", "1e+30", "nan", "inf".
+std::string number_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
+}
+
+}  // namespace
+
 SynthPlan make_plan(const SynthOptions& o) {
   const Preset& p = find_preset(o.preset);
   SynthPlan plan;
@@ -264,18 +275,19 @@ SynthPlan make_plan(const SynthOptions& o) {
     throw Error("--size: expected WxH with 16 <= W, H <= 8192, found " + std::to_string(w) + "x" +
                 std::to_string(h));
   }
-  if (o.noise_sigma < 0 || o.noise_sigma > 100)
-    throw Error("--noise: expected a sigma in [0, 100], found " + std::to_string(o.noise_sigma));
-  if (o.exposure < 0 || o.exposure > 0.5)
+  // Written so that NaN fails every range check.
+  if (!(o.noise_sigma >= 0 && o.noise_sigma <= 100))
+    throw Error("--noise: expected a sigma in [0, 100], found " + number_text(o.noise_sigma));
+  if (!(o.exposure >= 0 && o.exposure <= 0.5))
     throw Error("--exposure: expected a relative amplitude in [0, 0.5], found " +
-                std::to_string(o.exposure));
-  if (o.vignette < 0 || o.vignette > 0.9)
-    throw Error("--vignette: expected a fraction in [0, 0.9], found " + std::to_string(o.vignette));
+                number_text(o.exposure));
+  if (!(o.vignette >= 0 && o.vignette <= 0.9))
+    throw Error("--vignette: expected a fraction in [0, 0.9], found " + number_text(o.vignette));
   plan.fps = p.fps;
   plan.hfov_deg = p.hfov_deg;
   plan.flex_deg = o.flex_deg.value_or(p.flex_deg);
-  if (plan.flex_deg < 0 || plan.flex_deg > 20)
-    throw Error("--flex-deg: expected degrees in [0, 20], found " + std::to_string(plan.flex_deg));
+  if (!(plan.flex_deg >= 0 && plan.flex_deg <= 20))
+    throw Error("--flex-deg: expected degrees in [0, 20], found " + number_text(plan.flex_deg));
   // Deflection per g scales with the flex override, so --flex-deg 0 means a rigid rig.
   plan.flex_deg_per_g = p.flex_deg > 0 ? p.deg_per_g * plan.flex_deg / p.flex_deg : plan.flex_deg;
   std::string model = p.model;

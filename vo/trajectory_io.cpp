@@ -11,9 +11,17 @@
 #include <sstream>
 
 #include "runtime/error.h"
+#include "runtime/excerpt.h"
 
 namespace flexvo {
 namespace {
+
+// The largest whole number of seconds int64 nanoseconds hold (with any fraction).
+constexpr int64_t kMaxWholeSeconds = 9'223'372'035;
+
+// KITTI pose files print 6-7 significant digits; a rotation is accepted within this of
+// orthonormal (KITTI's ground truth: 3e-7).
+constexpr double kPoseRotationTolerance = 1e-4;
 
 std::string where(const std::filesystem::path& path, int line) {
   return path.string() + ":" + std::to_string(line);
@@ -29,7 +37,10 @@ std::vector<double> split_numbers(const std::string& line, char sep, const std::
     const std::string s = t.substr(b, e - b + 1);
     char* end = nullptr;
     const double v = std::strtod(s.c_str(), &end);
-    if (end != s.c_str() + s.size()) throw Error(at + ": expected a number, found '" + s + "'");
+    if (end != s.c_str() + s.size())
+      throw Error(at + ": expected a number, found '" + printable_excerpt(s) + "'");
+    if (!std::isfinite(v))
+      throw Error(at + ": expected a finite number, found '" + printable_excerpt(s) + "'");
     values.push_back(v);
   };
   if (sep == ' ') {
@@ -79,9 +90,12 @@ int64_t parse_seconds_ns(const std::string& text, const std::string& at) {
   if (i < s.size() && (s[i] == '-' || s[i] == '+')) neg = s[i++] == '-';
   int64_t whole = 0, frac = 0;
   int frac_digits = 0;
-  bool digits = false;
+  bool digits = false, overflow = false;
   while (i < s.size() && std::isdigit(static_cast<unsigned char>(s[i]))) {
-    whole = whole * 10 + (s[i++] - '0');
+    // int64 nanoseconds hold up to 9223372036.854775807 s.
+    if (whole > kMaxWholeSeconds / 10) overflow = true;
+    else whole = whole * 10 + (s[i] - '0');
+    ++i;
     digits = true;
   }
   if (i < s.size() && s[i] == '.') {
@@ -95,8 +109,12 @@ int64_t parse_seconds_ns(const std::string& text, const std::string& at) {
       digits = true;
     }
   }
+  const std::string range_error = at + ": expected a time in seconds within +-" +
+                                  std::to_string(kMaxWholeSeconds) +
+                                  " s (int64 nanoseconds), found '" + printable_excerpt(text) + "'";
   if (digits && i == s.size()) {
     for (int k = frac_digits; k < 9; ++k) frac *= 10;
+    if (overflow || whole > kMaxWholeSeconds) throw Error(range_error);
     const int64_t ns = whole * 1000000000LL + frac;
     return neg ? -ns : ns;
   }
@@ -104,7 +122,8 @@ int64_t parse_seconds_ns(const std::string& text, const std::string& at) {
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
   if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v))
-    throw Error(at + ": expected a time in seconds, found '" + text + "'");
+    throw Error(at + ": expected a time in seconds, found '" + printable_excerpt(text) + "'");
+  if (std::abs(v) >= static_cast<double>(kMaxWholeSeconds)) throw Error(range_error);
   return std::llround(v * 1e9);
 }
 
@@ -131,6 +150,15 @@ std::vector<Eigen::Isometry3d> read_kitti_poses(const std::filesystem::path& pat
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 4; ++c) T.matrix()(r, c) = v[4 * r + c];
+    const Eigen::Matrix3d R = T.linear();
+    const double err = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+    if (err > kPoseRotationTolerance || R.determinant() <= 0) {
+      std::ostringstream m;
+      m << where(path, n) << ": expected a rotation in the left 3x3 (max|R^T R - I| <= "
+        << kPoseRotationTolerance << ", det +1), found max|R^T R - I| = " << err << ", det "
+        << R.determinant();
+      throw Error(m.str());
+    }
     poses.push_back(T);
   }
   return poses;
@@ -180,9 +208,12 @@ std::vector<StampedPose> read_euroc_trajectory(const std::filesystem::path& path
     }
     StampedPose p;
     char* end = nullptr;
+    errno = 0;
     p.timestamp_ns = std::strtoll(t.c_str(), &end, 10);
-    if (end == t.c_str())
-      throw Error(where(path, n) + ": expected a timestamp in ns, found '" + t + "'");
+    if (end == t.c_str() || errno == ERANGE ||
+        t.find_first_not_of(" \t", static_cast<size_t>(end - t.c_str())) != std::string::npos)
+      throw Error(where(path, n) + ": expected a timestamp in ns, found '" + printable_excerpt(t) +
+                  "'");
     p.pose = from_tq(v[0], v[1], v[2], v[3], v[4], v[5], v[6], where(path, n));
     poses.push_back(p);
     check_increasing(poses, where(path, n));
