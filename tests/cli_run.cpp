@@ -278,6 +278,36 @@ TEST(CliRun, OracleDepthAndPoses) {
   EXPECT_LT(nlohmann::json::parse(f)["ate_rmse_m"].get<double>(), 1e-6);
 }
 
+// Images beyond the device's limits are refused before anything is allocated or written.
+TEST(CliRun, ImagesBeyondTheDeviceLimitsAreRefused) {
+  const auto big = test::temp_dir("cli_run_big_data");
+  std::filesystem::copy(dataset(), big, std::filesystem::copy_options::recursive);
+  std::string rig;
+  {
+    std::ifstream in(big / "rig.yaml");
+    rig.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{"width: 310", "width: 60000"},
+                                 {"height: 94", "height: 60000"}})
+    for (size_t at; (at = rig.find(from)) != std::string::npos;) rig.replace(at, from.size(), to);
+  std::ofstream(big / "rig.yaml") << rig;
+  const auto out = test::temp_dir("cli_run_big") / "out";
+  std::string text;
+  EXPECT_EQ(test::run_command(cli() + " run " + big.string() + " --out " + out.string(), &text), 1)
+      << text;
+  // lavapipe: 65535 workgroups; a GPU with more: 128 MiB to 4 GiB per storage buffer.
+  const bool groups =
+      text.find("error: " + big.string() + ": cameras[0] (cam0): 60000x60000 pixels need up to "
+                "7031250 tracker workgroups of 512 points, beyond the device's "
+                "maxComputeWorkGroupCount[0] of ") != std::string::npos;
+  const bool buffer =
+      text.find("error: " + big.string() + ": cameras: 7200000000 pixels in 2 camera(s) need a "
+                "storage buffer of 288000000000 bytes for the depth observations, beyond the "
+                "device's maxStorageBufferRange of ") != std::string::npos;
+  EXPECT_TRUE(groups || buffer) << text;
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
 struct BadCase {
   const char* name;
   std::string args;

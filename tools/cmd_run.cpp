@@ -15,6 +15,7 @@
 #include "tools/commands.h"
 #include "tools/run_outputs.h"
 #include "vo/dataset.h"
+#include "vo/device_limits.h"
 #include "vo/odometry.h"
 
 namespace flexvo::cli {
@@ -118,6 +119,7 @@ void run(const RunOptions& o) {
   check_out_folder(o.out);
 
   vk::Context ctx(vk::ContextOptions::from_env());
+  check_rig_fits_device(ctx, rig, options.tracker, o.dataset);
   if (!o.quiet) {
     std::cerr << "flexvo run: " << dataset_format_name(dataset->format()) << " dataset " << o.dataset
               << ", " << rig.num_cameras() << " camera(s), frames " << frames.front() << ".."
