@@ -137,6 +137,16 @@ TEST(Pfm, RoundTripBottomToTopLittleEndian) {
   // Truncated file.
   std::ofstream(dir / "short.pfm", std::ios::binary) << header.substr(0, 20);
   expect_error([&] { read_pfm(dir / "short.pfm"); }, {"short.pfm", "truncated"});
+  // A header claiming 40 GB is refused against the file's size, before allocating it.
+  std::ofstream(dir / "huge.pfm", std::ios::binary) << "Pf\n100000 100000\n-1.0\n0123456789abcdef";
+  expect_error([&] { read_pfm(dir / "huge.pfm"); },
+               {"huge.pfm: truncated PFM: expected 40000000000 bytes of data for 100000x100000x1, "
+                "found 16"});
+  std::ofstream(dir / "junk.pfm", std::ios::binary) << "\x1b[2J\x01" << std::string(100, 'A');
+  expect_error([&] { read_pfm(dir / "junk.pfm"); },
+               {"junk.pfm: not a PFM file (expected a 'Pf' or 'PF' header, found "
+                "'\\x1b[2J\\x01" +
+                    std::string(35, 'A') + "...')"});
   expect_error([&] { read_pfm(dir / "none.pfm"); }, {"none.pfm", "cannot open"});
 }
 

@@ -2,6 +2,7 @@
 #include "vo/pfm.h"
 
 #include <bit>
+#include <cmath>
 #include <cerrno>
 #include <cstdint>
 #include <cstdio>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "runtime/error.h"
+#include "runtime/excerpt.h"
 
 namespace flexvo {
 namespace {
@@ -30,9 +32,9 @@ cv::Mat read_pfm(const std::filesystem::path& path) {
   in >> magic >> width >> height >> scale;
   if (!in || (magic != "Pf" && magic != "PF")) {
     throw Error(path.string() + ": not a PFM file (expected a 'Pf' or 'PF' header, found '" +
-                magic + "')");
+                printable_excerpt(magic) + "')");
   }
-  if (width <= 0 || height <= 0 || scale == 0) {
+  if (width <= 0 || height <= 0 || scale == 0 || !std::isfinite(scale)) {
     std::ostringstream s;
     s << path.string() << ": bad PFM header: size " << width << "x" << height << ", scale " << scale
       << " (expected positive size and non-zero scale)";
@@ -41,6 +43,21 @@ cv::Mat read_pfm(const std::filesystem::path& path) {
   in.get();  // the single whitespace character after the scale
   const int channels = magic == "PF" ? 3 : 1;
   const size_t row_values = static_cast<size_t>(width) * channels;
+  // The header's size is checked against the file before anything that size is allocated.
+  const std::streamoff data_start = in.tellg();
+  in.seekg(0, std::ios::end);
+  const std::streamoff file_end = in.tellg();
+  in.seekg(data_start);
+  const size_t needed = row_values * static_cast<size_t>(height) * 4;
+  const size_t present = data_start >= 0 && file_end >= data_start
+                             ? static_cast<size_t>(file_end - data_start)
+                             : 0;
+  if (present < needed) {
+    std::ostringstream s;
+    s << path.string() << ": truncated PFM: expected " << needed << " bytes of data for "
+      << width << "x" << height << "x" << channels << ", found " << present;
+    throw Error(s.str());
+  }
   std::vector<float> data(row_values * height);
   in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(data.size() * 4));
   if (static_cast<size_t>(in.gcount()) != data.size() * 4) {
