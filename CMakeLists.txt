@@ -14,6 +14,7 @@ option(FLEXVO_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(FLEXVO_BUILD_TOOLS "Build the flexvo command line" ON)
 option(FLEXVO_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(FLEXVO_WERROR "Treat warnings as errors" OFF)
+option(FLEXVO_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; implies ASan + UBSan)" OFF)
 
 add_compile_options(-Wall -Wextra)
 if(FLEXVO_WERROR)
@@ -25,6 +26,15 @@ if(FLEXVO_SANITIZE)
   # GCC 12's flow analysis under ASan reports std::regex/std::function internals as "maybe
   # uninitialized" (false positives in libstdc++ headers); the Release build keeps the warning.
   add_compile_options(-Wno-maybe-uninitialized)
+endif()
+
+if(FLEXVO_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FLEXVO_FUZZ needs clang (configure with CXX=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 find_package(Vulkan REQUIRED)
@@ -47,6 +57,9 @@ endif()
 if(FLEXVO_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(FLEXVO_FUZZ AND FLEXVO_BUILD_TOOLS)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # Installed CMake package: find_package(flexvo) gives flexvo::flexvo (and the other libraries).

@@ -26,4 +26,28 @@ export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0"
 export LSAN_OPTIONS="suppressions=$here/tests/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 ctest --test-dir "$here/build-asan" --output-on-failure -j"$jobs" -L 'runtime|kernels|rigs|host'
+# libFuzzer targets of the parsers (tests/fuzz), about 10 s each, when a fuzz build exists
+# (not built here; clang with libFuzzer, Debian's clang and libclang-rt-14-dev):
+#   CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLEXVO_FUZZ=ON
+#   cmake --build build-fuzz --target fuzz_all
+# New inputs go to a scratch copy of the seed corpus; findings to build-fuzz/findings/.
+fuzzers=("$here"/build-fuzz/tests/fuzz/fuzz_*)
+if [ -x "${fuzzers[0]}" ]; then
+  echo "== Fuzzers (${FLEXVO_FUZZ_SECONDS:-10} s each) at $(( $(date +%s) - start )) s"
+  mkdir -p "$here/build-fuzz/findings"
+  for f in "${fuzzers[@]}"; do
+    name=$(basename "$f")
+    corpus=$(mktemp -d)
+    cp -r "$here/tests/fuzz/corpus/$name/." "$corpus/"
+    log="$here/build-fuzz/findings/$name.log"
+    if ! "$f" -max_total_time="${FLEXVO_FUZZ_SECONDS:-10}" -max_len=8192 -rss_limit_mb=2048 \
+        -artifact_prefix="$here/build-fuzz/findings/$name-" "$corpus" >"$log" 2>&1; then
+      tail -n 40 "$log"
+      echo "fuzzer $name found a problem (input in build-fuzz/findings/)" >&2
+      exit 1
+    fi
+    echo "$name: $(grep -o 'Done [0-9]* runs in [0-9]* second(s)' "$log" | tail -n 1)"
+    rm -rf "$corpus"
+  done
+fi
 echo "== all tests done in $(( $(date +%s) - start )) s"
