@@ -2,13 +2,17 @@
 #include "vo/pfm.h"
 
 #include <bit>
+#include <cmath>
+#include <cerrno>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <sstream>
 #include <vector>
 
 #include "runtime/error.h"
+#include "runtime/excerpt.h"
 
 namespace flexvo {
 namespace {
@@ -28,9 +32,9 @@ cv::Mat read_pfm(const std::filesystem::path& path) {
   in >> magic >> width >> height >> scale;
   if (!in || (magic != "Pf" && magic != "PF")) {
     throw Error(path.string() + ": not a PFM file (expected a 'Pf' or 'PF' header, found '" +
-                magic + "')");
+                printable_excerpt(magic) + "')");
   }
-  if (width <= 0 || height <= 0 || scale == 0) {
+  if (width <= 0 || height <= 0 || scale == 0 || !std::isfinite(scale)) {
     std::ostringstream s;
     s << path.string() << ": bad PFM header: size " << width << "x" << height << ", scale " << scale
       << " (expected positive size and non-zero scale)";
@@ -39,6 +43,21 @@ cv::Mat read_pfm(const std::filesystem::path& path) {
   in.get();  // the single whitespace character after the scale
   const int channels = magic == "PF" ? 3 : 1;
   const size_t row_values = static_cast<size_t>(width) * channels;
+  // The header's size is checked against the file before anything that size is allocated.
+  const std::streamoff data_start = in.tellg();
+  in.seekg(0, std::ios::end);
+  const std::streamoff file_end = in.tellg();
+  in.seekg(data_start);
+  const size_t needed = row_values * static_cast<size_t>(height) * 4;
+  const size_t present = data_start >= 0 && file_end >= data_start
+                             ? static_cast<size_t>(file_end - data_start)
+                             : 0;
+  if (present < needed) {
+    std::ostringstream s;
+    s << path.string() << ": truncated PFM: expected " << needed << " bytes of data for "
+      << width << "x" << height << "x" << channels << ", found " << present;
+    throw Error(s.str());
+  }
   std::vector<float> data(row_values * height);
   in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(data.size() * 4));
   if (static_cast<size_t>(in.gcount()) != data.size() * 4) {
@@ -65,20 +84,30 @@ cv::Mat read_pfm(const std::filesystem::path& path) {
   return image;
 }
 
+std::string encode_pfm(const cv::Mat& image) {
+  if (image.type() != CV_32FC1 && image.type() != CV_32FC3)
+    throw Error("PFM: expected a CV_32FC1 or CV_32FC3 image");
+  const bool host_little = std::endian::native == std::endian::little;
+  std::string out = std::string(image.channels() == 3 ? "PF" : "Pf") + "\n" +
+                    std::to_string(image.cols) + " " + std::to_string(image.rows) + "\n" +
+                    (host_little ? "-1.0" : "1.0") + "\n";
+  const size_t row_bytes = static_cast<size_t>(image.cols) * image.channels() * 4;
+  out.reserve(out.size() + row_bytes * image.rows);
+  for (int y = image.rows - 1; y >= 0; --y)
+    out.append(reinterpret_cast<const char*>(image.ptr<float>(y)), row_bytes);
+  return out;
+}
+
 void write_pfm(const std::filesystem::path& path, const cv::Mat& image) {
   if (image.type() != CV_32FC1 && image.type() != CV_32FC3)
     throw Error(path.string() + ": write_pfm expects a CV_32FC1 or CV_32FC3 image");
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw Error(path.string() + ": cannot create PFM file");
-  const bool host_little = std::endian::native == std::endian::little;
-  out << (image.channels() == 3 ? "PF" : "Pf") << "\n"
-      << image.cols << " " << image.rows << "\n"
-      << (host_little ? "-1.0" : "1.0") << "\n";
-  const size_t row_bytes = static_cast<size_t>(image.cols) * image.channels() * 4;
-  for (int y = image.rows - 1; y >= 0; --y)
-    out.write(reinterpret_cast<const char*>(image.ptr<float>(y)),
-              static_cast<std::streamsize>(row_bytes));
-  if (!out) throw Error(path.string() + ": write failed (disk full?)");
+  const std::string bytes = encode_pfm(image);
+  std::FILE* f = std::fopen(path.string().c_str(), "wb");
+  if (!f) throw Error(path.string() + ": cannot create PFM file: " + std::strerror(errno));
+  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+  const int err = errno;
+  if (std::fclose(f) != 0 || !written)
+    throw Error(path.string() + ": write failed: " + std::strerror(written ? errno : err));
 }
 
 }  // namespace flexvo
