@@ -771,9 +771,11 @@ void Odometry::update_map(const FrameBundle& bundle, const std::vector<cv::Mat>&
     ++keyframe_count_;
     r.status = OdometryStatus::kReinitialised;
     r.is_keyframe = true;
-  } else if (r.status == OdometryStatus::kWeak) {
-    // A weak frame neither refines depth nor becomes a keyframe: its pose may be a wrong
-    // basin, and depth triangulated from it would bake the error into the map.
+  } else if (r.status == OdometryStatus::kWeak && r.residual_rms > options_.tracker.ok_rms) {
+    // A frame weak by its residual neither refines depth nor becomes a keyframe: its pose may
+    // be a wrong basin, and depth triangulated from it would bake the error into the map. (A
+    // frame weak only by its valid share has a sound pose and little overlap left: it goes on
+    // to the keyframe decision, whose min_valid_share makes it the next keyframe.)
   } else {
     const Eigen::Isometry3d& T = m.rigf_from_rigk;
     const double dist = T.translation().norm() * s.mean_idepth;
