@@ -89,6 +89,12 @@ TEST(CliRun, WritesEveryOutput) {
   EXPECT_EQ(summary["complete"], true);
   EXPECT_EQ(summary["stopped"], "finished");
   EXPECT_TRUE(summary["counters_total"].is_object());
+  // The work counters are filled: static stereo at the first keyframe, tracking after it.
+  EXPECT_GT(summary["counters_total"].value("map_static_pixels_searched", 0.0), 0.0);
+  EXPECT_GT(summary["counters_total"].value("map_static_ssd_terms", 0.0), 0.0);
+  EXPECT_GT(summary["counters_total"].value("track_points_evaluated", 0.0), 0.0);
+  EXPECT_GT(summary["counters_total"].value("lm_iterations_level0", 0.0), 0.0);
+  EXPECT_GT(summary["counters_total"].value("bytes_uploaded", 0.0), 0.0);
   EXPECT_GE(summary["keyframes"].get<int>(), 1);
   EXPECT_EQ(summary["keyframes_written"], summary["keyframes"]);
   EXPECT_FALSE(summary["device"].get<std::string>().empty());
@@ -104,6 +110,24 @@ TEST(CliRun, WritesEveryOutput) {
   const auto [count, body] = ply_counts(out / "cloud.ply");
   EXPECT_EQ(count, summary["cloud_points"].get<size_t>());
   EXPECT_EQ(body, 13 * count);
+}
+
+// flexvo bench run --dataset: the stage table and the work counters for the user's own data.
+TEST(CliBench, RunTimesAGivenDataset) {
+  std::string text;
+  ASSERT_EQ(test::run_command(cli() + " bench run --dataset " + dataset().string() +
+                                  " --frames 0:5 --pairs L2L+S",
+                              &text),
+            0)
+      << text;
+  for (const char* want : {"device: ", " frame ", " track ", " map ", "work per frame",
+                           "track_points_evaluated", "map_temporal_pixels_searched", "submissions"})
+    EXPECT_NE(text.find(want), std::string::npos) << want << "\n" << text;
+  ASSERT_NE(test::run_command(cli() + " bench run --dataset " + dataset().string() + " --frames 0:1",
+                              &text),
+            0);
+  EXPECT_NE(text.find("error: --frames: a benchmark needs at least 2 frames"), std::string::npos)
+      << text;
 }
 
 // --frames A:B:S: every S-th frame, with the dataset's timestamps.

@@ -11,6 +11,7 @@
 #include "runtime/error.h"
 #include "tools/bench_util.h"
 #include "tools/commands.h"
+#include "tools/run_outputs.h"
 #include "vo/dataset.h"
 #include "vo/frame.h"
 #include "vo/mapper.h"
@@ -27,6 +28,9 @@ struct PipelineBenchOptions {
   std::string json_path;
   std::vector<std::string> sizes;
   std::string work_dir;
+  std::string dataset;  // bench run --dataset: the user's own data instead of the presets
+  std::string frames_spec;
+  std::string pairs;
 };
 
 fs::path work_dir(const PipelineBenchOptions& o) {
@@ -104,40 +108,75 @@ void bench_map(const PipelineBenchOptions& o) {
   write_bench_json(o.json_path, out);
 }
 
+// Times one dataset with the default options (pairs as given): median and p95 ms per stage and
+// the median device-independent work counters per frame. The first frame (initialisation) is
+// not a per-frame cost and is left out.
+void bench_dataset(vk::Context& ctx, Dataset& ds, const std::vector<size_t>& frames,
+                   const std::string& label, const std::string& pairs, nlohmann::json& out) {
+  OdometryOptions opt;
+  if (!pairs.empty()) opt.pairs = pairs;
+  opt.validate("--pairs");
+  Odometry odo(ctx, ds.rig(), opt);
+  std::map<std::string, std::vector<double>> times, counters;
+  int keyframes = 0;
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const auto r = odo.track(ds.frame(frames[k]));
+    if (k == 0) continue;
+    keyframes += r.is_keyframe;
+    times["frame"].push_back(r.total_ms);
+    for (const auto& [name, v] : r.times.ms) times[name].push_back(v);
+    for (const auto& [name, v] : r.counters) counters[name].push_back(v);
+  }
+  const auto& cam = ds.rig().cameras[0];
+  const std::string size = std::to_string(cam.width) + "x" + std::to_string(cam.height);
+  const std::string used = opt.pairs;
+  for (const auto& [name, v] : times) {
+    const auto st = stats_of(v);
+    std::printf("%-16s %-7s %-10s %-9s %12.1f %12.1f\n", label.c_str(), used.c_str(), size.c_str(),
+                name.c_str(), st.median, st.p95);
+    out["results"].push_back({{"input", label}, {"pairs", used}, {"size", size}, {"stage", name},
+                              {"median_ms", st.median}, {"p95_ms", st.p95}});
+  }
+  std::printf("%-16s %-7s %-10s %d keyframes in %zu frames; work per frame (median over frames, "
+              "0 where a frame did none):\n", label.c_str(), used.c_str(), size.c_str(), keyframes + 1,
+              frames.size());
+  for (auto& [name, v] : counters) {
+    v.resize(frames.size() - 1, 0.0);
+    const auto st = stats_of(v);
+    std::printf("    %-36s %14.4g   (p95 %.4g)\n", name.c_str(), st.median, st.p95);
+    out["counters"][label][name] = {{"median", st.median}, {"p95", st.p95}};
+  }
+}
+
 void bench_run(const PipelineBenchOptions& o) {
   vk::Context ctx(vk::ContextOptions::from_env());
+  nlohmann::json out;
+  out["device"] = ctx.info().name;
+  std::printf("device: %s (%s)\n", ctx.info().name.c_str(), ctx.info().driver.c_str());
+  std::printf("%-16s %-7s %-10s %-9s %12s %12s\n", "input", "pairs", "size", "stage", "median ms", "p95 ms");
+  if (!o.dataset.empty()) {
+    auto ds = open_dataset(o.dataset);
+    const auto frames = parse_frames(o.frames_spec, ds->size());
+    if (frames.size() < 2) throw Error("--frames: a benchmark needs at least 2 frames");
+    out["dataset"] = o.dataset;
+    bench_dataset(ctx, *ds, frames, fs::path(o.dataset).filename().string(), o.pairs, out);
+    write_bench_json(o.json_path, out);
+    return;
+  }
+  if (!o.frames_spec.empty())
+    throw Error("--frames: only with --dataset (the presets use --preset-frames)");
   const fs::path dir = work_dir(o);
   struct Case {
     std::string preset, pairs;
   };
   const std::vector<Case> cases = {{"kitti-like", "L2L+S"}, {"paper-720p", "all+S"}, {"ladybug6", "intra"}};
   const auto sizes = o.sizes.empty() ? std::vector<BenchSize>{} : parse_bench_sizes(o.sizes, 16);
-  nlohmann::json out;
-  out["device"] = ctx.info().name;
   out["frames"] = o.frames;
-  std::printf("device: %s (%s)\n", ctx.info().name.c_str(), ctx.info().driver.c_str());
-  std::printf("%-11s %-7s %-10s %-9s %12s %12s\n", "preset", "pairs", "size", "stage", "median ms", "p95 ms");
   for (const auto& c : cases) {
     auto ds = open_dataset(render(dir, c.preset, o.frames, sizes.empty() ? nullptr : &sizes[0]));
-    OdometryOptions opt;
-    opt.pairs = c.pairs;
-    Odometry odo(ctx, ds->rig(), opt);
-    std::map<std::string, std::vector<double>> times;
-    for (size_t i = 0; i < ds->size(); ++i) {
-      const auto r = odo.track(ds->frame(i));
-      if (i == 0) continue;  // initialisation is not a per-frame cost
-      times["frame"].push_back(r.total_ms);
-      for (const auto& [k, v] : r.times.ms) times[k].push_back(v);
-    }
-    const auto& cam = ds->rig().cameras[0];
-    const std::string size = std::to_string(cam.width) + "x" + std::to_string(cam.height);
-    for (const auto& [name, v] : times) {
-      const auto st = stats_of(v);
-      std::printf("%-11s %-7s %-10s %-9s %12.1f %12.1f\n", c.preset.c_str(), c.pairs.c_str(),
-                  size.c_str(), name.c_str(), st.median, st.p95);
-      out["results"].push_back({{"preset", c.preset}, {"pairs", c.pairs}, {"size", size},
-                                {"stage", name}, {"median_ms", st.median}, {"p95_ms", st.p95}});
-    }
+    std::vector<size_t> all(ds->size());
+    for (size_t i = 0; i < all.size(); ++i) all[i] = i;
+    bench_dataset(ctx, *ds, all, c.preset, o.pairs.empty() ? c.pairs : o.pairs, out);
   }
   write_bench_json(o.json_path, out);
 }
@@ -152,8 +191,11 @@ void register_bench_pipeline(CLI::App& bench) {
   m->add_option("--json", o->json_path, "Also write the results as JSON");
   m->add_option("--work-dir", o->work_dir, "Where the rendered inputs are kept (default: a temp folder)");
   m->callback([o] { bench_map(*o); });
-  auto* r = bench.add_subcommand("run", "ms per frame and per stage of the odometry: kitti-like L2L+S, paper-720p all+S, ladybug6 intra");
-  r->add_option("--frames", o->frames, "Frames per preset")->check(CLI::Range(3, 10000))->capture_default_str();
+  auto* r = bench.add_subcommand("run", "ms per frame and per stage, and the work counters, of the odometry: a --dataset, or the presets kitti-like L2L+S, paper-720p all+S, ladybug6 intra");
+  r->add_option("--dataset", o->dataset, "Time this dataset (any layout flexvo run reads) instead of the presets");
+  r->add_option("--frames", o->frames_spec, "With --dataset: frames A:B[:S] (as flexvo run)");
+  r->add_option("--preset-frames", o->frames, "Frames per preset")->check(CLI::Range(3, 10000))->capture_default_str();
+  r->add_option("--pairs", o->pairs, "Camera pairs (default: the dataset's default, or per preset)");
   r->add_option("--size", o->sizes, "Render every preset at this size (WxH) instead of its own");
   r->add_option("--json", o->json_path, "Also write the results as JSON");
   r->add_option("--work-dir", o->work_dir, "Where the rendered inputs are kept (default: a temp folder)");

@@ -22,7 +22,7 @@ namespace flexvo {
 
 // Every mapping option with its default. Inverse depths in 1/m, intensities in [0,255].
 struct MapperOptions {
-  // Pairs (DESIGN.md presets): dynamic pairs update the keyframe from tracked frames, the "+S"
+  // Pairs (docs/DESIGN.md presets): dynamic pairs update the keyframe from tracked frames, the "+S"
   // static pairs run static stereo inside the keyframe (initialisation and new keyframes).
   std::string pairs = "all+S";
   // Search range for pixels without estimate (min 0 = the point at infinity).

@@ -1,4 +1,4 @@
-// The odometry pipeline of DESIGN.md: initialise from static stereo, track every frame against
+// The odometry pipeline of docs/DESIGN.md: initialise from static stereo, track every frame against
 // the keyframe, then either refine the keyframe's depth or propagate it to a new keyframe.
 #include "vo/odometry.h"
 
@@ -486,7 +486,7 @@ Odometry::Odometry(vk::Context& ctx, const Rig& rig, const OdometryOptions& opti
   parse_pairs(options_.mapping_pairs.empty() ? spec : options_.mapping_pairs, rig.num_cameras(),
               "mapping_pairs");
   // Distorted cameras are undistorted to pinhole once per frame (maps computed here, once);
-  // the pipeline only ever sees pinhole cameras. Stereo pairs are not rectified (DESIGN.md).
+  // the pipeline only ever sees pinhole cameras. Stereo pairs are not rectified (docs/DESIGN.md).
   Rig pinhole = rig;
   for (int c = 0; c < rig.num_cameras(); ++c) {
     if (rig.cameras[c].model == CameraModel::kPinhole) {

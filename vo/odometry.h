@@ -1,5 +1,5 @@
 // The odometry facade: static-stereo initialisation, tracking against the keyframe, keyframe
-// decision, depth update or propagation plus static stereo (DESIGN.md, "Data flow").
+// decision, depth update or propagation plus static stereo (docs/DESIGN.md, "Data flow").
 //
 // Threading contract: an Odometry is used from one thread at a time (track() is synchronous:
 // it returns once the GPU work of the frame is done). Observer hooks are called on that thread,
@@ -53,7 +53,7 @@ struct OdometryOptions {
   // is a depth-scale error). paper-720p 30 frames stereo3 all+S: ATE 1.2% -> 0.07% of path,
   // pan RMSE 0.08 -> 0.001 deg, depth recall@3% 0.15 -> 0.72 (with calibrate_first_frame).
   double pan_lambda = 0.0;
-  // Camera pairs (DESIGN.md presets or lists). `pairs` sets tracking and mapping at once
+  // Camera pairs (docs/DESIGN.md presets or lists). `pairs` sets tracking and mapping at once
   // ("all+S": track and map all pairs, static stereo at keyframes); tracking_pairs /
   // mapping_pairs override it when not empty.
   std::string pairs = "auto";  // auto: all+S for several cameras, L2L for one
