@@ -69,6 +69,54 @@ TEST(Odometry, KittiLikeRigidStereoL2LS) {
   EXPECT_TRUE(run.results[0].is_keyframe);
 }
 
+std::filesystem::path render_paper720p(uint32_t seed, int frames, int w, int h) {
+  const auto dir = test::temp_dir("odometry_paper720p_seed" + std::to_string(seed));
+  synth::SynthOptions o;
+  o.preset = "paper-720p";
+  o.frames = frames;
+  o.width = w;
+  o.height = h;
+  o.seed = seed;
+  o.write_depth = false;
+  synth::write_sequence(o, dir);
+  return dir;
+}
+
+// Issue 12: a rig already bent at the first frame, pan included. Seed 2's true pan at frame 0
+// is -0.34 deg, which static stereo cannot see; the first keyframe's pan is settled when it
+// is first replaced. With the defaults the pan error stays small and the trajectory follows
+// the truth; keeping the calibration's pan (initial_pan_range_deg 0) does not.
+TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
+  auto ds = open_dataset(render_paper720p(2, 40, 320, 180));
+  const Eigen::VectorXd truth0 = ds->gt_rig_params(0);
+  ASSERT_LT(truth0[1], -0.3 * M_PI / 180);  // the case: pan well away from rest at frame 0
+  OdometryOptions o;
+  o.pairs = "all+S";
+  const auto run = run_all(*ds, o);
+  const auto ev = evaluate_trajectory(run.poses);
+  double pan_err = 0;
+  for (size_t i = 10; i < ds->size(); ++i)
+    pan_err = std::max(pan_err, std::abs(run.results[i].rig_params[1] - ds->gt_rig_params(i)[1]));
+  OdometryOptions keep = o;
+  keep.initial_pan_range_deg = 0;
+  const auto run_keep = run_all(*ds, keep);
+  const auto ev_keep = evaluate_trajectory(run_keep.poses);
+  double pan_err_keep = 0;
+  for (size_t i = 10; i < ds->size(); ++i)
+    pan_err_keep = std::max(pan_err_keep,
+                            std::abs(run_keep.results[i].rig_params[1] - ds->gt_rig_params(i)[1]));
+  const double ate = 100 * ev.ate_m.rmse / ev.path_length_m;
+  const double ate_keep = 100 * ev_keep.ate_m.rmse / ev_keep.path_length_m;
+  std::printf("[ odometry ] paper-720p seed 2 320x180 40 frames: ATE %.3f%% of path, max pan error "
+              "%.3f deg (pan kept at rest: %.3f%%, %.3f deg)\n",
+              ate, pan_err * 180 / M_PI, ate_keep, pan_err_keep * 180 / M_PI);
+  // At this size (a quarter of the demo's pixels) the settled pan is ~0.14 deg off; at 640x360
+  // 100 frames it is 0.01 deg off (docs/decisions.md, "Initial pan"). Both at most half.
+  EXPECT_LE(pan_err, 0.5 * pan_err_keep);
+  EXPECT_LE(ate, 0.5 * ate_keep);
+  for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
+}
+
 // Issue 7 target: real EuRoC V1_01 (raw radial-tangential images, undistorted inside), the
 // drone stands still: the estimate moves less than 1 cm and 0.2 degrees over the 40 frames.
 TEST(Odometry, EurocStaticStaysStill) {
