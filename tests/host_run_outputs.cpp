@@ -23,14 +23,7 @@ namespace {
 namespace fs = std::filesystem;
 using cli::RunWriter;
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+using test::error_of;
 
 nlohmann::json read_json(const fs::path& path) {
   std::ifstream in(path);

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "runtime/error.h"
+#include "support/test_support.h"
 #include "vo/rig_prior.h"
 
 namespace flexvo {
@@ -13,14 +14,7 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+using test::error_of;
 
 TEST(RigPrior, PredictionIsTheOrnsteinUhlenbeckStep) {
   const Eigen::VectorXd rest = Eigen::VectorXd::Zero(3);

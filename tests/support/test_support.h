@@ -5,9 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <functional>
 #include <string>
 
 #include "runtime/context.h"
+#include "runtime/error.h"
 
 namespace flexvo::test {
 
@@ -24,6 +26,16 @@ std::filesystem::path temp_dir(const std::string& name);
 
 // Path of a program built by this project (e.g. the flexvo CLI), from the FLEXVO_CLI define.
 std::filesystem::path cli_path();
+
+// The message of the flexvo::Error that f throws, or "(no error)": for exact-message tests.
+inline std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
 
 // Runs a shell command, returns its exit status; stdout+stderr go to `output`.
 int run_command(const std::string& command, std::string* output);
