@@ -49,6 +49,7 @@ void MapperOptions::validate() const {
   require(max_search_steps >= 3, "max_search_steps", "must be >= 3");
   require(max_search_fraction > 0 && max_search_fraction <= 2, "max_search_fraction",
           "must be in (0, 2]");
+  require(min_search_reach_px >= 3, "min_search_reach_px", "must be >= 3");
   require(min_epl_gradient >= 0, "min_epl_gradient", "must be >= 0");
   require(image_noise_sigma > 0, "image_noise_sigma", "must be > 0");
   require(pose_sigma_px >= 0, "pose_sigma_px", "must be >= 0");
@@ -138,7 +139,8 @@ gpu::DepthSearchParams Mapper::search_params() const {
   p.max_height = max_h_;
   p.max_steps = static_cast<uint32_t>(std::min<double>(
       options_.max_search_steps,
-      std::max(options_.min_search_px, std::ceil(options_.max_search_fraction * max_w_))));
+      std::max({options_.min_search_px, double(options_.min_search_reach_px),
+                std::ceil(options_.max_search_fraction * max_w_)})));
   p.min_idepth = static_cast<float>(options_.min_idepth);
   p.max_idepth = static_cast<float>(options_.max_idepth);
   p.prior_sigmas = static_cast<float>(options_.prior_sigmas);

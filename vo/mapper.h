@@ -38,6 +38,9 @@ struct MapperOptions {
   // fx * baseline / (fraction * width) is not matched at once (it is reached by propagation
   // and temporal pairs as the rig approaches, or raise this).
   double max_search_fraction = 0.16;
+  // ... but never less than this many px: small images of near scenes keep their disparities
+  // (ladybug6 at 192x256: 31 px lost loop gap 0.76% -> 0.78%; 64 px: 0.76%).
+  int min_search_reach_px = 64;
   // |grad . line direction| in intensity/px to search. Low on purpose: the observation's
   // variance already grows as 1 / (grad . line)^2, so weak pixels get weak weights instead of
   // none (paper-720p at 640x360, 7 frames with true poses: recall@3% 0.56 at 5, 0.72 at 1).

@@ -103,6 +103,7 @@ std::vector<Field> fields(OdometryOptions& o) {
       {"mapper.min_search_px", &m.min_search_px, nullptr},
       {"mapper.max_search_steps", &m.max_search_steps, nullptr},
       {"mapper.max_search_fraction", &m.max_search_fraction, nullptr},
+      {"mapper.min_search_reach_px", &m.min_search_reach_px, nullptr},
       {"mapper.min_epl_gradient", &m.min_epl_gradient, nullptr},
       {"mapper.image_noise_sigma", &m.image_noise_sigma, nullptr},
       {"mapper.pose_sigma_px", &m.pose_sigma_px, nullptr},
