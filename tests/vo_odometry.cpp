@@ -82,6 +82,26 @@ std::filesystem::path render_paper720p(uint32_t seed, int frames, int w, int h) 
   return dir;
 }
 
+// A rig whose images exceed the device's limits is refused when the Odometry is made, before
+// any allocation, naming the camera and the limit (not a raw vkCreateBuffer failure later).
+TEST(Odometry, RefusesImagesBeyondTheDeviceLimits) {
+  auto ds = open_dataset(render_kitti_like(2));
+  Rig big = ds->rig();
+  for (auto& cam : big.cameras) {
+    cam.width = cam.height = 30000;
+    cam.cx = cam.cy = 14999.5;
+  }
+  std::string message;
+  try {
+    Odometry odo(test::context(), big, OdometryOptions{});
+  } catch (const Error& e) {
+    message = e.what();
+  }
+  EXPECT_EQ(message.rfind("rig: cameras", 0), 0u) << message;
+  EXPECT_NE(message.find("beyond the device's max"), std::string::npos) << message;
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
+}
+
 // Issue 12: a rig already bent at the first frame, pan included. Seed 2's true pan at frame 0
 // is -0.34 deg, which static stereo cannot see; the first keyframe's pan is settled when it
 // is first replaced. With the defaults the pan error stays small and the trajectory follows

@@ -11,6 +11,7 @@
 #include "runtime/error.h"
 #include "runtime/image_ops.h"
 #include "runtime/stream.h"
+#include "vo/device_limits.h"
 #include "vo/frame.h"
 #include "vo/keyframe_points.h"
 
@@ -477,6 +478,9 @@ Odometry::Odometry(vk::Context& ctx, const Rig& rig, const OdometryOptions& opti
     : options_(options) {
   rig.validate("rig");
   options_.validate();
+  // Images beyond the device's limits fail here, before any allocation, for every embedding
+  // program (flexvo run checks the same earlier, naming the dataset).
+  check_rig_fits_device(ctx, rig, options_.tracker, "rig");
   RigModelOptions mo;
   mo.pan_lambda = options_.pan_lambda;
   // Pair lists are checked against the rig here, so a bad one fails before any frame.
