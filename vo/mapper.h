@@ -39,7 +39,7 @@ struct MapperOptions {
   // and temporal pairs as the rig approaches, or raise this).
   double max_search_fraction = 0.16;
   // ... but never less than this many px: small images of near scenes keep their disparities
-  // (ladybug6 at 192x256: 31 px lost loop gap 0.76% -> 0.78%; 64 px: 0.76%).
+  // (ladybug6 at 192x256: loop gap 0.76% with the whole line, 0.78% at 31 px, 0.77% at 64 px).
   int min_search_reach_px = 64;
   // |grad . line direction| in intensity/px to search. Low on purpose: the observation's
   // variance already grows as 1 / (grad . line)^2, so weak pixels get weak weights instead of
