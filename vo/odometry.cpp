@@ -230,7 +230,6 @@ struct Odometry::Impl {
   Impl(vk::Context& c, const Rig& r, const OdometryOptions& o, RigModel& m, OdometryObserver* obs)
       : ctx(c), rig(r), options(o), model(m), observer(obs), ops(c),
         frame(c, ops, rig, usable_levels(r, o.pyramid_levels)), stream(c),
-        key_copy(c, ops, rig, usable_levels(r, o.pyramid_levels)),
         tracker(c, rig, m, tracker_options(o, r)),
         mapper(c, rig, mapper_options(o, r.num_cameras())), rng(o.seed) {}
 
@@ -261,6 +260,11 @@ struct Odometry::Impl {
     return m;
   }
 
+  // The mapper's work of its last call, added to the frame's counters.
+  void add_mapper_counters(OdometryResult& r) const {
+    for (const auto& [name, value] : mapper.counters()) r.counters[name] += value;
+  }
+
   static bool oracle_has_depth(const FrameOracle* oracle) {
     return oracle && !oracle->inverse_depth.empty();
   }
@@ -276,7 +280,7 @@ struct Odometry::Impl {
   // mean photometric energy on a coarse level; the best `count` are returned, best first.
   std::vector<Eigen::Isometry3d> best_hypotheses(const Eigen::Isometry3d& cv_guess,
                                                  const Eigen::VectorXd& theta, int count,
-                                                 double angle_deg, double& submissions) {
+                                                 double angle_deg, TrackResult& work) {
     const Eigen::Isometry3d prev_from_next = world_prev.inverse() * world_from_kf * cv_guess.inverse();
     const Vec6 v = se3_log(prev_from_next);
     std::vector<Eigen::Isometry3d> prev_from_cand;
@@ -292,8 +296,7 @@ struct Odometry::Impl {
     std::vector<std::pair<double, Eigen::Isometry3d>> scored;
     for (const auto& pc : prev_from_cand) {
       const Eigen::Isometry3d rigf_from_rigk = normalized((world_prev * pc).inverse() * world_from_kf);
-      scored.push_back({tracker.energy_at(frame, coarse, rigf_from_rigk, theta), rigf_from_rigk});
-      submissions += 1;
+      scored.push_back({tracker.energy_at(coarse, rigf_from_rigk, theta, &work), rigf_from_rigk});
     }
     std::stable_sort(scored.begin(), scored.end(),
                      [](const auto& x, const auto& y) { return x.first < y.first; });
@@ -451,7 +454,6 @@ struct Odometry::Impl {
   vk::ImageOps ops;
   GpuFrame frame;
   vk::Stream stream;
-  GpuFrame key_copy;  // the first keyframe's frame, rebuilt for settle_initial_pan
   Tracker tracker;
   Mapper mapper;
   std::mt19937 rng;
@@ -610,17 +612,23 @@ Odometry::Motion Odometry::estimate_motion(const FrameBundle& bundle, const Fram
         constant_velocity_guess(s.world_prev2, s.world_prev, s.world_from_kf);
     TrackResult tr = s.tracker.track(s.frame, guess, s.theta_prev, use_prior);
     int tracks = 1;
-    double points = tr.points_evaluated, submissions = tr.submissions;
+    double points = tr.points_evaluated, submissions = tr.submissions, dispatches = tr.dispatches;
     if (tr.status != TrackStatus::kOk && options_.max_hypotheses > 0) {
       // A weak or lost result from the constant-velocity guess may be a wrong basin (a turn
       // that starts from rest, a sudden stop): score other starting points on a coarse level,
       // track the best in full and keep the best result (DSO's recovery idea).
-      for (const auto& start : s.best_hypotheses(guess, s.theta_prev, options_.max_hypotheses,
-                                                 options_.hypothesis_angle_deg, submissions)) {
+      TrackResult scoring;
+      const auto starts = s.best_hypotheses(guess, s.theta_prev, options_.max_hypotheses,
+                                            options_.hypothesis_angle_deg, scoring);
+      points += scoring.points_evaluated;
+      submissions += scoring.submissions;
+      dispatches += scoring.dispatches;
+      for (const auto& start : starts) {
         TrackResult alt = s.tracker.track(s.frame, start, s.theta_prev, use_prior);
         ++tracks;
         points += alt.points_evaluated;
         submissions += alt.submissions;
+        dispatches += alt.dispatches;
         if (Impl::better(alt, tr)) tr = std::move(alt);
         if (tr.status == TrackStatus::kOk) break;
       }
@@ -634,7 +642,7 @@ Odometry::Motion Odometry::estimate_motion(const FrameBundle& bundle, const Fram
     r.counters["track_points_evaluated"] = points;
     r.counters["track_hypotheses"] = tracks;
     r.counters["submissions"] += submissions;
-    r.counters["dispatches"] += submissions;
+    r.counters["dispatches"] += dispatches;
     for (size_t l = 0; l < tr.iterations_per_level.size(); ++l)
       r.counters["lm_iterations_level" + std::to_string(l)] = tr.iterations_per_level[l];
     m.lost = tr.status == TrackStatus::kLost || !finite_pose(tr.rigf_from_rigk) || !m.theta.allFinite();
@@ -671,44 +679,50 @@ void Odometry::settle_initial_pan(Motion& m, OdometryResult& r) {
       s.mapper.pairs().static_pairs.empty())
     return;
   const int ip = int(it - names.begin());
-  // The first keyframe's frame again (its images are kept for the observer).
-  s.key_copy.upload_and_record(s.stream, s.pending.images);
+  // The first keyframe's frame again (its images are kept for the observer); only this step
+  // needs it, so it lives here.
+  GpuFrame key(s.ctx, s.ops, s.rig, s.frame.num_levels());
+  key.upload_and_record(s.stream, s.pending.images);
   s.stream.submit_and_wait();
   const Eigen::VectorXd theta_kf0 = s.theta_kf;
   // theta of the current frame relative to the keyframe's is kept while the keyframe's pan moves.
   const Eigen::VectorXd dtheta = m.theta - theta_kf0;
-  // Static stereo once at the current pan; a pan change only rotates each camera about its
-  // centre, so the matched pixel pairs stay and the candidates re-triangulate them (exact for
-  // the match, on the host, far cheaper than a search per candidate).
-  s.mapper.initialise(s.key_copy, s.cam_from_rig(theta_kf0));
-  for (const auto& [name, value] : s.mapper.counters())
-    if (name != "submissions") r.counters[name] += value;
-  const std::vector<cv::Mat> depth0 = s.mapper_depth();
+  auto with_pan = [&](double pan_offset) {
+    Eigen::VectorXd th = theta_kf0;
+    th[ip] += pan_offset;
+    return th;
+  };
+  auto static_stereo = [&](const Eigen::VectorXd& th) {
+    s.mapper.initialise(key, s.cam_from_rig(th));
+    s.add_mapper_counters(r);
+    return s.mapper_depth();
+  };
   auto track_with = [&](const Eigen::VectorXd& th, const std::vector<cv::Mat>& depth) {
-    s.tracker.set_keyframe(s.key_copy, depth, th);
+    s.tracker.set_keyframe(key, depth, th);
     TrackResult tr = s.tracker.track(s.frame, m.rigf_from_rigk, th + dtheta, nullptr);
     r.counters["initial_pan_candidates"] += 1;
     r.counters["track_points_evaluated"] += tr.points_evaluated;
     r.counters["submissions"] += tr.submissions;
+    r.counters["dispatches"] += tr.dispatches;
     return tr;
   };
+  auto score = [](const TrackResult& tr) {
+    return tr.status == TrackStatus::kLost ? INFINITY : tr.residual_rms;
+  };
+  // Static stereo once at the current pan; a pan change only rotates each camera about its
+  // centre, so the matched pixel pairs stay and the coarse candidates re-triangulate them
+  // (exact for the match, on the host, far cheaper than a search per candidate).
+  const std::vector<cv::Mat> depth0 = static_stereo(theta_kf0);
   // Coarse grid: re-triangulated depth. Fine grid (a fifth of the step, +-2 points around the
   // coarse best): static stereo searched again, which the re-triangulation only approximates
   // (regularisation and range clipping are not pan-invariant). Then a parabola.
   auto coarse = [&](double pan_offset) {
-    Eigen::VectorXd th = theta_kf0;
-    th[ip] += pan_offset;
-    const TrackResult tr = track_with(th, s.retriangulate(depth0, theta_kf0, th));
-    return tr.status == TrackStatus::kLost ? INFINITY : tr.residual_rms;
+    const Eigen::VectorXd th = with_pan(pan_offset);
+    return score(track_with(th, s.retriangulate(depth0, theta_kf0, th)));
   };
   auto searched = [&](double pan_offset) {
-    Eigen::VectorXd th = theta_kf0;
-    th[ip] += pan_offset;
-    s.mapper.initialise(s.key_copy, s.cam_from_rig(th));
-    for (const auto& [name, value] : s.mapper.counters())
-      if (name != "submissions") r.counters[name] += value;
-    const TrackResult tr = track_with(th, s.mapper_depth());
-    return tr.status == TrackStatus::kLost ? INFINITY : tr.residual_rms;
+    const Eigen::VectorXd th = with_pan(pan_offset);
+    return score(track_with(th, static_stereo(th)));
   };
   const double step = options_.initial_pan_step_deg * M_PI / 180.0;
   const int n = std::max(1, int(std::floor(options_.initial_pan_range_deg / options_.initial_pan_step_deg + 1e-9)));
@@ -742,16 +756,13 @@ void Odometry::settle_initial_pan(Motion& m, OdometryResult& r) {
     if (den > 0) best += std::clamp(0.5 * (fe[b - 1] - fe[b + 1]) / den, -0.5, 0.5) * fine;
   }
   if (!std::isfinite(fe[b])) best = 0.0;  // nothing tracked: keep the calibration's pan
-  Eigen::VectorXd th = theta_kf0;
-  th[ip] += best;
-  s.mapper.initialise(s.key_copy, s.cam_from_rig(th));
-  for (const auto& [name, value] : s.mapper.counters())
-    if (name != "submissions") r.counters[name] += value;
-  TrackResult tr = track_with(th, s.mapper_depth());
-  s.theta_kf[ip] = theta_kf0[ip] + best;
-  s.pending.rig_params = s.theta_kf;
-  s.pending.cam_from_rig = s.cam_from_rig(s.theta_kf);
-  s.mean_idepth = s.mean_inverse_depth(s.mapper_depth());
+  const Eigen::VectorXd th = with_pan(best);
+  const std::vector<cv::Mat> depth = static_stereo(th);
+  const TrackResult tr = track_with(th, depth);
+  s.theta_kf = th;
+  s.pending.rig_params = th;
+  s.pending.cam_from_rig = s.cam_from_rig(th);
+  s.mean_idepth = s.mean_inverse_depth(depth);
   m.rigf_from_rigk = tr.rigf_from_rigk;
   m.theta = tr.theta;
   m.world_from_rig = normalized(s.world_from_kf * m.rigf_from_rigk.inverse());
@@ -804,7 +815,7 @@ void Odometry::update_map(const FrameBundle& bundle, const std::vector<cv::Mat>&
     } else if (!oracle_depth) {
       s.mapper.update(s.frame, m.rigf_from_rigk, cfr);
     }
-    for (const auto& [name, value] : s.mapper.counters()) r.counters[name] += value;
+    s.add_mapper_counters(r);
   }
   r.times.ms["map"] = ms_since(t0);
   s.world_prev2 = s.world_prev;

@@ -64,6 +64,7 @@ void Tracker::set_keyframe(const GpuFrame& keyframe, const std::vector<cv::Mat>&
   theta_kf_ = theta_kf;
   brightness_.assign(pairs_.size(), Eigen::Vector2d(1.0, 0.0));
   has_keyframe_ = true;
+  tracked_frame_ = nullptr;
 }
 
 Tracker::Evaluation Tracker::evaluate(const GpuFrame& frame, int level, const State& state,
@@ -95,6 +96,7 @@ Tracker::Evaluation Tracker::evaluate(const GpuFrame& frame, int level, const St
                                        options_.huber_k * options_.noise_sigma, nullptr,
                                        &result.gpu_ms);
   ++result.submissions;
+  result.dispatches += static_cast<int>(stream_.dispatch_count());
   result.points_evaluated += ev.points;
   ev.H = Eigen::MatrixXd::Zero(n, n);
   ev.g = Eigen::VectorXd::Zero(n);
@@ -116,15 +118,15 @@ Tracker::Evaluation Tracker::evaluate(const GpuFrame& frame, int level, const St
   return ev;
 }
 
-double Tracker::energy_at(const GpuFrame& frame, int level, const Eigen::Isometry3d& rigf_from_rigk,
-                          const Eigen::VectorXd& theta) {
-  if (!has_keyframe_) throw Error("Tracker::energy_at: no keyframe set");
+double Tracker::energy_at(int level, const Eigen::Isometry3d& rigf_from_rigk,
+                          const Eigen::VectorXd& theta, TrackResult* work) {
+  if (!has_keyframe_ || !tracked_frame_)
+    throw Error("Tracker::energy_at: needs a keyframe and a frame tracked against it");
   TrackResult scratch;
-  frame_recorded_ = false;
   State state{rigf_from_rigk, theta, brightness_};
   if (!options_.estimate_brightness) state.brightness.assign(pairs_.size(), Eigen::Vector2d(1.0, 0.0));
-  const int lv = std::clamp(level, 0, std::min(frame.num_levels(), points_.num_levels()) - 1);
-  const Evaluation ev = evaluate(frame, lv, state, scratch, nullptr);
+  const int lv = std::clamp(level, 0, std::min(tracked_frame_->num_levels(), points_.num_levels()) - 1);
+  const Evaluation ev = evaluate(*tracked_frame_, lv, state, work ? *work : scratch, nullptr);
   return ev.count > 0 ? ev.energy / ev.count : std::numeric_limits<double>::infinity();
 }
 
@@ -142,6 +144,7 @@ TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_
   TrackResult result;
   result.pairs = pairs_;
   frame_recorded_ = false;
+  tracked_frame_ = &frame;
 
   State state{rigf_from_rigk_guess, theta_guess, brightness_};
   if (!bright) state.brightness.assign(np, Eigen::Vector2d(1.0, 0.0));

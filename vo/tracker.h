@@ -54,6 +54,7 @@ struct TrackResult {
   double gpu_ms = 0;   // sum of the GPU stage times (NaN-free; 0 without timestamps)
   double wall_ms = 0;  // wall time of track()
   int submissions = 0;         // one per LM evaluation (all pairs of a level in each)
+  int dispatches = 0;          // kernel dispatches over all submissions
   double points_evaluated = 0;  // keyframe points warped over all submissions (all pairs)
 };
 
@@ -80,10 +81,11 @@ class Tracker {
   // see is held only by the LM damping).
   TrackResult track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk_guess,
                     const Eigen::VectorXd& theta_guess, const RigPrior* prior = nullptr);
-  // Mean robust photometric energy per valid point of one pose at one level (no LM): used to
-  // compare starting hypotheses on a coarse level.
-  double energy_at(const GpuFrame& frame, int level, const Eigen::Isometry3d& rigf_from_rigk,
-                   const Eigen::VectorXd& theta);
+  // Mean robust photometric energy per valid point of one pose at one level (no LM) against
+  // the frame of the last track() call (not copied again): used to compare starting
+  // hypotheses on a coarse level. The evaluation's work is added to *work when given.
+  double energy_at(int level, const Eigen::Isometry3d& rigf_from_rigk,
+                   const Eigen::VectorXd& theta, TrackResult* work = nullptr);
 
   const TrackerOptions& options() const { return options_; }
   const std::vector<CameraPair>& pairs() const { return pairs_; }
@@ -118,6 +120,7 @@ class Tracker {
   std::vector<Eigen::Vector2d> brightness_;
   bool has_keyframe_ = false;
   bool frame_recorded_ = false;
+  const GpuFrame* tracked_frame_ = nullptr;  // the frame of the last track()
 };
 
 }  // namespace flexvo
