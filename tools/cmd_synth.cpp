@@ -20,6 +20,7 @@ struct SynthArgs {
   std::string size;
   std::optional<double> flex_deg;
   std::string flex_model;
+  std::optional<double> speed, fps;
   double noise = 0, exposure = 0, vignette = 0;
   bool no_depth = false;
   int threads = 0;
@@ -46,6 +47,8 @@ void run_synth(const SynthArgs& a) {
     o.height = std::stoi(m[2]);
   }
   o.flex_deg = a.flex_deg;
+  o.speed = a.speed;
+  o.fps = a.fps;
   if (!a.flex_model.empty()) o.flex_model = a.flex_model;
   o.noise_sigma = a.noise;
   o.exposure = a.exposure;
@@ -63,9 +66,11 @@ void run_synth(const SynthArgs& a) {
   if (!a.quiet) {
     std::fprintf(
         stderr,
-        "synth: preset %s, %d frames, %d cameras %dx%d, rig model %s, flex %.3g deg, seed %llu\n",
-        plan.preset.c_str(), plan.frames, plan.rig.num_cameras(), plan.rig.cameras[0].width,
-        plan.rig.cameras[0].height, plan.rig_model.c_str(), plan.flex_deg,
+        "synth: preset %s, %d frames at %g Hz, %d cameras %dx%d, rig model %s, flex %.3g deg, "
+        "seed %llu\n",
+        plan.preset.c_str(), plan.frames, plan.fps, plan.rig.num_cameras(),
+        plan.rig.cameras[0].width, plan.rig.cameras[0].height, plan.rig_model.c_str(),
+        plan.flex_deg,
         static_cast<unsigned long long>(o.seed));
   }
   const synth::SynthResult r = synth::write_sequence(o, a.out);
@@ -90,6 +95,10 @@ void register_synth(CLI::App& app) {
                   "Flex amplitude in degrees (sinusoids, and deflection per g); 0 = rigid");
   cmd->add_option("--flex-model", args->flex_model,
                   "Flex parameterisation: stereo3 (symmetric), free_rotation (asymmetric), rigid");
+  cmd->add_option("--speed", args->speed,
+                  "Driving speed in m/s along a street preset's path (default: the preset's)");
+  cmd->add_option("--fps", args->fps,
+                  "Frame rate in Hz (default: the preset's); motion per frame = speed / fps");
   cmd->add_option("--noise", args->noise, "Gaussian image noise sigma (intensity units)");
   cmd->add_option("--exposure", args->exposure, "Relative amplitude of per-camera gain changes");
   cmd->add_option("--vignette", args->vignette,

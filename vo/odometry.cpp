@@ -2,8 +2,11 @@
 // the keyframe, then either refine the keyframe's depth or propagate it to a new keyframe.
 #include "vo/odometry.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
+#include <limits>
 #include <random>
 
 #include "rigs/camera.h"
@@ -16,6 +19,7 @@
 #include "vo/keyframe_points.h"
 
 #include <algorithm>
+#include <deque>
 
 namespace flexvo {
 namespace {
@@ -470,6 +474,19 @@ struct Odometry::Impl {
   Eigen::Isometry3d world_prev2 = Eigen::Isometry3d::Identity();
   int frames_tracked = 0;
   int frames_since_kf = 0;
+  // residual_rms of the last tracked frames (not lost), newest last: the reference of
+  // suspect_rms_ratio.
+  std::deque<double> recent_rms;
+  double reference_rms() const {
+    if (recent_rms.size() < 3) return std::numeric_limits<double>::quiet_NaN();
+    std::vector<double> v(recent_rms.begin(), recent_rms.end());
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  }
+  void remember_rms(double rms) {
+    recent_rms.push_back(rms);
+    if (recent_rms.size() > 9) recent_rms.pop_front();
+  }
   double mean_idepth = 1.0;
   int64_t last_timestamp = 0;
   int keyframe_id = -1;
@@ -613,10 +630,30 @@ Odometry::Motion Odometry::estimate_motion(const FrameBundle& bundle, const Fram
     TrackResult tr = s.tracker.track(s.frame, guess, s.theta_prev, use_prior);
     int tracks = 1;
     double points = tr.points_evaluated, submissions = tr.submissions, dispatches = tr.dispatches;
-    if (tr.status != TrackStatus::kOk && options_.max_hypotheses > 0) {
-      // A weak or lost result from the constant-velocity guess may be a wrong basin (a turn
-      // that starts from rest, a sudden stop): score other starting points on a coarse level,
-      // track the best in full and keep the best result (DSO's recovery idea).
+    const double ref_rms = s.reference_rms();
+    auto suspect = [&](const TrackResult& t) {
+      return options_.suspect_rms_ratio > 0 && std::isfinite(ref_rms) &&
+             t.residual_rms > options_.suspect_rms_ratio * ref_rms;
+    };
+    auto account = [&](const TrackResult& t) {
+      ++tracks;
+      points += t.points_evaluated;
+      submissions += t.submissions;
+      dispatches += t.dispatches;
+    };
+    if ((tr.status != TrackStatus::kOk || suspect(tr)) && options_.retry_level >= 0 &&
+        options_.retry_level < s.frame.num_levels() - 1) {
+      // The guess is usually close (constant velocity); what goes wrong is the coarsest
+      // levels pulling it into another basin. The same guess again from a finer level:
+      TrackResult alt = s.tracker.track(s.frame, guess, s.theta_prev, use_prior, options_.retry_level);
+      account(alt);
+      if (Impl::better(alt, tr)) tr = std::move(alt);
+    }
+    if ((tr.status != TrackStatus::kOk || suspect(tr)) && options_.max_hypotheses > 0) {
+      // A weak, lost or suspect result from the constant-velocity guess may be a wrong basin (a
+      // turn that starts from rest, a sudden stop, a double step on a repetitive facade): score
+      // other starting points on a coarse level, track the best in full and keep the best
+      // result (DSO's recovery idea).
       TrackResult scoring;
       const auto starts = s.best_hypotheses(guess, s.theta_prev, options_.max_hypotheses,
                                             options_.hypothesis_angle_deg, scoring);
@@ -625,12 +662,9 @@ Odometry::Motion Odometry::estimate_motion(const FrameBundle& bundle, const Fram
       dispatches += scoring.dispatches;
       for (const auto& start : starts) {
         TrackResult alt = s.tracker.track(s.frame, start, s.theta_prev, use_prior);
-        ++tracks;
-        points += alt.points_evaluated;
-        submissions += alt.submissions;
-        dispatches += alt.dispatches;
+        account(alt);
         if (Impl::better(alt, tr)) tr = std::move(alt);
-        if (tr.status == TrackStatus::kOk) break;
+        if (tr.status == TrackStatus::kOk && !suspect(tr)) break;
       }
     }
     m.rigf_from_rigk = tr.rigf_from_rigk;
@@ -653,12 +687,22 @@ Odometry::Motion Odometry::estimate_motion(const FrameBundle& bundle, const Fram
     m.lost = m.lost || !(jump <= 1.0) ||
              (m.theta.size() && !(m.theta.cwiseAbs().maxCoeff() <= 20 * M_PI / 180)) ||
              s.prior.max_sigmas_from_rest(m.theta) > options_.rig_prior.max_sigmas;
-    r.status = tr.status == TrackStatus::kWeak ? OdometryStatus::kWeak : OdometryStatus::kOk;
+    m.suspect = suspect(tr);
+    r.status = tr.status == TrackStatus::kWeak || m.suspect ? OdometryStatus::kWeak
+                                                             : OdometryStatus::kOk;
+    r.counters["track_suspect"] = m.suspect ? 1 : 0;
+    if (!m.lost) s.remember_rms(tr.residual_rms);
     if (m.lost) {
       // Never return a NaN pose: continue from the constant-velocity prediction.
       m.rigf_from_rigk = guess;
       m.theta = s.theta_prev;
       s.prior.reset(m.theta);
+    } else if (m.suspect) {
+      // No start found a residual near the recent frames': the measurement is rejected (as a
+      // filter gates an outlier) and the frame keeps the constant-velocity prediction, so that
+      // neither its pose nor the next frame's guess carries a wrong basin.
+      m.rigf_from_rigk = guess;
+      m.theta = s.theta_prev;
     } else if (!oracle_theta) {
       s.prior.update(m.theta, tr.theta_covariance);
     }
@@ -786,7 +830,8 @@ void Odometry::update_map(const FrameBundle& bundle, const std::vector<cv::Mat>&
     ++keyframe_count_;
     r.status = OdometryStatus::kReinitialised;
     r.is_keyframe = true;
-  } else if (r.status == OdometryStatus::kWeak && r.residual_rms > options_.tracker.ok_rms) {
+  } else if (m.suspect ||
+             (r.status == OdometryStatus::kWeak && r.residual_rms > options_.tracker.ok_rms)) {
     // A frame weak by its residual neither refines depth nor becomes a keyframe: its pose may
     // be a wrong basin, and depth triangulated from it would bake the error into the map. (A
     // frame weak only by its valid share has a sound pose and little overlap left: it goes on

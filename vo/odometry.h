@@ -75,6 +75,17 @@ struct OdometryOptions {
   // best result is kept. 0 turns this off.
   int max_hypotheses = 3;
   double hypothesis_angle_deg = 2.0;
+  // A result that converged with residual_rms above suspect_rms_ratio times the median of the
+  // last 9 tracked frames' is treated as a possible wrong basin (the fixed tracker.ok_rms
+  // cannot tell: real sensors sit at 10-15, synthetic images at 5-8): the hypotheses above are
+  // tried, and when the best is still that far above, the frame is reported weak and neither
+  // refines depth nor becomes a keyframe. A lasting rise (a darker street) enters the median
+  // within 5 frames. 0 turns this off. See docs/decisions.md, "Wrong basins".
+  double suspect_rms_ratio = 1.5;
+  // A weak, lost or suspect result is first tracked again from the same guess starting at
+  // this pyramid level (skipping the coarsest levels, whose wide basins are what pull a close
+  // guess away at 1 m and 3 deg per frame). -1 turns this off.
+  int retry_level = 2;
   // Static stereo cannot tell pan (toe-in) from an inverse-depth offset, so the first
   // keyframe keeps the calibration's pan; a rig already bent there starts with a depth error
   // that pan and depth then keep between them. When the first keyframe is replaced (the rig
@@ -188,6 +199,7 @@ class Odometry {
     Eigen::Isometry3d rigf_from_rigk = Eigen::Isometry3d::Identity();
     Eigen::VectorXd theta;
     bool lost = false;
+    bool suspect = false;  // residual far above the recent frames' (suspect_rms_ratio)
   };
   // The steps of track(), in order.
   std::vector<cv::Mat> prepare_frame(const FrameBundle& bundle, OdometryResult& r);

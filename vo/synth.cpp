@@ -47,7 +47,9 @@ struct Preset {
 };
 
 const std::vector<Preset>& presets() {
-  // Street presets drive at <= 0.3 m and <= 1.5 degrees per frame; loops close exactly.
+  // paper-720p, kitti-like and mono drive at <= 0.3 m and <= 1.5 degrees per frame;
+  // street-drive and city-turn at driving speed (about 1 m per frame at 10 Hz); loops close
+  // exactly.
   static const std::vector<Preset> kPresets = {
       {"paper-720p",
        "stereo 1280x720, 90 deg HFOV, 0.4 m baseline, symmetric flex (stereo3: roll/pan/tilt "
@@ -117,6 +119,40 @@ const std::vector<Preset>& presets() {
        6,
        0.06,
        false},
+      {"street-drive",
+       "stereo 1280x720, 90 deg HFOV, 0.4 m baseline, symmetric flex as paper-720p (stereo3: "
+       "0.56 deg sinusoids plus 0.56 deg per g), 100 frames at 10 Hz of a 9 m/s drive (about "
+       "0.9 m per frame, as a car at 32 km/h) with lane weave and speed changes",
+       1280,
+       720,
+       90,
+       100,
+       10,
+       SceneKind::kStreet,
+       {PathKind::kStreetWeave, 10, 9.0, 0, 1.6},
+       "stereo3",
+       0.56,
+       0.56,
+       2,
+       0.4,
+       false},
+      {"city-turn",
+       "rigid stereo 1241x376 (fx 718.9, as KITTI), 0.54 m baseline, 60 frames at 10 Hz of a "
+       "10 m/s city drive that starts in a 90 degree left turn of 19 m radius (1 m and 3 deg "
+       "per frame for 30 frames, then straight); also writes KITTI calib.txt",
+       1241,
+       376,
+       81.64,
+       60,
+       10,
+       SceneKind::kStreet,
+       {PathKind::kCityTurns, 10, 10.0, 0, 1.65, 19.1, true},
+       "rigid",
+       0,
+       0,
+       2,
+       0.54,
+       true},
       {"mono",
        "one camera 640x480, 90 deg HFOV, 200 frames at 30 Hz of the paper-720p street drive",
        640,
@@ -283,7 +319,17 @@ SynthPlan make_plan(const SynthOptions& o) {
                 number_text(o.exposure));
   if (!(o.vignette >= 0 && o.vignette <= 0.9))
     throw Error("--vignette: expected a fraction in [0, 0.9], found " + number_text(o.vignette));
-  plan.fps = p.fps;
+  plan.fps = o.fps.value_or(p.fps);
+  if (!(plan.fps >= 1 && plan.fps <= 1000))
+    throw Error("--fps: expected frames per second in [1, 1000], found " + number_text(plan.fps));
+  const bool street = p.scene == SceneKind::kStreet;
+  if (o.speed && !street)
+    throw Error("--speed: preset '" + std::string(p.name) +
+                "' is a closed loop through a room; its speed follows from --fps");
+  plan.speed = street ? o.speed.value_or(p.path.speed) : 0.0;
+  if (street && !(plan.speed > 0 && plan.speed <= 60))
+    throw Error("--speed: expected metres per second in (0, 60], found " +
+                number_text(plan.speed));
   plan.hfov_deg = p.hfov_deg;
   plan.flex_deg = o.flex_deg.value_or(p.flex_deg);
   if (!(plan.flex_deg >= 0 && plan.flex_deg <= 20))
@@ -334,6 +380,8 @@ SynthResult write_sequence(const SynthOptions& o, const std::filesystem::path& o
   }
 
   PathSpec path_spec = preset.path;
+  path_spec.fps = plan.fps;
+  if (plan.speed > 0) path_spec.speed = plan.speed;
   const Path path(path_spec);
   Scene scene;
   if (preset.scene == SceneKind::kStreet) {

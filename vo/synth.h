@@ -21,6 +21,8 @@ struct SynthOptions {
   std::optional<int> width, height;       // --size WxH: every camera, field of view kept
   std::optional<double> flex_deg;         // flex amplitude and deflection per g (degrees)
   std::optional<std::string> flex_model;  // "stereo3" (symmetric) or "free_rotation"
+  std::optional<double> speed;            // --speed: m/s along a street preset's path
+  std::optional<double> fps;              // --fps: frame rate (the path is kept in seconds)
   double noise_sigma = 0;                 // Gaussian image noise, intensity units
   double exposure = 0;                    // relative amplitude of per-camera gain changes
   double vignette = 0;                    // intensity falls by this fraction at the corners
@@ -43,6 +45,7 @@ struct SynthPlan {
   std::string rig_model;  // parameterisation of the ground-truth rig parameters
   int frames = 0;
   double fps = 0;
+  double speed = 0;  // m/s; 0 for the room loops (their speed follows from the loop)
   double hfov_deg = 0;
   double flex_deg = 0, flex_deg_per_g = 0;
   bool kitti_calib = false;

@@ -14,7 +14,6 @@ constexpr double kPi = 3.141592653589793;
 constexpr double kTwoPi = 2 * kPi;
 constexpr double kDeg = kPi / 180;
 constexpr double kGravity = 9.81;
-constexpr double kTurnRadius = 12.0;
 
 // Rig orientation with its forward axis along `heading` (scene xy), then small pitch and roll.
 Eigen::Matrix3d rig_rotation(double heading, double pitch, double roll) {
@@ -37,7 +36,7 @@ Path::Path(const PathSpec& spec) : spec_(spec) {
 void Path::build_city_route(double length) {
   // Zig-zag through the road grid: +x, +y, +x, -y, +x, ... each leg one block long, corners
   // filleted with circular arcs so the heading changes smoothly enough for VO.
-  const double P = kBlockPeriod, r = kTurnRadius;
+  const double P = kBlockPeriod, r = spec_.turn_radius;
   std::vector<Eigen::Vector2d> corners = {{-P * 0.5, 0}};
   const Eigen::Vector2d legs[4] = {{1, 0}, {0, 1}, {1, 0}, {0, -1}};
   double total = 0;
@@ -109,7 +108,8 @@ Eigen::Isometry3d Path::scene_from_rig(int frame, double dt) const {
     }
     case PathKind::kCityTurns: {
       const double w = kTwoPi / 11.0, dv = 0.1 * spec_.speed;
-      const double s = spec_.speed * t + dv / w * (1 - std::cos(w * t));
+      const double s0 = spec_.start_in_turn ? route_.front().length : 0.0;
+      const double s = s0 + spec_.speed * t + dv / w * (1 - std::cos(w * t));
       Eigen::Vector2d xy = Eigen::Vector2d::Zero();
       city_point(s, xy, heading);
       p = {xy.x(), xy.y(), spec_.height + bounce};

@@ -22,6 +22,10 @@ struct PathSpec {
   double speed = 5;     // m/s (street paths)
   int loop_frames = 0;  // room paths: frames per loop; frame k and k + loop_frames coincide
   double height = 1.6;  // metres above the floor
+  // City routes: radius of the filleted corners, and whether frame 0 is where the first turn
+  // begins (a sequence that starts in a turn) instead of a straight run-up.
+  double turn_radius = 12.0;
+  bool start_in_turn = false;
 };
 
 class Path {

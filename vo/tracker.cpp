@@ -131,7 +131,8 @@ double Tracker::energy_at(int level, const Eigen::Isometry3d& rigf_from_rigk,
 }
 
 TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk_guess,
-                           const Eigen::VectorXd& theta_guess, const RigPrior* prior) {
+                           const Eigen::VectorXd& theta_guess, const RigPrior* prior,
+                           int start_level) {
   const auto t0 = std::chrono::steady_clock::now();
   if (!has_keyframe_) throw Error("Tracker::track: no keyframe set");
   const int k = model_.num_params();
@@ -150,7 +151,9 @@ TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_
   if (!bright) state.brightness.assign(np, Eigen::Vector2d(1.0, 0.0));
   const int levels = std::min({options_.levels, frame.num_levels(), points_.num_levels()});
   Evaluation last;
-  for (int level = levels - 1; level >= options_.finest_level; --level) {
+  const int top = start_level >= 0 ? std::max(options_.finest_level, std::min(levels - 1, start_level))
+                                    : levels - 1;
+  for (int level = top; level >= options_.finest_level; --level) {
     Evaluation cur = evaluate(frame, level, state, result, prior);
     double lambda = options_.initial_lambda;
     int it = 0;

@@ -78,9 +78,12 @@ class Tracker {
                     const Eigen::VectorXd& theta_kf);
 
   // prior: optional Gaussian prior on theta (without one, a parameter the tracked pairs cannot
-  // see is held only by the LM damping).
+  // see is held only by the LM damping). start_level >= 0 starts the coarse-to-fine descent at
+  // that pyramid level instead of the coarsest (a retry from a guess that is already close,
+  // which the coarsest levels could pull into a wrong basin).
   TrackResult track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk_guess,
-                    const Eigen::VectorXd& theta_guess, const RigPrior* prior = nullptr);
+                    const Eigen::VectorXd& theta_guess, const RigPrior* prior = nullptr,
+                    int start_level = -1);
   // Mean robust photometric energy per valid point of one pose at one level (no LM) against
   // the frame of the last track() call (not copied again): used to compare starting
   // hypotheses on a coarse level. The evaluation's work is added to *work when given.
