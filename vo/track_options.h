@@ -67,11 +67,11 @@ struct TrackerOptions {
   // when valid_share >= weak_valid_share (and residual_rms <= weak_rms), lost otherwise.
   double ok_valid_share = 0.5;
   double weak_valid_share = 0.2;
-  // ok_rms 16 (was 10): converged tracks on real KITTI 06 have residual_rms 9.8-15.1 (sensor
-  // noise, specularities, unmodelled exposure), so 10 called 48 of 51 good frames weak; the
-  // frames that had not converged there were at 21.1-21.8, above weak_rms. Synthetic sequences
-  // stay at ~8.
-  double ok_rms = 16.0;   // intensity units
+  // ok_rms = weak_rms: an absolute residual threshold is a property of the sensor (real KITTI
+  // converges at 7-17, synthetic images at 5-8), so a wrong basin is told by the residual
+  // relative to the recent frames' (OdometryOptions::suspect_rms_ratio); the absolute bound
+  // only marks what no converged track gives (docs/decisions.md, "Wrong basins").
+  double ok_rms = 20.0;    // intensity units
   double weak_rms = 20.0;  // intensity units
   // Workgroup size of the residual kernel (power of two) and points per invocation.
   int workgroup_size = 128;
