@@ -3,7 +3,10 @@
 // handling of bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <fstream>
 
 #include "rigs/se3.h"
@@ -34,16 +37,17 @@ struct RunResult {
   AssociatedPoses poses;
 };
 
-RunResult run_all(const Dataset& ds, const OdometryOptions& options) {
+RunResult run_all(const Dataset& ds, const OdometryOptions& options, size_t max_frames = SIZE_MAX) {
   Odometry odo(test::context(), ds.rig(), options);
   RunResult out;
-  for (size_t i = 0; i < ds.size(); ++i) {
+  const size_t n = std::min(ds.size(), max_frames);
+  for (size_t i = 0; i < n; ++i) {
     out.results.push_back(odo.track(ds.frame(i)));
     out.poses.gt.push_back(ds.gt_world_from_rig(0).inverse() * ds.gt_world_from_rig(i));
     out.poses.est.push_back(out.results.back().world_from_rig);
     out.poses.timestamps_ns.push_back(ds.timestamp_ns(i));
   }
-  out.poses.gt_count = out.poses.est_count = ds.size();
+  out.poses.gt_count = out.poses.est_count = n;
   return out;
 }
 
@@ -135,6 +139,49 @@ TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
   EXPECT_LE(pan_err, 0.5 * pan_err_keep);
   EXPECT_LE(ate, 0.5 * ate_keep);
   for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
+}
+
+// Issue 12 item 2: a KITTI-like rig that starts in a 3 deg/frame turn at 1 m/frame, with the
+// defaults (stereo3 on a rigid rig, as users run real KITTI). At this size the coarsest levels
+// pull frame 21's close constant-velocity guess into a 0.34 m step (truth 1.09 m) with an `ok`
+// status; the suspect-residual check and the retry from a finer level find the right basin.
+TEST(Odometry, StartsInATurnAtDrivingSpeed) {
+  const auto dir = test::temp_dir("odometry_city_turn");
+  synth::SynthOptions so;
+  so.preset = "city-turn";  // the scene depends on the frame count: the preset's 60 are rendered
+  so.width = 620;
+  so.height = 188;
+  so.write_depth = false;
+  synth::write_sequence(so, dir);
+  auto ds = open_dataset(dir);
+  OdometryOptions o;
+  o.pairs = "L2L+S";
+  auto worst_step = [&](const RunResult& run) {
+    double worst = 0;
+    for (size_t i = 1; i < run.poses.est.size(); ++i) {
+      const Eigen::Isometry3d g = run.poses.gt[i - 1].inverse() * run.poses.gt[i];
+      const Eigen::Isometry3d e = run.poses.est[i - 1].inverse() * run.poses.est[i];
+      worst = std::max(worst, (g.inverse() * e).translation().norm());
+    }
+    return worst;
+  };
+  const size_t frames = 26;
+  const auto run = run_all(*ds, o, frames);
+  const auto ev = evaluate_trajectory(run.poses);
+  const double ate = 100 * ev.ate_m.rmse / ev.path_length_m;
+  OdometryOptions off = o;
+  off.suspect_rms_ratio = 0;
+  off.retry_level = -1;
+  const auto run_off = run_all(*ds, off, frames);
+  std::printf("[ odometry ] city-turn 620x188 frames 0-25: ATE %.3f%% of path, worst step error "
+              "%.3f m (without the suspect check and retry: %.3f m)\n",
+              ate, worst_step(run), worst_step(run_off));
+  EXPECT_GT(ev.path_length_m, 25.0);
+  EXPECT_LE(ate, 0.3);
+  EXPECT_LT(worst_step(run), 0.1);
+  EXPECT_GT(worst_step(run_off), 0.3);  // the case this test is about still occurs without them
+  for (size_t i = 1; i < run.results.size(); ++i)
+    EXPECT_EQ(run.results[i].status, OdometryStatus::kOk) << "frame " << i;
 }
 
 // Issue 7 target: real EuRoC V1_01 (raw radial-tangential images, undistorted inside), the

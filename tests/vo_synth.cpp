@@ -126,7 +126,7 @@ TEST(Synth, BadOptions) {
 
 // Motion is smooth and small per frame, as VO at 10-30 Hz needs; loops close exactly.
 TEST(Synth, MotionPerFrameAndLoopClosure) {
-  for (const char* preset : {"paper-720p", "flex-3deg", "kitti-like", "ladybug6", "mono"}) {
+  for (const char* preset : {"paper-720p", "flex-3deg", "kitti-like", "ladybug6", "mono"}) {  // gentle presets
     synth::SynthOptions o;
     o.preset = preset;
     o.width = 16;
@@ -151,6 +151,53 @@ TEST(Synth, MotionPerFrameAndLoopClosure) {
           << preset;
     }
   }
+}
+
+// The driving-speed presets move as cars do at 10 Hz: about 1 m per frame; city-turn turns at
+// 3 deg per frame from its first frame. --speed and --fps scale the motion per frame.
+TEST(Synth, DrivingSpeedPresetsAndSpeedOptions) {
+  auto per_frame = [](const fs::path& dir, size_t i) {
+    auto ds = open_dataset(dir);
+    const Eigen::Isometry3d d = ds->gt_world_from_rig(i - 1).inverse() * ds->gt_world_from_rig(i);
+    return std::pair<double, double>(d.translation().norm(),
+                                     Eigen::AngleAxisd(d.linear()).angle() * 180 / M_PI);
+  };
+  synth::SynthOptions o = small("street-drive", 12, 16, 16);
+  o.write_depth = false;
+  const auto drive = per_frame(render("synth_drive", o), 1);
+  EXPECT_GT(drive.first, 0.8);
+  EXPECT_LT(drive.first, 1.1);
+  o.speed = 4.5;  // half the preset's speed
+  const auto slow = per_frame(render("synth_drive_slow", o), 1);
+  EXPECT_NEAR(slow.first, 0.5 * drive.first, 0.02);
+  o.speed.reset();
+  o.fps = 20;  // twice the frame rate: half the motion per frame
+  const auto fast = per_frame(render("synth_drive_fps", o), 1);
+  EXPECT_NEAR(fast.first, 0.5 * drive.first, 0.02);
+  EXPECT_DOUBLE_EQ(synth::make_plan(o).fps, 20.0);
+
+  synth::SynthOptions t = small("city-turn", 3, 16, 16);
+  t.write_depth = false;
+  const fs::path turn = render("synth_city_turn", t);
+  const auto first = per_frame(turn, 1);
+  EXPECT_NEAR(first.first, 1.0, 0.05);
+  EXPECT_NEAR(first.second, 3.0, 0.1);
+  EXPECT_EQ(synth::make_plan(t).rig_model, "rigid");
+  EXPECT_TRUE(fs::exists(turn / "calib.txt"));
+
+  synth::SynthOptions bad = small("flex-3deg", 3, 16, 16);
+  bad.speed = 2;
+  EXPECT_EQ(test::error_of([&] { synth::make_plan(bad); }),
+            "--speed: preset 'flex-3deg' is a closed loop through a room; its "
+            "speed follows from --fps");
+  bad = small("street-drive", 3, 16, 16);
+  bad.speed = 0;
+  EXPECT_EQ(test::error_of([&] { synth::make_plan(bad); }),
+            "--speed: expected metres per second in (0, 60], found 0");
+  bad.speed.reset();
+  bad.fps = std::nan("");
+  EXPECT_EQ(test::error_of([&] { synth::make_plan(bad); }),
+            "--fps: expected frames per second in [1, 1000], found nan");
 }
 
 TEST(Synth, RoundTripThroughReader) {

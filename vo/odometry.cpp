@@ -593,6 +593,7 @@ void Odometry::initialise(const FrameBundle& bundle, const std::vector<cv::Mat>&
     theta = calibrate_static_params(s.frame, *model_, s.mapper.pairs().static_pairs, theta);
   const auto t0 = std::chrono::steady_clock::now();
   s.make_first_keyframe(theta, oracle);
+  s.add_mapper_counters(r);  // the first static stereo
   s.start_keyframe(bundle, images, world_from_rig, theta, ++s.keyframe_id);
   r.times.ms["map"] = ms_since(t0);
   ++keyframe_count_;
@@ -826,6 +827,7 @@ void Odometry::update_map(const FrameBundle& bundle, const std::vector<cv::Mat>&
     // Re-initialise from static stereo (or random depth) at the current frame.
     s.emit_keyframe();
     s.make_first_keyframe(m.theta, nullptr);
+    s.add_mapper_counters(r);
     s.start_keyframe(bundle, images, m.world_from_rig, m.theta, ++s.keyframe_id);
     ++keyframe_count_;
     r.status = OdometryStatus::kReinitialised;
