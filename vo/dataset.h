@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "rigs/rig.h"
+#include "vo/frame.h"  // FrameBundle
 
 namespace flexvo {
 
@@ -23,12 +24,6 @@ DatasetFormat parse_dataset_format(const std::string& name);
 const char* dataset_format_name(DatasetFormat format);
 // Judged from the folder's contents; throws flexvo::Error naming the folder when no layout fits.
 DatasetFormat detect_dataset_format(const std::filesystem::path& root);
-
-struct FrameBundle {
-  int64_t timestamp_ns = 0;
-  int index = 0;
-  std::vector<cv::Mat> images;  // CV_8UC1, one per camera in rig order
-};
 
 struct DatasetOptions {
   // Ground-truth poses from this file (KITTI 3x4, TUM or EuRoC CSV, by content) instead of the

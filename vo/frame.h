@@ -1,5 +1,6 @@
-// A frame on the device: one image pyramid (intensity + gradients) per camera, plus the pinhole
-// intrinsics of every level (c_l = (c_0 + 0.5) / 2^l - 0.5, f_l = f_0 / 2^l).
+// A frame: the bundle of camera images the pipeline is given, and its form on the device: one
+// image pyramid (intensity + gradients) per camera, plus the pinhole intrinsics of every level
+// (c_l = (c_0 + 0.5) / 2^l - 0.5, f_l = f_0 / 2^l).
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -11,6 +12,14 @@
 #include "runtime/image_ops.h"
 
 namespace flexvo {
+
+// The pipeline's input: the images of one instant, as a dataset reader or an embedding
+// program delivers them.
+struct FrameBundle {
+  int64_t timestamp_ns = 0;
+  int index = 0;
+  std::vector<cv::Mat> images;  // CV_8UC1, one per camera in rig order
+};
 
 struct PinholeLevel {
   double fx = 0, fy = 0, cx = 0, cy = 0;

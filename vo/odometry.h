@@ -23,7 +23,7 @@
 #include "rigs/rig.h"
 #include "rigs/rig_model.h"
 #include "runtime/context.h"
-#include "vo/dataset.h"
+#include "vo/frame.h"
 #include "vo/mapper.h"
 #include "vo/rig_prior.h"
 #include "vo/track_options.h"
