@@ -39,7 +39,7 @@ endfunction()
 
 flexvo_test_binary(flexvo_test_runtime "runtime;kernels" 600 "flexvo_runtime" runtime kernels)
 flexvo_test_binary(flexvo_test_rigs "rigs" 300 "flexvo_rigs" rigs)
-flexvo_test_binary(flexvo_test_vo "vo" 900 "flexvo_test_reference;flexvo" vo)
+flexvo_test_binary(flexvo_test_vo "vo" 900 "flexvo_test_reference;flexvo;flexvo_synth" vo)
 if(TARGET flexvo_run_outputs)
   flexvo_test_binary(flexvo_test_host "host" 300 "flexvo_run_outputs;flexvo" host)
 endif()

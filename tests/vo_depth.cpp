@@ -20,7 +20,7 @@
 #include "vo/depth_eval.h"
 #include "vo/frame.h"
 #include "vo/mapper.h"
-#include "vo/synth.h"
+#include "vo/synth/synth.h"
 
 namespace flexvo {
 namespace {

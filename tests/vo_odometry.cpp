@@ -12,7 +12,7 @@
 #include "vo/dataset.h"
 #include "vo/eval.h"
 #include "vo/odometry.h"
-#include "vo/synth.h"
+#include "vo/synth/synth.h"
 
 namespace flexvo {
 namespace {

@@ -12,8 +12,8 @@
 #include "runtime/error.h"
 #include "support/test_support.h"
 #include "vo/dataset.h"
-#include "vo/synth.h"
-#include "vo/synth_motion.h"
+#include "vo/synth/synth.h"
+#include "vo/synth/synth_motion.h"
 
 namespace flexvo {
 namespace {

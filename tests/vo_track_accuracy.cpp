@@ -15,9 +15,9 @@
 #include "rigs/se3.h"
 #include "support/test_support.h"
 #include "vo/frame.h"
-#include "vo/synth_motion.h"
-#include "vo/synth_render.h"
-#include "vo/synth_scene.h"
+#include "vo/synth/synth_motion.h"
+#include "vo/synth/synth_render.h"
+#include "vo/synth/synth_scene.h"
 #include "vo/tracker.h"
 
 namespace flexvo {

@@ -16,7 +16,7 @@
 #include "vo/frame.h"
 #include "vo/mapper.h"
 #include "vo/odometry.h"
-#include "vo/synth.h"
+#include "vo/synth/synth.h"
 
 namespace flexvo::cli {
 namespace fs = std::filesystem;

@@ -6,7 +6,7 @@
 
 #include "runtime/error.h"
 #include "tools/commands.h"
-#include "vo/synth.h"
+#include "vo/synth/synth.h"
 
 namespace flexvo::cli {
 namespace {

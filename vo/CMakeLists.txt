@@ -1,4 +1,5 @@
-# flexvo: the algorithm (frames, pyramids, tracker, depth mapper, keyframes, datasets, odometry).
+# flexvo: the algorithm (frames, pyramids, tracker, depth mapper, keyframes, datasets, odometry);
+# the synthetic renderer is vo/synth/ (flexvo_synth).
 configure_file(version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/vo/version.h @ONLY)
 file(GLOB FLEXVO_VO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 file(GLOB FLEXVO_VO_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
@@ -14,3 +15,5 @@ set_target_properties(flexvo PROPERTIES EXPORT_NAME flexvo)
 install(TARGETS flexvo EXPORT flexvoTargets)
 install(FILES ${FLEXVO_VO_HEADERS} ${CMAKE_CURRENT_BINARY_DIR}/generated/vo/version.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/flexvo/vo)
+
+add_subdirectory(synth)

@@ -1,5 +1,5 @@
 // Datasets: one interface over KITTI odometry, EuRoC ASL, the synthetic layout of
-// `flexvo synth` (vo/SYNTH_LAYOUT.md) and Middlebury 2014 pairs. A dataset yields frame bundles
+// `flexvo synth` (vo/synth/SYNTH_LAYOUT.md) and Middlebury 2014 pairs. A dataset yields frame bundles
 // (one image per camera, camera order as in the rig) and, where present, ground truth.
 #pragma once
 

@@ -1,6 +1,6 @@
 // Procedural textures: tileable value noise (fBm) plus rectangles, stripes and checkers at
 // several frequencies, with a box-filtered mip pyramid.
-#include "vo/synth_texture.h"
+#include "vo/synth/synth_texture.h"
 
 #include <algorithm>
 #include <cassert>

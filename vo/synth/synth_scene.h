@@ -7,7 +7,7 @@
 #include <limits>
 #include <vector>
 
-#include "vo/synth_texture.h"
+#include "vo/synth/synth_texture.h"
 
 namespace flexvo::synth {
 

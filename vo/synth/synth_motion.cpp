@@ -1,11 +1,11 @@
 // Trajectories and flex for the synthetic presets. Every function of time here is smooth
 // (analytic), so accelerations from finite differences are exact to ~1e-6 m/s^2.
-#include "vo/synth_motion.h"
+#include "vo/synth/synth_motion.h"
 
 #include <cmath>
 #include <random>
 
-#include "vo/synth_scene.h"
+#include "vo/synth/synth_scene.h"
 
 namespace flexvo::synth {
 namespace {

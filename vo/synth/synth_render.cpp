@@ -1,6 +1,6 @@
 // Tile-based ray casting: shapes are culled per image, per 32x32 and per 8x8 tile against the
 // tile's frustum, so each ray is tested against a handful of analytic shapes only.
-#include "vo/synth_render.h"
+#include "vo/synth/synth_render.h"
 
 #include <algorithm>
 #include <atomic>

@@ -1,5 +1,5 @@
 // Analytic ray-shape intersections, shading and the two procedural scenes (street, room).
-#include "vo/synth_scene.h"
+#include "vo/synth/synth_scene.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>

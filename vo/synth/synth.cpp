@@ -1,5 +1,5 @@
 // Presets of `flexvo synth` and the sequence writer (render, photometric effects, files).
-#include "vo/synth.h"
+#include "vo/synth/synth.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -16,9 +16,9 @@
 #include "rigs/rig_model.h"
 #include "runtime/error.h"
 #include "vo/pfm.h"
-#include "vo/synth_motion.h"
-#include "vo/synth_render.h"
-#include "vo/synth_scene.h"
+#include "vo/synth/synth_motion.h"
+#include "vo/synth/synth_render.h"
+#include "vo/synth/synth_scene.h"
 #include "vo/trajectory_io.h"
 #include "vo/version.h"
 

@@ -1,6 +1,6 @@
 // `flexvo synth`: renders a synthetic flexible-rig sequence with exact ground truth (poses,
 // rig parameters, cam_from_rig per frame, inverse depth per pixel) in the layout described in
-// vo/SYNTH_LAYOUT.md.
+// vo/synth/SYNTH_LAYOUT.md.
 #pragma once
 
 #include <cstdint>

@@ -5,7 +5,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
-#include "vo/synth_scene.h"
+#include "vo/synth/synth_scene.h"
 
 namespace flexvo::synth {
 
