@@ -10,7 +10,7 @@
 #include "rigs/rig_model.h"
 #include "support/test_support.h"
 #include "vo/dataset.h"
-#include "vo/eval.h"
+#include "vo/eval/eval.h"
 #include "vo/pfm.h"
 #include "vo/trajectory_io.h"
 

@@ -8,7 +8,7 @@
 
 #include "support/test_support.h"
 #include "vo/dataset.h"
-#include "vo/eval.h"
+#include "vo/eval/eval.h"
 #include "vo/pfm.h"
 #include "vo/trajectory_io.h"
 

@@ -1,5 +1,5 @@
-// Trajectory evaluation (vo/eval.h): alignment, ATE, RPE, KITTI segment errors, drift, loop gap
-// and rig parameter errors on trajectories whose true figures are known by construction.
+// Trajectory evaluation (vo/eval/eval.h): alignment, ATE, RPE, KITTI segment errors, drift,
+// loop gap and rig parameter errors on trajectories whose true figures are known by construction.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,7 +8,7 @@
 
 #include "runtime/error.h"
 #include "support/test_support.h"
-#include "vo/eval.h"
+#include "vo/eval/eval.h"
 
 namespace flexvo {
 namespace {

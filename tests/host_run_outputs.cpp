@@ -13,7 +13,7 @@
 #include "runtime/error.h"
 #include "support/test_support.h"
 #include "tools/run_outputs.h"
-#include "vo/eval.h"
+#include "vo/eval/eval.h"
 #include "vo/pfm.h"
 #include "vo/trajectory_io.h"
 

@@ -17,7 +17,7 @@
 #include "runtime/error.h"
 #include "support/test_support.h"
 #include "vo/dataset.h"
-#include "vo/depth_eval.h"
+#include "vo/eval/depth_eval.h"
 #include "vo/frame.h"
 #include "vo/mapper.h"
 #include "vo/synth/synth.h"

@@ -10,7 +10,7 @@
 #include "runtime/error.h"
 #include "support/test_support.h"
 #include "vo/dataset.h"
-#include "vo/eval.h"
+#include "vo/eval/eval.h"
 #include "vo/odometry.h"
 #include "vo/synth/synth.h"
 

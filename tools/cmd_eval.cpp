@@ -15,8 +15,8 @@
 #include "runtime/error.h"
 #include "tools/commands.h"
 #include "vo/dataset.h"
-#include "vo/depth_eval.h"
-#include "vo/eval.h"
+#include "vo/eval/depth_eval.h"
+#include "vo/eval/eval.h"
 #include "vo/pfm.h"
 #include "vo/trajectory_io.h"
 

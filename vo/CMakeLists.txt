@@ -1,5 +1,5 @@
 # flexvo: the algorithm (frames, pyramids, tracker, depth mapper, keyframes, datasets, odometry);
-# the synthetic renderer is vo/synth/ (flexvo_synth).
+# the synthetic renderer is vo/synth/ (flexvo_synth), evaluation vo/eval/ (flexvo_eval).
 configure_file(version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/vo/version.h @ONLY)
 file(GLOB FLEXVO_VO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 file(GLOB FLEXVO_VO_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
@@ -17,3 +17,4 @@ install(FILES ${FLEXVO_VO_HEADERS} ${CMAKE_CURRENT_BINARY_DIR}/generated/vo/vers
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/flexvo/vo)
 
 add_subdirectory(synth)
+add_subdirectory(eval)

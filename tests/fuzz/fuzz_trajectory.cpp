@@ -1,7 +1,7 @@
 // Fuzzes the trajectory and table readers: KITTI poses, TUM, EuRoC ground-truth CSV, the
 // detecting reader, rig_params.csv, and the seconds parser. The first byte picks the reader.
 #include "fuzz_util.h"
-#include "vo/eval.h"
+#include "vo/eval/eval.h"
 #include "vo/trajectory_io.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -1,6 +1,6 @@
 // Trajectory evaluation: Umeyama alignment, ATE, RPE, KITTI segment errors, drift, loop gap and
-// rig parameter errors (definitions in vo/eval.h).
-#include "vo/eval.h"
+// rig parameter errors (definitions in vo/eval/eval.h).
+#include "vo/eval/eval.h"
 
 #include <Eigen/SVD>
 #include <algorithm>

@@ -1,5 +1,5 @@
 // Depth accuracy / coverage / recall against ground truth inverse depth, and its JSON report.
-#include "vo/depth_eval.h"
+#include "vo/eval/depth_eval.h"
 
 #include <nlohmann/json.hpp>
 
