@@ -39,12 +39,14 @@ endfunction()
 
 flexvo_test_binary(flexvo_test_runtime "runtime;kernels" 600 "flexvo_runtime" runtime kernels)
 flexvo_test_binary(flexvo_test_rigs "rigs" 300 "flexvo_rigs" rigs)
-flexvo_test_binary(flexvo_test_vo "vo" 900 "flexvo_test_reference;flexvo;flexvo_synth;flexvo_eval" vo)
+flexvo_test_binary(flexvo_test_vo "vo" 900
+  "flexvo_test_reference;flexvo;flexvo_io;flexvo_synth;flexvo_eval" vo)
 if(TARGET flexvo_run_outputs)
-  flexvo_test_binary(flexvo_test_host "host" 300 "flexvo_run_outputs;flexvo;flexvo_eval" host)
+  flexvo_test_binary(flexvo_test_host "host" 300
+    "flexvo_run_outputs;flexvo;flexvo_io;flexvo_eval" host)
 endif()
 if(TARGET flexvo_cli)
-  flexvo_test_binary(flexvo_test_cli "cli" 600 "flexvo;flexvo_eval" cli)
+  flexvo_test_binary(flexvo_test_cli "cli" 600 "flexvo;flexvo_io;flexvo_eval" cli)
   if(TARGET flexvo_test_cli)
     add_dependencies(flexvo_test_cli flexvo_cli)
   endif()

@@ -8,9 +8,9 @@
 
 #include "runtime/error.h"
 #include "support/test_support.h"
-#include "vo/dataset.h"
-#include "vo/pfm.h"
-#include "vo/trajectory_io.h"
+#include "vo/io/dataset.h"
+#include "vo/io/pfm.h"
+#include "vo/io/trajectory_io.h"
 
 namespace flexvo {
 namespace {

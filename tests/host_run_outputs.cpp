@@ -14,8 +14,8 @@
 #include "support/test_support.h"
 #include "tools/run_outputs.h"
 #include "vo/eval/eval.h"
-#include "vo/pfm.h"
-#include "vo/trajectory_io.h"
+#include "vo/io/pfm.h"
+#include "vo/io/trajectory_io.h"
 
 namespace flexvo {
 namespace {

@@ -16,9 +16,9 @@
 #include "reference/depth_reference.h"
 #include "runtime/error.h"
 #include "support/test_support.h"
-#include "vo/dataset.h"
 #include "vo/eval/depth_eval.h"
 #include "vo/frame.h"
+#include "vo/io/dataset.h"
 #include "vo/mapper.h"
 #include "vo/synth/synth.h"
 

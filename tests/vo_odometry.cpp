@@ -9,8 +9,8 @@
 #include "rigs/se3.h"
 #include "runtime/error.h"
 #include "support/test_support.h"
-#include "vo/dataset.h"
 #include "vo/eval/eval.h"
+#include "vo/io/dataset.h"
 #include "vo/odometry.h"
 #include "vo/synth/synth.h"
 

@@ -11,7 +11,7 @@
 #include "rigs/rig_model.h"
 #include "runtime/error.h"
 #include "support/test_support.h"
-#include "vo/dataset.h"
+#include "vo/io/dataset.h"
 #include "vo/synth/synth.h"
 #include "vo/synth/synth_motion.h"
 

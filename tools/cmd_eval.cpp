@@ -14,11 +14,11 @@
 #include "rigs/rig_model.h"
 #include "runtime/error.h"
 #include "tools/commands.h"
-#include "vo/dataset.h"
 #include "vo/eval/depth_eval.h"
 #include "vo/eval/eval.h"
-#include "vo/pfm.h"
-#include "vo/trajectory_io.h"
+#include "vo/io/dataset.h"
+#include "vo/io/pfm.h"
+#include "vo/io/trajectory_io.h"
 
 namespace flexvo::cli {
 namespace {

@@ -14,8 +14,8 @@
 #include "runtime/error.h"
 #include "tools/commands.h"
 #include "tools/run_outputs.h"
-#include "vo/dataset.h"
 #include "vo/device_limits.h"
+#include "vo/io/dataset.h"
 #include "vo/odometry.h"
 
 namespace flexvo::cli {

@@ -16,8 +16,8 @@
 
 #include "runtime/error.h"
 #include "tools/bench_util.h"
-#include "vo/pfm.h"
-#include "vo/trajectory_io.h"
+#include "vo/io/pfm.h"
+#include "vo/io/trajectory_io.h"
 
 namespace flexvo::cli {
 namespace {

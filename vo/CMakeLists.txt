@@ -1,5 +1,6 @@
-# flexvo: the algorithm (frames, pyramids, tracker, depth mapper, keyframes, datasets, odometry);
-# the synthetic renderer is vo/synth/ (flexvo_synth), evaluation vo/eval/ (flexvo_eval).
+# flexvo: the embeddable library, the algorithm (frames, pyramids, tracker, depth mapper,
+# keyframes, odometry). Beside it, each its own target: vo/io/ (flexvo_io: datasets, trajectory
+# and PFM files), vo/synth/ (flexvo_synth: the synthetic renderer), vo/eval/ (flexvo_eval).
 configure_file(version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/vo/version.h @ONLY)
 file(GLOB FLEXVO_VO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 file(GLOB FLEXVO_VO_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
@@ -16,5 +17,6 @@ install(TARGETS flexvo EXPORT flexvoTargets)
 install(FILES ${FLEXVO_VO_HEADERS} ${CMAKE_CURRENT_BINARY_DIR}/generated/vo/version.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/flexvo/vo)
 
+add_subdirectory(io)
 add_subdirectory(synth)
 add_subdirectory(eval)

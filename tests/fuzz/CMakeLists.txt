@@ -4,7 +4,7 @@
 set(FLEXVO_FUZZ_TARGETS fuzz_rig fuzz_trajectory fuzz_pfm fuzz_options fuzz_specs fuzz_dataset)
 foreach(t IN LISTS FLEXVO_FUZZ_TARGETS)
   add_executable(${t} ${t}.cpp)
-  target_link_libraries(${t} PRIVATE flexvo flexvo_eval flexvo_run_outputs)
+  target_link_libraries(${t} PRIVATE flexvo flexvo_io flexvo_eval flexvo_run_outputs)
   target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_options(${t} PRIVATE -fsanitize=fuzzer)
 endforeach()

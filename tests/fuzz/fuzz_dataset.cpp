@@ -3,7 +3,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "fuzz_util.h"
-#include "vo/dataset.h"
+#include "vo/io/dataset.h"
 
 namespace {
 

@@ -1,6 +1,6 @@
 // Fuzzes the PFM reader (headers that lie about the size, truncated data, either endianness).
 #include "fuzz_util.h"
-#include "vo/pfm.h"
+#include "vo/io/pfm.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto path =

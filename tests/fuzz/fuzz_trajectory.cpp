@@ -2,7 +2,7 @@
 // detecting reader, rig_params.csv, and the seconds parser. The first byte picks the reader.
 #include "fuzz_util.h"
 #include "vo/eval/eval.h"
-#include "vo/trajectory_io.h"
+#include "vo/io/trajectory_io.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 1) return 0;

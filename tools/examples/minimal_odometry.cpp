@@ -5,7 +5,7 @@
 
 #include "runtime/context.h"
 #include "runtime/error.h"
-#include "vo/dataset.h"
+#include "vo/io/dataset.h"
 #include "vo/odometry.h"
 
 int main(int argc, char** argv) {

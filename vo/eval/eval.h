@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "vo/trajectory_io.h"
+#include "vo/io/trajectory_io.h"
 
 namespace flexvo {
 

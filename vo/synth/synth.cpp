@@ -15,11 +15,11 @@
 
 #include "rigs/rig_model.h"
 #include "runtime/error.h"
-#include "vo/pfm.h"
+#include "vo/io/pfm.h"
+#include "vo/io/trajectory_io.h"
 #include "vo/synth/synth_motion.h"
 #include "vo/synth/synth_render.h"
 #include "vo/synth/synth_scene.h"
-#include "vo/trajectory_io.h"
 #include "vo/version.h"
 
 namespace flexvo::synth {

@@ -1,5 +1,5 @@
 // PFM read/write (see pfm.h for the conventions).
-#include "vo/pfm.h"
+#include "vo/io/pfm.h"
 
 #include <bit>
 #include <cmath>

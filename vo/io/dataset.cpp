@@ -1,6 +1,6 @@
 // Dataset readers: KITTI odometry, the synthetic layout (KITTI plus ground truth), EuRoC ASL
 // and Middlebury 2014. Every user-caused problem is a flexvo::Error naming the file.
-#include "vo/dataset.h"
+#include "vo/io/dataset.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -17,8 +17,8 @@
 
 #include "runtime/error.h"
 #include "runtime/excerpt.h"
-#include "vo/pfm.h"
-#include "vo/trajectory_io.h"
+#include "vo/io/pfm.h"
+#include "vo/io/trajectory_io.h"
 
 namespace fs = std::filesystem;
 

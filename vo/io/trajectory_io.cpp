@@ -1,5 +1,5 @@
 // Trajectory readers and writers (KITTI, TUM, EuRoC CSV).
-#include "vo/trajectory_io.h"
+#include "vo/io/trajectory_io.h"
 
 #include <algorithm>
 #include <cctype>
