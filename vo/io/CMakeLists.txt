@@ -3,6 +3,7 @@
 # input type (FrameBundle, vo/frame.h), so this target sits on top of `flexvo`, not inside it.
 file(GLOB FLEXVO_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 file(GLOB FLEXVO_IO_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
+list(FILTER FLEXVO_IO_HEADERS EXCLUDE REGEX "_internal\\.h$")  # shared by the readers only
 add_library(flexvo_io ${FLEXVO_IO_SOURCES})
 target_link_libraries(flexvo_io PUBLIC flexvo PRIVATE yaml-cpp)
 set_target_properties(flexvo_io PROPERTIES EXPORT_NAME io)

@@ -1,6 +1,7 @@
-// Datasets: one interface over KITTI odometry, EuRoC ASL, the synthetic layout of
-// `flexvo synth` (vo/synth/SYNTH_LAYOUT.md) and Middlebury 2014 pairs. A dataset yields frame bundles
-// (one image per camera, camera order as in the rig) and, where present, ground truth.
+// Datasets: one interface over KITTI odometry, EuRoC ASL, the synthetic layout of `flexvo synth`
+// (vo/synth/SYNTH_LAYOUT.md) and Middlebury 2014 pairs, one reader per format
+// (vo/io/dataset_<format>.cpp). A dataset yields frame bundles (one image per camera, camera
+// order as in the rig) and, where present, ground truth.
 #pragma once
 
 #include <Eigen/Geometry>
