@@ -1,6 +1,7 @@
 # flexvo_rigs: cameras, rig calibration, rig models, calibration loaders (no Vulkan).
 file(GLOB FLEXVO_RIGS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 file(GLOB FLEXVO_RIGS_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
+list(FILTER FLEXVO_RIGS_HEADERS EXCLUDE REGEX "_internal\\.h$")  # shared by the loaders only
 add_library(flexvo_rigs ${FLEXVO_RIGS_SOURCES})
 target_include_directories(flexvo_rigs PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
