@@ -13,9 +13,9 @@
 #include "runtime/error.h"
 #include "support/test_support.h"
 #include "tools/run_outputs.h"
-#include "vo/eval.h"
-#include "vo/pfm.h"
-#include "vo/trajectory_io.h"
+#include "vo/eval/eval.h"
+#include "vo/io/pfm.h"
+#include "vo/io/trajectory_io.h"
 
 namespace flexvo {
 namespace {

@@ -12,11 +12,11 @@
 #include "tools/bench_util.h"
 #include "tools/commands.h"
 #include "tools/run_outputs.h"
-#include "vo/dataset.h"
 #include "vo/frame.h"
+#include "vo/io/dataset.h"
 #include "vo/mapper.h"
 #include "vo/odometry.h"
-#include "vo/synth.h"
+#include "vo/synth/synth.h"
 
 namespace flexvo::cli {
 namespace fs = std::filesystem;

@@ -1,5 +1,5 @@
 // Presets of `flexvo synth` and the sequence writer (render, photometric effects, files).
-#include "vo/synth.h"
+#include "vo/synth/synth.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -15,11 +15,11 @@
 
 #include "rigs/rig_model.h"
 #include "runtime/error.h"
-#include "vo/pfm.h"
-#include "vo/synth_motion.h"
-#include "vo/synth_render.h"
-#include "vo/synth_scene.h"
-#include "vo/trajectory_io.h"
+#include "vo/io/pfm.h"
+#include "vo/io/trajectory_io.h"
+#include "vo/synth/synth_motion.h"
+#include "vo/synth/synth_render.h"
+#include "vo/synth/synth_scene.h"
 #include "vo/version.h"
 
 namespace flexvo::synth {

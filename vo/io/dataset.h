@@ -1,6 +1,7 @@
-// Datasets: one interface over KITTI odometry, EuRoC ASL, the synthetic layout of
-// `flexvo synth` (vo/SYNTH_LAYOUT.md) and Middlebury 2014 pairs. A dataset yields frame bundles
-// (one image per camera, camera order as in the rig) and, where present, ground truth.
+// Datasets: one interface over KITTI odometry, EuRoC ASL, the synthetic layout of `flexvo synth`
+// (vo/synth/SYNTH_LAYOUT.md) and Middlebury 2014 pairs, one reader per format
+// (vo/io/dataset_<format>.cpp). A dataset yields frame bundles (one image per camera, camera
+// order as in the rig) and, where present, ground truth.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "rigs/rig.h"
+#include "vo/frame.h"  // FrameBundle
 
 namespace flexvo {
 
@@ -23,12 +25,6 @@ DatasetFormat parse_dataset_format(const std::string& name);
 const char* dataset_format_name(DatasetFormat format);
 // Judged from the folder's contents; throws flexvo::Error naming the folder when no layout fits.
 DatasetFormat detect_dataset_format(const std::filesystem::path& root);
-
-struct FrameBundle {
-  int64_t timestamp_ns = 0;
-  int index = 0;
-  std::vector<cv::Mat> images;  // CV_8UC1, one per camera in rig order
-};
 
 struct DatasetOptions {
   // Ground-truth poses from this file (KITTI 3x4, TUM or EuRoC CSV, by content) instead of the
