@@ -65,7 +65,10 @@ struct TrackerOptions {
   bool apply_post_step = true;
   // Quality: status ok when valid_share >= ok_valid_share and residual_rms <= ok_rms, weak
   // when valid_share >= weak_valid_share (and residual_rms <= weak_rms), lost otherwise.
-  double ok_valid_share = 0.5;
+  // ok_valid_share 0.3 (was 0.5, the keyframe's min_valid_share): the share measures overlap
+  // with the keyframe, which the keyframe decision acts on at 0.5; a sound track at 0.49 was
+  // called weak (KITTI 06 every 2nd frame: 2 such frames, both then keyframes).
+  double ok_valid_share = 0.3;
   double weak_valid_share = 0.2;
   // ok_rms = weak_rms: an absolute residual threshold is a property of the sensor (real KITTI
   // converges at 7-17, synthetic images at 5-8), so a wrong basin is told by the residual
