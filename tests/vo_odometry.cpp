@@ -184,6 +184,43 @@ TEST(Odometry, StartsInATurnAtDrivingSpeed) {
     EXPECT_EQ(run.results[i].status, OdometryStatus::kOk) << "frame " << i;
 }
 
+// The first frame has no velocity: at 5 Hz the same street moves 2 m and 6 deg per frame, and
+// the zero-motion guess converged to a 7.6 m step (status ok) that every later frame inherited.
+// The first frame after an initialisation tries the hypotheses (steps along the rig's z axis
+// among them) and keeps the lowest residual.
+TEST(Odometry, FirstFrameWithoutVelocityAtDrivingSpeed) {
+  const auto dir = test::temp_dir("odometry_city_turn_5hz");
+  synth::SynthOptions so;
+  so.preset = "city-turn";
+  so.frames = 30;
+  so.fps = 5;
+  so.width = 620;
+  so.height = 188;
+  so.write_depth = false;
+  synth::write_sequence(so, dir);
+  auto ds = open_dataset(dir);
+  OdometryOptions o;
+  o.pairs = "L2L+S";
+  auto step_error = [&](const RunResult& run, size_t i) {
+    const Eigen::Isometry3d g = run.poses.gt[i - 1].inverse() * run.poses.gt[i];
+    const Eigen::Isometry3d e = run.poses.est[i - 1].inverse() * run.poses.est[i];
+    return (g.inverse() * e).translation().norm();
+  };
+  const auto run = run_all(*ds, o, 8);
+  OdometryOptions none = o;
+  none.max_hypotheses = 0;
+  const auto run_none = run_all(*ds, none, 2);
+  std::printf("[ odometry ] city-turn at 5 Hz, frame 1 step error %.3f m (without hypotheses: "
+              "%.3f m)\n",
+              step_error(run, 1), step_error(run_none, 1));
+  EXPECT_GT((run.poses.gt[0].inverse() * run.poses.gt[1]).translation().norm(), 1.9);
+  EXPECT_GT(step_error(run_none, 1), 1.0);  // the case still occurs without them
+  for (size_t i = 1; i < run.results.size(); ++i) {
+    EXPECT_LT(step_error(run, i), 0.1) << "frame " << i;
+    EXPECT_EQ(run.results[i].status, OdometryStatus::kOk) << "frame " << i;
+  }
+}
+
 // Issue 7 target: real EuRoC V1_01 (raw radial-tangential images, undistorted inside), the
 // drone stands still: the estimate moves less than 1 cm and 0.2 degrees over the 40 frames.
 TEST(Odometry, EurocStaticStaysStill) {
