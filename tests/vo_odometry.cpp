@@ -141,84 +141,36 @@ TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
   for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 
-// Issue 12 item 2: a KITTI-like rig that starts in a 3 deg/frame turn at 1 m/frame, with the
-// defaults (stereo3 on a rigid rig, as users run real KITTI). At this size the coarsest levels
-// pull frame 21's close constant-velocity guess into a 0.34 m step (truth 1.09 m) with an `ok`
-// status; the suspect-residual check and the retry from a finer level find the right basin.
+// Issue 12 item 2: a KITTI-like rig (full size) that starts in a 3 deg/frame turn at 1 m/frame,
+// with the defaults (stereo3 on a rigid rig, as users run real KITTI). In its second turn the
+// coarsest levels pulled a close constant-velocity guess into a 2 m step (truth 1 m) with an
+// `ok` status (ATE 0.77%, a 2 m jump); the suspect-residual check and the retry from a finer
+// level find the right basin (docs/decisions.md, "Wrong basins").
 TEST(Odometry, StartsInATurnAtDrivingSpeed) {
   const auto dir = test::temp_dir("odometry_city_turn");
   synth::SynthOptions so;
-  so.preset = "city-turn";  // the scene depends on the frame count: the preset's 60 are rendered
-  so.width = 620;
-  so.height = 188;
+  so.preset = "city-turn";
   so.write_depth = false;
   synth::write_sequence(so, dir);
   auto ds = open_dataset(dir);
   OdometryOptions o;
   o.pairs = "L2L+S";
-  auto worst_step = [&](const RunResult& run) {
-    double worst = 0;
-    for (size_t i = 1; i < run.poses.est.size(); ++i) {
-      const Eigen::Isometry3d g = run.poses.gt[i - 1].inverse() * run.poses.gt[i];
-      const Eigen::Isometry3d e = run.poses.est[i - 1].inverse() * run.poses.est[i];
-      worst = std::max(worst, (g.inverse() * e).translation().norm());
-    }
-    return worst;
-  };
-  const size_t frames = 26;
-  const auto run = run_all(*ds, o, frames);
+  const auto run = run_all(*ds, o);
   const auto ev = evaluate_trajectory(run.poses);
   const double ate = 100 * ev.ate_m.rmse / ev.path_length_m;
-  OdometryOptions off = o;
-  off.suspect_rms_ratio = 0;
-  off.retry_level = -1;
-  const auto run_off = run_all(*ds, off, frames);
-  std::printf("[ odometry ] city-turn 620x188 frames 0-25: ATE %.3f%% of path, worst step error "
-              "%.3f m (without the suspect check and retry: %.3f m)\n",
-              ate, worst_step(run), worst_step(run_off));
-  EXPECT_GT(ev.path_length_m, 25.0);
-  EXPECT_LE(ate, 0.3);
-  EXPECT_LT(worst_step(run), 0.1);
-  EXPECT_GT(worst_step(run_off), 0.3);  // the case this test is about still occurs without them
-  for (size_t i = 1; i < run.results.size(); ++i)
-    EXPECT_EQ(run.results[i].status, OdometryStatus::kOk) << "frame " << i;
-}
-
-// The first frame has no velocity: at 5 Hz the same street moves 2 m and 6 deg per frame, and
-// the zero-motion guess converged to a 7.6 m step (status ok) that every later frame inherited.
-// The first frame after an initialisation tries the hypotheses (steps along the rig's z axis
-// among them) and keeps the lowest residual.
-TEST(Odometry, FirstFrameWithoutVelocityAtDrivingSpeed) {
-  const auto dir = test::temp_dir("odometry_city_turn_5hz");
-  synth::SynthOptions so;
-  so.preset = "city-turn";
-  so.frames = 30;
-  so.fps = 5;
-  so.width = 620;
-  so.height = 188;
-  so.write_depth = false;
-  synth::write_sequence(so, dir);
-  auto ds = open_dataset(dir);
-  OdometryOptions o;
-  o.pairs = "L2L+S";
-  auto step_error = [&](const RunResult& run, size_t i) {
+  double worst = 0;
+  for (size_t i = 1; i < run.poses.est.size(); ++i) {
     const Eigen::Isometry3d g = run.poses.gt[i - 1].inverse() * run.poses.gt[i];
     const Eigen::Isometry3d e = run.poses.est[i - 1].inverse() * run.poses.est[i];
-    return (g.inverse() * e).translation().norm();
-  };
-  const auto run = run_all(*ds, o, 8);
-  OdometryOptions none = o;
-  none.max_hypotheses = 0;
-  const auto run_none = run_all(*ds, none, 2);
-  std::printf("[ odometry ] city-turn at 5 Hz, frame 1 step error %.3f m (without hypotheses: "
-              "%.3f m)\n",
-              step_error(run, 1), step_error(run_none, 1));
-  EXPECT_GT((run.poses.gt[0].inverse() * run.poses.gt[1]).translation().norm(), 1.9);
-  EXPECT_GT(step_error(run_none, 1), 1.0);  // the case still occurs without them
-  for (size_t i = 1; i < run.results.size(); ++i) {
-    EXPECT_LT(step_error(run, i), 0.1) << "frame " << i;
-    EXPECT_EQ(run.results[i].status, OdometryStatus::kOk) << "frame " << i;
+    worst = std::max(worst, (g.inverse() * e).translation().norm());
   }
+  std::printf("[ odometry ] city-turn 1241x376 60 frames: ATE %.3f%% of path, worst step error "
+              "%.3f m\n", ate, worst);
+  EXPECT_GT(ev.path_length_m, 55.0);
+  EXPECT_LE(ate, 0.3);
+  EXPECT_LT(worst, 0.1);
+  for (size_t i = 1; i < run.results.size(); ++i)
+    EXPECT_EQ(run.results[i].status, OdometryStatus::kOk) << "frame " << i;
 }
 
 // Issue 7 target: real EuRoC V1_01 (raw radial-tangential images, undistorted inside), the

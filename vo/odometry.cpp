@@ -282,29 +282,13 @@ struct Odometry::Impl {
 
   // Starting points other than the constant-velocity guess (rigf_from_rigk), scored by their
   // mean photometric energy on a coarse level; the best `count` are returned, best first.
-  // Without a velocity (the first frame after an initialisation) the candidates add steps
-  // along the rig's z axis (forward for cameras and cars) of 0.5 and 1 keyframe distances,
-  // either way, alone and with the rotations: the guess of zero motion is then no better than
-  // these, and at driving speed it is 1-2 m off.
   std::vector<Eigen::Isometry3d> best_hypotheses(const Eigen::Isometry3d& cv_guess,
                                                  const Eigen::VectorXd& theta, int count,
-                                                 double angle_deg, bool no_velocity,
-                                                 double keyframe_distance, TrackResult& work) {
+                                                 double angle_deg, TrackResult& work) {
     const Eigen::Isometry3d prev_from_next = world_prev.inverse() * world_from_kf * cv_guess.inverse();
     const Vec6 v = se3_log(prev_from_next);
     std::vector<Eigen::Isometry3d> prev_from_cand;
     for (double scale : {0.0, 0.5, 2.0}) prev_from_cand.push_back(se3_exp(scale * v));
-    if (no_velocity) {
-      const double step = keyframe_distance / std::max(mean_idepth, 1e-6);
-      const double a = angle_deg * M_PI / 180.0;
-      for (double f : {0.5, 1.0, -0.5, -1.0})
-        for (double yaw : {0.0, -a, a}) {
-          Vec6 w = Vec6::Zero();
-          w[2] = f * step;
-          w[4] = yaw;
-          prev_from_cand.push_back(se3_exp(w));
-        }
-    }
     const double a = angle_deg * M_PI / 180.0;
     for (int axis = 0; axis < 3; ++axis)
       for (double sign : {-1.0, 1.0}) {
@@ -490,7 +474,6 @@ struct Odometry::Impl {
   Eigen::Isometry3d world_prev2 = Eigen::Isometry3d::Identity();
   int frames_tracked = 0;
   int frames_since_kf = 0;
-  int frames_since_init = 0;  // frames tracked since the last (re)initialisation
   // residual_rms of the last tracked frames (not lost), newest last: the reference of
   // suspect_rms_ratio.
   std::deque<double> recent_rms;
@@ -667,16 +650,14 @@ Odometry::Motion Odometry::estimate_motion(const FrameBundle& bundle, const Fram
       account(alt);
       if (Impl::better(alt, tr)) tr = std::move(alt);
     }
-    const bool no_velocity = s.frames_since_init == 0;
-    if ((no_velocity || tr.status != TrackStatus::kOk || suspect(tr)) && options_.max_hypotheses > 0) {
+    if ((tr.status != TrackStatus::kOk || suspect(tr)) && options_.max_hypotheses > 0) {
       // A weak, lost or suspect result from the constant-velocity guess may be a wrong basin (a
       // turn that starts from rest, a sudden stop, a double step on a repetitive facade): score
       // other starting points on a coarse level, track the best in full and keep the best
       // result (DSO's recovery idea).
       TrackResult scoring;
       const auto starts = s.best_hypotheses(guess, s.theta_prev, options_.max_hypotheses,
-                                            options_.hypothesis_angle_deg, no_velocity,
-                                            options_.keyframe.distance, scoring);
+                                            options_.hypothesis_angle_deg, scoring);
       points += scoring.points_evaluated;
       submissions += scoring.submissions;
       dispatches += scoring.dispatches;
@@ -684,7 +665,7 @@ Odometry::Motion Odometry::estimate_motion(const FrameBundle& bundle, const Fram
         TrackResult alt = s.tracker.track(s.frame, start, s.theta_prev, use_prior);
         account(alt);
         if (Impl::better(alt, tr)) tr = std::move(alt);
-        if (tr.status == TrackStatus::kOk && !suspect(tr) && !no_velocity) break;
+        if (tr.status == TrackStatus::kOk && !suspect(tr)) break;
       }
     }
     m.rigf_from_rigk = tr.rigf_from_rigk;
@@ -735,7 +716,6 @@ Odometry::Motion Odometry::estimate_motion(const FrameBundle& bundle, const Fram
   }
   r.times.ms["track"] = ms_since(t0);
   ++s.frames_since_kf;
-  ++s.frames_since_init;
   return m;
 }
 
@@ -893,7 +873,6 @@ void Odometry::update_map(const FrameBundle& bundle, const std::vector<cv::Mat>&
   // starts without one (zero motion plus the hypotheses).
   s.world_prev2 = m.lost ? m.world_from_rig : s.world_prev;
   s.world_prev = m.world_from_rig;
-  if (m.lost) s.frames_since_init = 0;
   s.theta_prev = m.theta;
   r.world_from_rig = m.world_from_rig;
   r.rig_params = m.theta;

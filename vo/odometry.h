@@ -37,7 +37,7 @@ struct KeyframeOptions {
   // New keyframe when |translation since the keyframe| * mean keyframe inverse depth exceeds
   // `distance` (LSD-SLAM's scale-free distance), when the rotation exceeds `angle_deg`, when
   // the share of valid tracked points falls below `min_valid_share`, or after `max_frames`.
-  double distance = 0.2;  // docs/decisions.md, "Keyframe distance"
+  double distance = 0.12;  // docs/decisions.md, "Keyframe distance" (0.2 measured, not taken)
   double angle_deg = 8.0;
   double min_valid_share = 0.5;
   int max_frames = 30;
