@@ -18,9 +18,6 @@
 #include "vo/frame.h"
 #include "vo/keyframe_points.h"
 
-#include <algorithm>
-#include <deque>
-
 namespace flexvo {
 namespace {
 
@@ -684,8 +681,7 @@ Odometry::Motion Odometry::estimate_motion(const FrameBundle& bundle, const Fram
     // A diverged solution: the rig moved farther in one frame than the keyframe's mean scene
     // depth (scale-free step > 1), or a rig parameter ran away from rest (beyond
     // rig_prior.max_sigmas of its prior, or 20 deg). The step is taken from the previous frame,
-    // not from the keyframe: at 2 m per frame past walls 4 m away, two frames from the keyframe
-    // are a sound track (docs/decisions.md, "Wrong basins").
+    // not from the keyframe, so the bound does not depend on how far the keyframe lies behind.
     const double jump =
         (s.world_prev.inverse() * s.world_from_kf * tr.rigf_from_rigk.inverse()).translation().norm() *
         s.mean_idepth;
