@@ -10,6 +10,12 @@ layout(std430, binding = 1) writeonly buffer StatesOut { DepthState state_out[];
 layout(std430, binding = 2) readonly buffer Cameras { DepthCamera cams[]; };
 layout(push_constant) uniform Push { DepthRegulariseParams p; };
 
+// Window half size (mapper.regularise_radius, also in the push constants for the CPU
+// reference): a specialization constant so that the window loops unroll and the neighbourhood,
+// read once, stays in registers.
+layout(constant_id = 3) const int kRadius = 2;
+const int kSide = 2 * kRadius + 1;
+
 void main() {
   const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y, c = gl_GlobalInvocationID.z;
   if (c >= p.num_cams) return;
@@ -17,58 +23,68 @@ void main() {
   if (x >= cam.width || y >= cam.height) return;
   const uint idx = cam.offset + y * cam.width + x;
   DepthState s = state_in[idx];
-  const int x0 = max(int(x) - p.radius, 0), x1 = min(int(x) + p.radius, int(cam.width) - 1);
-  const int y0 = max(int(y) - p.radius, 0), y1 = min(int(y) + p.radius, int(cam.height) - 1);
   const float k2 = p.agree_sigmas * p.agree_sigmas;
+
+  // The neighbourhood in row-major order (the centre included); outside the image: invalid.
+  float qd[kSide * kSide], qv[kSide * kSide];
+  bool qok[kSide * kSide];
+  int valid = 0;
+  [[unroll]] for (int dy = -kRadius; dy <= kRadius; ++dy)
+    [[unroll]] for (int dx = -kRadius; dx <= kRadius; ++dx) {
+      const int k = (dy + kRadius) * kSide + dx + kRadius;
+      const int xx = int(x) + dx, yy = int(y) + dy;
+      qok[k] = false;
+      qd[k] = 0.0;
+      qv[k] = 1.0;
+      if (xx < 0 || yy < 0 || xx >= int(cam.width) || yy >= int(cam.height)) continue;
+      if (dx == 0 && dy == 0) continue;
+      const DepthState q = state_in[cam.offset + uint(yy) * cam.width + uint(xx)];
+      if (q.validity <= 0) continue;
+      qok[k] = true;
+      qd[k] = q.idepth;
+      qv[k] = q.var;
+      ++valid;
+    }
 
   if (s.validity > 0) {
     float sw = 1.0 / s.var, swd = s.idepth / s.var;
     int support = 0;
-    for (int yy = y0; yy <= y1; ++yy)
-      for (int xx = x0; xx <= x1; ++xx) {
-        if (xx == int(x) && yy == int(y)) continue;
-        const DepthState q = state_in[cam.offset + uint(yy) * cam.width + uint(xx)];
-        if (q.validity <= 0) continue;
-        const float diff = q.idepth - s.idepth;
-        if (diff * diff > k2 * (s.var + q.var)) continue;
-        ++support;
-        sw += 1.0 / q.var;
-        swd += q.idepth / q.var;
-      }
+    [[unroll]] for (int k = 0; k < kSide * kSide; ++k) {
+      if (!qok[k]) continue;
+      const float diff = qd[k] - s.idepth;
+      if (diff * diff > k2 * (s.var + qv[k])) continue;
+      ++support;
+      sw += 1.0 / qv[k];
+      swd += qd[k] / qv[k];
+    }
     if (support < p.min_support) s.validity = 0;
     else if (p.smoothing != 0u) s.idepth = swd / sw;
     state_out[idx] = s;
     return;
   }
-  if (p.fill_min <= 0) { state_out[idx] = s; return; }
   // Hole: inverse-variance mean of the valid neighbours, filled only where enough of them
   // agree with that mean (so holes across depth edges stay holes).
+  if (p.fill_min <= 0 || valid < p.fill_min) { state_out[idx] = s; return; }
   float sw = 0.0, swd = 0.0;
-  for (int yy = y0; yy <= y1; ++yy)
-    for (int xx = x0; xx <= x1; ++xx) {
-      const DepthState q = state_in[cam.offset + uint(yy) * cam.width + uint(xx)];
-      if (q.validity <= 0) continue;
-      sw += 1.0 / q.var;
-      swd += q.idepth / q.var;
-    }
-  if (sw > 0.0) {
-    const float mean = swd / sw;
-    int agree = 0;
-    float sv = 0.0;
-    for (int yy = y0; yy <= y1; ++yy)
-      for (int xx = x0; xx <= x1; ++xx) {
-        const DepthState q = state_in[cam.offset + uint(yy) * cam.width + uint(xx)];
-        if (q.validity <= 0) continue;
-        const float diff = q.idepth - mean;
-        if (diff * diff > k2 * q.var) continue;
-        ++agree;
-        sv += q.var;
-      }
-    if (agree >= p.fill_min) {
-      s.idepth = mean;
-      s.var = sv / float(agree);  // a filled value is as uncertain as its typical neighbour
-      s.validity = 1;
-    }
+  [[unroll]] for (int k = 0; k < kSide * kSide; ++k) {
+    if (!qok[k]) continue;
+    sw += 1.0 / qv[k];
+    swd += qd[k] / qv[k];
+  }
+  const float mean = swd / sw;
+  int agree = 0;
+  float sv = 0.0;
+  [[unroll]] for (int k = 0; k < kSide * kSide; ++k) {
+    if (!qok[k]) continue;
+    const float diff = qd[k] - mean;
+    if (diff * diff > k2 * qv[k]) continue;
+    ++agree;
+    sv += qv[k];
+  }
+  if (agree >= p.fill_min) {
+    s.idepth = mean;
+    s.var = sv / float(agree);  // a filled value is as uncertain as its typical neighbour
+    s.validity = 1;
   }
   state_out[idx] = s;
 }

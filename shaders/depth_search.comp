@@ -35,6 +35,58 @@ float sample_frame(DepthCamera c, vec2 pos) {
   return mix(top, bottom, ay);
 }
 
+// Window half size of a pixel without prior (mapper.init_half_window; a specialization
+// constant so that the window loops below have constant bounds: unrolled, the windows live in
+// registers instead of indexed local memory).
+layout(constant_id = 3) const int kInitHalfWindow = 6;
+
+struct LineMatch {
+  float best, best_prev, best_next;  // SSD at the best sample and its two neighbours
+  float second;                      // least SSD not adjacent to the best
+  int ib;                            // best sample, -1 if none
+};
+
+// SSD of the 2 hw + 1 keyframe samples around pix (spaced step_i) against every position
+// start + i ej, i in [0, steps), of the frame line. Called with constant hw only.
+LineMatch line_ssd(const int hw, DepthCamera ci, DepthCamera cj, vec2 pix, vec2 step_i,
+                   vec2 start, vec2 ej, int steps) {
+  const int nw = 2 * hw + 1;
+  float ref[2 * FLEXVO_MAX_HALF_WINDOW + 1];
+  [[unroll]] for (int k = 0; k < nw; ++k) ref[k] = sample_key(ci, pix + float(k - hw) * step_i);
+
+  // Sliding window along the line; second best excludes the best's neighbours:
+  // min over [0, best-2] (running min lagged by 2) and over [best+2, end].
+  float win[2 * FLEXVO_MAX_HALF_WINDOW + 1];
+  [[unroll]] for (int k = 0; k < nw - 1; ++k) win[k] = sample_frame(cj, start + float(k - hw) * ej);
+  float best = 1e30, best_prev = 1e30, best_next = 1e30, left = 1e30, right = 1e30;
+  float lag1 = 1e30, lag2 = 1e30, running = 1e30;  // SSD at i-1, i-2; min over [0, i-3]
+  int ib = -1;
+  for (int i = 0; i < steps; ++i) {
+    win[nw - 1] = sample_frame(cj, start + float(i + hw) * ej);
+    float e = 0.0;
+    [[unroll]] for (int k = 0; k < nw; ++k) {
+      const float d = win[k] - ref[k];
+      e += d * d;
+    }
+    running = min(running, lag2);  // now min over [0, i-2]
+    if (i == ib + 1) best_next = e;
+    if (e < best) {
+      best = e;
+      ib = i;
+      best_prev = lag1;
+      left = running;
+      right = 1e30;
+      best_next = 1e30;
+    } else if (i >= ib + 2) {
+      right = min(right, e);
+    }
+    lag2 = lag1;
+    lag1 = e;
+    [[unroll]] for (int k = 0; k < nw - 1; ++k) win[k] = win[k + 1];
+  }
+  return LineMatch(best, best_prev, best_next, min(left, right), ib);
+}
+
 bool inside(vec2 q, float margin, DepthCamera c) {
   return q.x >= margin && q.y >= margin && q.x <= float(c.width) - 1.0 - margin &&
          q.y <= float(c.height) - 1.0 - margin;
@@ -103,7 +155,7 @@ void main() {
   // Window: 5 samples around a prior; a longer one for the full-range search of a pixel without
   // prior, where a short window too often finds a second, equally good match somewhere on a
   // line hundreds of px long.
-  const int hw = s.validity > 0 ? 2 : p.init_half_window;
+  const int hw = s.validity > 0 ? 2 : kInitHalfWindow;
   const int nw = 2 * hw + 1;
   // Clip to the frame image with room for the +-hw window along the line (Liang-Barsky on s);
   // per axis the window reaches hw * |ej[k]| px.
@@ -165,39 +217,11 @@ void main() {
     if (atomicAdd(counters[z].ssd_terms_lo, terms) > 0xffffffffu - terms)
       atomicAdd(counters[z].ssd_terms_hi, 1u);
   }
-  float ref[2 * FLEXVO_MAX_HALF_WINDOW + 1];
-  for (int k = 0; k < nw; ++k) ref[k] = sample_key(ci, pix + float(k - hw) * step_i);
-
-  // Sliding window along the line; second best excludes the best's neighbours:
-  // min over [0, best-2] (running min lagged by 2) and over [best+2, end].
-  float win[2 * FLEXVO_MAX_HALF_WINDOW + 1];
-  for (int k = 0; k < nw - 1; ++k) win[k] = sample_frame(cj, start + float(k - hw) * ej);
-  float best = 1e30, best_prev = 1e30, best_next = 1e30, left = 1e30, right = 1e30;
-  float lag1 = 1e30, lag2 = 1e30, running = 1e30;  // SSD at i-1, i-2; min over [0, i-3]
-  int ib = -1;
-  for (int i = 0; i < steps; ++i) {
-    win[nw - 1] = sample_frame(cj, start + float(i + hw) * ej);
-    float e = 0.0;
-    for (int k = 0; k < nw; ++k) {
-      const float d = win[k] - ref[k];
-      e += d * d;
-    }
-    running = min(running, lag2);  // now min over [0, i-2]
-    if (i == ib + 1) best_next = e;
-    if (e < best) {
-      best = e;
-      ib = i;
-      best_prev = lag1;
-      left = running;
-      right = 1e30;
-      best_next = 1e30;
-    } else if (i >= ib + 2) {
-      right = min(right, e);
-    }
-    lag2 = lag1;
-    lag1 = e;
-    for (int k = 0; k < nw - 1; ++k) win[k] = win[k + 1];
-  }
+  LineMatch lm;
+  if (hw == 2) lm = line_ssd(2, ci, cj, pix, step_i, start, ej, steps);
+  else lm = line_ssd(kInitHalfWindow, ci, cj, pix, step_i, start, ej, steps);
+  const float best = lm.best, best_prev = lm.best_prev, best_next = lm.best_next;
+  const int ib = lm.ib;
   if (best * (5.0 / float(nw)) > p.max_ssd) {  // max_ssd is per 5 samples
     emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), s0 + float(ib), ib);
     return;
@@ -208,7 +232,7 @@ void main() {
     emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), s0 + float(ib), ib);
     return;
   }
-  if (min(left, right) < p.ambiguity * best) {
+  if (lm.second < p.ambiguity * best) {
     emit(o, FLEXVO_OBS_AMBIGUOUS, depth_nan(), depth_nan(), s0 + float(ib), ib);
     return;
   }

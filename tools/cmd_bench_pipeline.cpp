@@ -132,7 +132,7 @@ void bench_dataset(vk::Context& ctx, Dataset& ds, const std::vector<size_t>& fra
   const std::string used = opt.pairs;
   for (const auto& [name, v] : times) {
     const auto st = stats_of(v);
-    std::printf("%-16s %-7s %-10s %-9s %12.1f %12.1f\n", label.c_str(), used.c_str(), size.c_str(),
+    std::printf("%-16s %-7s %-10s %-26s %12.1f %12.1f\n", label.c_str(), used.c_str(), size.c_str(),
                 name.c_str(), st.median, st.p95);
     out["results"].push_back({{"input", label}, {"pairs", used}, {"size", size}, {"stage", name},
                               {"median_ms", st.median}, {"p95_ms", st.p95}});
@@ -153,7 +153,7 @@ void bench_run(const PipelineBenchOptions& o) {
   nlohmann::json out;
   out["device"] = ctx.info().name;
   std::printf("device: %s (%s)\n", ctx.info().name.c_str(), ctx.info().driver.c_str());
-  std::printf("%-16s %-7s %-10s %-9s %12s %12s\n", "input", "pairs", "size", "stage", "median ms", "p95 ms");
+  std::printf("%-16s %-7s %-10s %-26s %12s %12s\n", "input", "pairs", "size", "stage", "median ms", "p95 ms");
   if (!o.dataset.empty()) {
     auto ds = open_dataset(o.dataset);
     const auto frames = parse_frames(o.frames_spec, ds->size());

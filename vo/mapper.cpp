@@ -101,10 +101,12 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
   const size_t max_pairs =
       std::max<size_t>(1, std::max(pairs_.dynamic_pairs.size(), pairs_.static_pairs.size()));
 
-  search_ = vk::Kernel(ctx, {"depth_search", 8, sizeof(gpu::DepthSearchParams), kLocal2d, {}});
+  search_ = vk::Kernel(ctx, {"depth_search", 8, sizeof(gpu::DepthSearchParams), kLocal2d,
+                             {uint32_t(options_.init_half_window)}});
   fuse_ = vk::Kernel(ctx, {"depth_fuse", 4, sizeof(gpu::DepthFuseParams), kLocal2d, {}});
   regularise_ =
-      vk::Kernel(ctx, {"depth_regularise", 3, sizeof(gpu::DepthRegulariseParams), kLocal2d, {}});
+      vk::Kernel(ctx, {"depth_regularise", 3, sizeof(gpu::DepthRegulariseParams), kLocal2d,
+                       {uint32_t(options_.regularise_radius)}});
   prop_zbuf_ = vk::Kernel(
       ctx, {"depth_propagate_zbuf", 2, sizeof(gpu::DepthPropagateParams), kLocal2d, {}});
   prop_write_ = vk::Kernel(

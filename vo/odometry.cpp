@@ -262,8 +262,12 @@ struct Odometry::Impl {
   }
 
   // The mapper's work of its last call, added to the frame's counters.
+  // The mapper's work of its last call: counters, and GPU ms per stage as "map.<stage>" (summed
+  // over the calls of one frame; absent where the queue has no timestamps).
   void add_mapper_counters(OdometryResult& r) const {
     for (const auto& [name, value] : mapper.counters()) r.counters[name] += value;
+    for (const auto& st : mapper.stage_times())
+      if (std::isfinite(st.gpu_ms)) r.times.ms["map." + st.name] += st.gpu_ms;
   }
 
   static bool oracle_has_depth(const FrameOracle* oracle) {

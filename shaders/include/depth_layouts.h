@@ -80,7 +80,8 @@ struct DepthSearchParams {
   int max_blacklist;     // pixels with blacklist > this are skipped
   float min_scale;       // line scale between the images (frame px per keyframe px) outside
   float max_scale;       //   [min_scale, max_scale]: too distorted to match, skipped
-  int init_half_window;  // pixels without prior: window of 2 * this + 1 samples (prior: 5)
+  int init_half_window;  // pixels without prior: window of 2 * this + 1 samples (prior: 5);
+                         // the shader takes it as specialization constant 3 (same value)
   uint pad0;
   uint pad1;
   uint pad2;
