@@ -5,6 +5,8 @@
 // enabled pair in one dispatch (z = pair). Writes one DepthObs per keyframe pixel and pair.
 #include "depth_common.glsl"
 
+// Intensities of pyramid levels 0 and 1 (half size; pixel centre x1 = x0 / 2 - 0.25), packed
+// at DepthCamera.offset and .offset1; level 1 serves the coarse pass of a search without prior.
 layout(std430, binding = 0) readonly buffer KeyIntensity { float key_i[]; };
 layout(std430, binding = 1) readonly buffer KeyGradient { vec2 key_g[]; };
 layout(std430, binding = 2) readonly buffer FrameIntensity { float frame_i[]; };
@@ -15,76 +17,103 @@ layout(std430, binding = 6) writeonly buffer Observations { DepthObs obs[]; };
 layout(std430, binding = 7) buffer Counters { DepthSearchCounters counters[]; };
 layout(push_constant) uniform Push { DepthSearchParams p; };
 
-// Bilinear samples; callers keep (x, y) inside [0, w-1] x [0, h-1].
-float sample_key(DepthCamera c, vec2 pos) {
-  const int x0 = clamp(int(floor(pos.x)), 0, max(int(c.width) - 2, 0));
-  const int y0 = clamp(int(floor(pos.y)), 0, max(int(c.height) - 2, 0));
-  const float ax = pos.x - float(x0), ay = pos.y - float(y0);
-  const uint i = c.offset + uint(y0) * c.width + uint(x0);
-  const float top = mix(key_i[i], key_i[i + 1], ax);
-  const float bottom = mix(key_i[i + c.width], key_i[i + c.width + 1], ax);
-  return mix(top, bottom, ay);
-}
-float sample_frame(DepthCamera c, vec2 pos) {
-  const int x0 = clamp(int(floor(pos.x)), 0, max(int(c.width) - 2, 0));
-  const int y0 = clamp(int(floor(pos.y)), 0, max(int(c.height) - 2, 0));
-  const float ax = pos.x - float(x0), ay = pos.y - float(y0);
-  const uint i = c.offset + uint(y0) * c.width + uint(x0);
-  const float top = mix(frame_i[i], frame_i[i + 1], ax);
-  const float bottom = mix(frame_i[i + c.width], frame_i[i + c.width + 1], ax);
-  return mix(top, bottom, ay);
-}
+// One camera's image at one pyramid level: w x h pixels from `off` in the packed buffer.
+struct Level {
+  uint off, w, h;
+};
+Level level0(DepthCamera c) { return Level(c.offset, c.width, c.height); }
+Level level1(DepthCamera c) { return Level(c.offset1, max(c.width / 2u, 1u), max(c.height / 2u, 1u)); }
+
+// Bilinear samples, clamped to the image (level-0 callers stay inside; a level-0 window that
+// touches the border reaches up to 0.75 px beyond level 1's).
+#define FLEXVO_BILINEAR(name, buf)                                                       \
+  float name(Level l, vec2 pos) {                                                        \
+    pos = clamp(pos, vec2(0.0), vec2(float(l.w - 1u), float(l.h - 1u)));                 \
+    const int x0 = min(int(floor(pos.x)), max(int(l.w) - 2, 0));                         \
+    const int y0 = min(int(floor(pos.y)), max(int(l.h) - 2, 0));                         \
+    const float ax = pos.x - float(x0), ay = pos.y - float(y0);                          \
+    const uint i = l.off + uint(y0) * l.w + uint(x0);                                    \
+    return mix(mix(buf[i], buf[i + 1], ax), mix(buf[i + l.w], buf[i + l.w + 1], ax), ay); \
+  }
+FLEXVO_BILINEAR(sample_key, key_i)
+FLEXVO_BILINEAR(sample_frame, frame_i)
 
 // Window half size of a pixel without prior (mapper.init_half_window; a specialization
-// constant so that the window loops below have constant bounds: unrolled, the windows live in
-// registers instead of indexed local memory).
+// constant so that the window code below has constant bounds and slots).
 layout(constant_id = 3) const int kInitHalfWindow = 6;
+
+// Adds `terms` compared samples to pair z's 64-bit counter.
+void count_terms(uint z, uint terms) {
+  if (atomicAdd(counters[z].ssd_terms_lo, terms) > 0xffffffffu - terms)
+    atomicAdd(counters[z].ssd_terms_hi, 1u);
+}
 
 struct LineMatch {
   float best, best_prev, best_next;  // SSD at the best sample and its two neighbours
   float second;                      // least SSD not adjacent to the best
-  int ib;                            // best sample, -1 if none
+  int ib, is;                        // best sample and that second, -1 if none
 };
 
-// SSD of the 2 hw + 1 keyframe samples around pix (spaced step_i) against every position
-// start + i ej, i in [0, steps), of the frame line. Called with constant hw only.
-LineMatch line_ssd(const int hw, DepthCamera ci, DepthCamera cj, vec2 pix, vec2 step_i,
-                   vec2 start, vec2 ej, int steps) {
-  const int nw = 2 * hw + 1;
-  float ref[2 * FLEXVO_MAX_HALF_WINDOW + 1];
-  [[unroll]] for (int k = 0; k < nw; ++k) ref[k] = sample_key(ci, pix + float(k - hw) * step_i);
+// A window of up to 16 samples in four vec4 registers, filled by pushing into the last slot:
+// no indexed local arrays (lavapipe keeps those in slow per-invocation memory) and no
+// unrolled loads (lavapipe runs straight-line code for every invocation, whether it needs it
+// or not; a loop costs only the lanes that run it).
+struct Window16 { vec4 a0, a1, a2, a3; };
+// Shifts every sample one slot down and puts v into slot 15.
+void push(inout Window16 w, float v) {
+  w.a0 = vec4(w.a0.yzw, w.a1.x);
+  w.a1 = vec4(w.a1.yzw, w.a2.x);
+  w.a2 = vec4(w.a2.yzw, w.a3.x);
+  w.a3 = vec4(w.a3.yzw, v);
+}
+// Sum of squared differences over slots first..15.
+float ssd16(Window16 w, Window16 r, float first) {
+  const vec4 lane = vec4(0.0, 1.0, 2.0, 3.0);
+  const vec4 d0 = (w.a0 - r.a0) * step(first, lane), d1 = (w.a1 - r.a1) * step(first, lane + 4.0);
+  const vec4 d2 = (w.a2 - r.a2) * step(first, lane + 8.0), d3 = (w.a3 - r.a3) * step(first, lane + 12.0);
+  return dot(d0, d0) + dot(d1, d1) + dot(d2, d2) + dot(d3, d3);
+}
 
+// SSD of the 2 hw + 1 (<= 15) keyframe samples around pix (spaced step_i) against every
+// position start + i ej, i in [0, steps), of the frame line; positions in the coordinates of
+// the levels li / lj.
+LineMatch line_ssd(int hw, Level li, Level lj, vec2 pix, vec2 step_i, vec2 start, vec2 ej,
+                   int steps) {
+  const int nw = 2 * hw + 1;
+  Window16 ref = Window16(vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
+  for (int k = 0; k < nw; ++k) push(ref, sample_key(li, pix + float(k - hw) * step_i));
   // Sliding window along the line; second best excludes the best's neighbours:
   // min over [0, best-2] (running min lagged by 2) and over [best+2, end].
-  float win[2 * FLEXVO_MAX_HALF_WINDOW + 1];
-  [[unroll]] for (int k = 0; k < nw - 1; ++k) win[k] = sample_frame(cj, start + float(k - hw) * ej);
+  Window16 win = Window16(vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
+  for (int k = 0; k < nw - 1; ++k) push(win, sample_frame(lj, start + float(k - hw) * ej));
   float best = 1e30, best_prev = 1e30, best_next = 1e30, left = 1e30, right = 1e30;
   float lag1 = 1e30, lag2 = 1e30, running = 1e30;  // SSD at i-1, i-2; min over [0, i-3]
-  int ib = -1;
+  int ib = -1, running_i = -1, left_i = -1, right_i = -1;
   for (int i = 0; i < steps; ++i) {
-    win[nw - 1] = sample_frame(cj, start + float(i + hw) * ej);
-    float e = 0.0;
-    [[unroll]] for (int k = 0; k < nw; ++k) {
-      const float d = win[k] - ref[k];
-      e += d * d;
+    push(win, sample_frame(lj, start + float(i + hw) * ej));
+    const float e = ssd16(win, ref, float(16 - nw));
+    if (lag2 < running) {  // now min over [0, i-2]
+      running = lag2;
+      running_i = i - 2;
     }
-    running = min(running, lag2);  // now min over [0, i-2]
     if (i == ib + 1) best_next = e;
     if (e < best) {
       best = e;
       ib = i;
       best_prev = lag1;
       left = running;
+      left_i = running_i;
       right = 1e30;
+      right_i = -1;
       best_next = 1e30;
-    } else if (i >= ib + 2) {
-      right = min(right, e);
+    } else if (i >= ib + 2 && e < right) {
+      right = e;
+      right_i = i;
     }
     lag2 = lag1;
     lag1 = e;
-    [[unroll]] for (int k = 0; k < nw - 1; ++k) win[k] = win[k + 1];
   }
-  return LineMatch(best, best_prev, best_next, min(left, right), ib);
+  return LineMatch(best, best_prev, best_next, min(left, right), ib, left <= right ? left_i : right_i);
 }
 
 bool inside(vec2 q, float margin, DepthCamera c) {
@@ -98,7 +127,9 @@ void emit(uint o, int status, float idepth, float var, float position, int best)
 void reject(uint o, int status) { emit(o, status, depth_nan(), depth_nan(), 0.0, -1); }
 
 void main() {
-  const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y, z = gl_GlobalInvocationID.z;
+  // The pair is the workgroup's z (local size z is 1): uniform over the workgroup, so its
+  // records are loaded once per workgroup rather than per invocation.
+  const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y, z = gl_WorkGroupID.z;
   if (z >= p.num_pairs) return;
   const DepthPair pr = pairs[z];
   const DepthCamera ci = cams[pr.key_cam];
@@ -211,34 +242,87 @@ void main() {
     reject(o, FLEXVO_OBS_OUT_OF_IMAGE);
     return;
   }
-  {
-    atomicAdd(counters[z].searched, 1u);
-    const uint terms = uint(steps) * uint(nw);
-    if (atomicAdd(counters[z].ssd_terms_lo, terms) > 0xffffffffu - terms)
-      atomicAdd(counters[z].ssd_terms_hi, 1u);
+  atomicAdd(counters[z].searched, 1u);
+  // A pixel with prior, or on a short line: one pass over the whole line at level 0. A pixel
+  // without prior on a line of at least FLEXVO_COARSE_MIN_STEPS: coarse to fine. A coarse pass
+  // at level 1 over every second level-0 position with half the window finds the best and the
+  // second best (not adjacent) positions; a level-0 pass of +-3 positions around each refines
+  // them; the better is the match and the other is its second best for the ambiguity test
+  // (as a whole-line search would have it, where the coarse pass found the right two).
+  // Cost: (steps / 2) (hw + 1) + 14 (2 hw + 1) instead of steps (2 hw + 1).
+  const bool two_pass = s.validity <= 0 && steps >= FLEXVO_COARSE_MIN_STEPS;
+  int lo_f = 0, n_f = steps;  // the level-0 window of the result
+  LineMatch lm, other;        // the result, and the refined coarse second (two_pass)
+  other.ib = -1;
+  // Level-0 windows [lo_a, hi_a] and [lo_b, hi_b] (none: hi < lo) of the fine passes 1 and 2.
+  int lo_a = 0, hi_a = steps - 1, lo_b = 0, hi_b = -1;
+  for (int pass = two_pass ? 0 : 1; pass < 3; ++pass) {
+    if (pass == 2 && hi_b < lo_b) break;
+    const bool coarse = pass == 0;
+    const int hwp = coarse ? (kInitHalfWindow + 1) / 2 : hw;
+    const int lo = coarse ? 0 : pass == 1 ? lo_a : lo_b;
+    const int np = coarse ? (steps - 1) / 2 + 1 : (pass == 1 ? hi_a : hi_b) - lo + 1;
+    count_terms(z, uint(np) * uint(2 * hwp + 1));
+    const LineMatch m = line_ssd(hwp, coarse ? level1(ci) : level0(ci), coarse ? level1(cj) : level0(cj),
+                                 coarse ? 0.5 * pix - 0.25 : pix, step_i,
+                                 coarse ? 0.5 * start - 0.25 : start + float(lo) * ej, ej, np);
+    if (coarse) {
+      if (m.ib <= 0 || m.ib >= np - 1) {  // no verified minimum (see below)
+        emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), s0 + float(2 * m.ib), 2 * m.ib);
+        return;
+      }
+      // +-3 around each; windows that overlap or touch are searched as one (so that a minimum
+      // they share is judged in one window, not at the end of one of them).
+      lo_a = max(2 * m.ib - 3, 0);
+      hi_a = min(2 * m.ib + 3, steps - 1);
+      if (m.is >= 0) {
+        lo_b = max(2 * m.is - 3, 0);
+        hi_b = min(2 * m.is + 3, steps - 1);
+        if (lo_b <= hi_a + 1 && lo_a <= hi_b + 1) {
+          lo_a = min(lo_a, lo_b);
+          hi_a = max(hi_a, hi_b);
+          hi_b = lo_b - 1;
+        }
+      }
+    } else if (pass == 2 && m.best < lm.best) {
+      other = lm;
+      other.ib += lo_f;
+      lm = m;
+      lo_f = lo;
+      n_f = np;
+    } else if (pass == 2) {
+      other = m;
+      other.ib += lo;
+    } else {
+      lm = m;
+      lo_f = lo;
+      n_f = np;
+    }
   }
-  LineMatch lm;
-  if (hw == 2) lm = line_ssd(2, ci, cj, pix, step_i, start, ej, steps);
-  else lm = line_ssd(kInitHalfWindow, ci, cj, pix, step_i, start, ej, steps);
   const float best = lm.best, best_prev = lm.best_prev, best_next = lm.best_next;
-  const int ib = lm.ib;
+  const int ib = lo_f + lm.ib;
+  // Second best: of the result's own window, and the other refined candidate where it is a
+  // different minimum (not adjacent).
+  float second = lm.second;
+  if (other.ib >= 0 && abs(other.ib - ib) >= 2) second = min(second, other.best);
   if (best * (5.0 / float(nw)) > p.max_ssd) {  // max_ssd is per 5 samples
     emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), s0 + float(ib), ib);
     return;
   }
-  // A best sample at either end of the segment is no verified minimum: the true match may lie
-  // beyond it (the segment was clipped at the image border, or the prior is off).
-  if (ib == 0 || ib == steps - 1) {
+  // A best sample at either end of the searched window is no verified minimum: the true match
+  // may lie beyond it (the segment was clipped at the image border, the prior is off, or the
+  // coarse best was not the level-0 one).
+  if (lm.ib == 0 || lm.ib == n_f - 1) {
     emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), s0 + float(ib), ib);
     return;
   }
-  if (lm.second < p.ambiguity * best) {
+  if (second < p.ambiguity * best) {
     emit(o, FLEXVO_OBS_AMBIGUOUS, depth_nan(), depth_nan(), s0 + float(ib), ib);
     return;
   }
-  // Parabola through the best and its neighbours.
+  // Parabola through the best and its neighbours (both inside the searched line, see above).
   float delta = 0.0;
-  if (ib > 0 && ib + 1 < steps) {
+  {
     const float den = best_prev - 2.0 * best + best_next;
     if (den > 0.0) delta = clamp(0.5 * (best_prev - best_next) / den, -0.5, 0.5);
   }

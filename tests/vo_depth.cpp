@@ -161,7 +161,7 @@ struct Gpu {
   vk::Context& ctx = test::context();
   vk::ImageOps ops{ctx};
   std::unique_ptr<GpuFrame> frame(const Rig& rig, const std::vector<cv::Mat>& images) {
-    auto f = std::make_unique<GpuFrame>(ctx, ops, rig, 1);
+    auto f = std::make_unique<GpuFrame>(ctx, ops, rig, 2);  // the mapper reads levels 0 and 1
     vk::Stream s(ctx);
     f->upload_and_record(s, images);
     s.submit_and_wait();
@@ -209,7 +209,12 @@ size_t expect_search_parity(const Mapper& mapper, bool static_stereo) {
     // Float error of one SSD: sample positions ~600 px carry ~4e-5 px of rounding, times
     // gradients up to ~50 per px gives ~2e-3 per sample, so 2 * sum|d| * 2e-3 ~ 4e-4 of an
     // SSD of ~500 (|d| ~ 10); the keyframe samples sit at fractional offsets (1 / scale).
-    const bool tie = r.best >= 0 && r.runner_up - r.best_ssd <= 5e-4 * r.best_ssd + 1e-3;
+    auto near_tie = [](double best, double runner_up) {
+      return runner_up - best <= 5e-4 * best + 1e-3;
+    };
+    // (of the coarse pass too, where there was one: it picks the fine pass's segment)
+    const bool tie = r.best >= 0 && (near_tie(r.best_ssd, r.runner_up) ||
+                                     near_tie(r.coarse_best_ssd, r.coarse_runner_up));
     if (tie) ++ties;
     if (r.status != g.status) {
       if (!tie) ++status_diff;

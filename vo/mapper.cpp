@@ -10,6 +10,7 @@
 #include <string>
 
 #include "runtime/error.h"
+#include "runtime/image_ops.h"
 
 namespace flexvo {
 
@@ -85,6 +86,14 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
     max_w_ = std::max(max_w_, in.width);
     max_h_ = std::max(max_h_, in.height);
   }
+  // Level 1 of every camera follows level 0 of all of them in the intensity buffers.
+  uint32_t px1 = 0;
+  for (auto& cam : cams_) {
+    cam.offset1 = total_px_ + px1;
+    const auto l1 = vk::pyramid_sizes(cam.width, cam.height, 2)[1];
+    px1 += l1.width * l1.height;
+  }
+  const size_t intensity_px = size_t(total_px_) + px1;
   // Observation capacity: the larger of the two pair sets, one record per key-camera pixel.
   size_t obs_capacity = 1;
   for (const auto* set : {&pairs_.dynamic_pairs, &pairs_.static_pairs}) {
@@ -112,9 +121,9 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
   prop_write_ = vk::Kernel(
       ctx, {"depth_propagate_write", 3, sizeof(gpu::DepthPropagateParams), kLocal2d, {}});
 
-  key_intensity_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(float));
+  key_intensity_ = vk::Buffer(ctx, intensity_px * sizeof(float));
   key_gradient_ = vk::Buffer(ctx, size_t(total_px_) * 2 * sizeof(float));
-  frame_intensity_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(float));
+  frame_intensity_ = vk::Buffer(ctx, intensity_px * sizeof(float));
   state_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(gpu::DepthState));
   state_tmp_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(gpu::DepthState));
   cams_buf_ = vk::Buffer(ctx, cams_.size() * sizeof(gpu::DepthCamera));
@@ -212,11 +221,16 @@ void Mapper::record_copy_images(const GpuFrame& frame, vk::Buffer& intensity,
   if (frame.num_cameras() != static_cast<int>(cams_.size()))
     throw Error("mapper: frame has " + std::to_string(frame.num_cameras()) +
                 " camera(s), the rig " + std::to_string(cams_.size()));
+  if (frame.num_levels() < 2)
+    throw Error("mapper: frame pyramids need at least 2 levels (the coarse search reads level 1)");
   for (size_t c = 0; c < cams_.size(); ++c) {
     const auto& pyr = frame.pyramid(static_cast<int>(c));
     const size_t n = size_t(cams_[c].width) * cams_[c].height;
     stream_.copy(pyr.intensity, intensity, n * sizeof(float), pyr.offsets[0] * sizeof(float),
                  cams_[c].offset * sizeof(float));
+    const size_t n1 = size_t(pyr.sizes[1].width) * pyr.sizes[1].height;
+    stream_.copy(pyr.intensity, intensity, n1 * sizeof(float), pyr.offsets[1] * sizeof(float),
+                 cams_[c].offset1 * sizeof(float));
     if (gradient)
       stream_.copy(pyr.gradient, *gradient, n * 2 * sizeof(float),
                    pyr.offsets[0] * 2 * sizeof(float), cams_[c].offset * 2 * sizeof(float));
@@ -454,14 +468,15 @@ void Mapper::upload_observations(const std::vector<gpu::DepthObs>& obs) {
 }
 
 std::vector<float> Mapper::download_key_intensity() const {
-  return key_intensity_.download_vector<float>(total_px_);
+  return key_intensity_.download_vector<float>(key_intensity_.size() / sizeof(float));
 }
 std::vector<float> Mapper::download_key_gradient() const {
   return key_gradient_.download_vector<float>(size_t(total_px_) * 2);
 }
 std::vector<float> Mapper::download_frame_intensity() const {
-  return frame_intensity_.download_vector<float>(total_px_);
+  return frame_intensity_.download_vector<float>(frame_intensity_.size() / sizeof(float));
 }
+
 
 std::vector<gpu::DepthState> Mapper::state_from_depth(const std::vector<cv::Mat>& idepth,
                                                       const std::vector<cv::Mat>& var,

@@ -55,7 +55,9 @@ struct MapperOptions {
   double max_scale_change = 2.0;
   // Pixels without estimate are searched over the whole range with a window of
   // 2 * init_half_window + 1 samples (pixels with a prior: 5). A 5-sample window finds an
-  // equally good second match too often on a line hundreds of px long.
+  // equally good second match too often on a line hundreds of px long. Lines of 16 px or more
+  // are searched coarse to fine (pyramid level 1 with init_half_window + 1 samples first;
+  // docs/decisions.md, "Coarse-to-fine search").
   int init_half_window = 6;
   // Fusion.
   double outlier_sigmas = 2.0;     // farther than this from the prior (combined sigma): outlier
@@ -133,7 +135,8 @@ class Mapper {
   void upload_state(const std::vector<gpu::DepthState>& state);
   std::vector<gpu::DepthObs> download_observations() const;
   void upload_observations(const std::vector<gpu::DepthObs>& obs);
-  // Host copies of what the kernels read (packed over cameras).
+  // Host copies of what the kernels read (packed over cameras; the intensities hold level 0 of
+  // every camera, then level 1 at DepthCamera::offset1).
   std::vector<float> download_key_intensity() const;
   std::vector<float> download_key_gradient() const;  // gx, gy interleaved
   std::vector<float> download_frame_intensity() const;

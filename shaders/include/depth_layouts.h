@@ -46,8 +46,9 @@ struct DepthSearchCounters {
 struct DepthCamera {
   uint width;
   uint height;
-  uint offset;  // first pixel in the packed buffers
-  uint pad;
+  uint offset;   // first pixel in the packed buffers
+  uint offset1;  // first pixel of its pyramid level 1 (floor(w/2) x floor(h/2), at least 1)
+                 // in the packed level-1 buffers
 };
 
 // A (keyframe camera i, frame camera j) pair: camj_from_cami and both pinhole intrinsics.
@@ -88,6 +89,8 @@ struct DepthSearchParams {
 };
 
 #define FLEXVO_MAX_HALF_WINDOW 6
+// Lines of a pixel without prior at least this many samples long are searched coarse to fine.
+#define FLEXVO_COARSE_MIN_STEPS 16
 
 // depth_fuse.comp: one invocation per (pixel, keyframe camera).
 struct DepthFuseParams {

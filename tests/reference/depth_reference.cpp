@@ -15,11 +15,22 @@ using Vec2 = Eigen::Vector2d;
 using Vec3 = Eigen::Vector3d;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-double bilinear(const std::vector<float>& img, const gpu::DepthCamera& c, Vec2 pos) {
-  const int x0 = std::clamp(int(std::floor(pos.x())), 0, std::max(int(c.width) - 2, 0));
-  const int y0 = std::clamp(int(std::floor(pos.y())), 0, std::max(int(c.height) - 2, 0));
+// One camera's image at one pyramid level in the packed intensities.
+struct Level {
+  uint32_t off, w, h;
+};
+Level level0(const gpu::DepthCamera& c) { return {c.offset, c.width, c.height}; }
+Level level1(const gpu::DepthCamera& c) {
+  return {c.offset1, std::max(c.width / 2u, 1u), std::max(c.height / 2u, 1u)};
+}
+
+// Bilinear, the position clamped to the image.
+double bilinear(const std::vector<float>& img, const Level& c, Vec2 pos) {
+  pos = pos.cwiseMax(Vec2(0, 0)).cwiseMin(Vec2(c.w - 1.0, c.h - 1.0));
+  const int x0 = std::min(int(std::floor(pos.x())), std::max(int(c.w) - 2, 0));
+  const int y0 = std::min(int(std::floor(pos.y())), std::max(int(c.h) - 2, 0));
   const double ax = pos.x() - x0, ay = pos.y() - y0;
-  auto at = [&](int x, int y) { return double(img[c.offset + size_t(y) * c.width + x]); };
+  auto at = [&](int x, int y) { return double(img[c.off + size_t(y) * c.w + x]); };
   const double top = at(x0, y0) * (1 - ax) + at(x0 + 1, y0) * ax;
   const double bottom = at(x0, y0 + 1) * (1 - ax) + at(x0 + 1, y0 + 1) * ax;
   return top * (1 - ay) + bottom * ay;
@@ -139,45 +150,124 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
     r.status = FLEXVO_OBS_OUT_OF_IMAGE;
     return r;
   }
-  std::vector<double> ref(nw);
-  for (int k = 0; k < nw; ++k) ref[k] = bilinear(*in.key_intensity, ci, pix + (k - hw) * step_i);
-  std::vector<double> ssd(steps);
-  for (int i = 0; i < steps; ++i) {
-    double e = 0;
-    for (int k = 0; k < nw; ++k) {
-      const double d = bilinear(*in.frame_intensity, cj, start + double(i + k - hw) * ej) - ref[k];
-      e += d * d;
+  // SSDs of the 2 h + 1 keyframe samples around q (spaced step_i) against positions
+  // start + i ej, i in [0, n), at level l (coordinates of that level).
+  auto line_ssd = [&](int h, const Level& li, const Level& lj, Vec2 q, Vec2 start_l, int n) {
+    std::vector<double> ref(2 * h + 1), ssd(n);
+    for (int k = 0; k <= 2 * h; ++k) ref[k] = bilinear(*in.key_intensity, li, q + (k - h) * step_i);
+    for (int i = 0; i < n; ++i) {
+      double e = 0;
+      for (int k = 0; k <= 2 * h; ++k) {
+        const double d = bilinear(*in.frame_intensity, lj, start_l + double(i + k - h) * ej) - ref[k];
+        e += d * d;
+      }
+      ssd[i] = e;
     }
-    ssd[i] = e;
+    return ssd;
+  };
+  // argmin (the first), the least SSD not adjacent to it (and where: the first such) and the
+  // least of any other.
+  auto minima = [](const std::vector<double>& ssd, int& ib, int& is, double& second,
+                   double& runner_up) {
+    ib = 0;
+    for (int i = 1; i < int(ssd.size()); ++i)
+      if (ssd[i] < ssd[ib]) ib = i;
+    is = -1;
+    second = runner_up = kInf;
+    for (int i = 0; i < int(ssd.size()); ++i) {
+      if (i != ib) runner_up = std::min(runner_up, ssd[i]);
+      if (std::abs(i - ib) > 1 && ssd[i] < second) {
+        second = ssd[i];
+        is = i;
+      }
+    }
+  };
+  // A pixel without prior on a long line: coarse to fine (see depth_search.comp). The coarse
+  // pass at level 1 over every second position finds the best and the second best; +-3 level-0
+  // positions around each refine them; the better is the match, the other its second best.
+  struct Refined {
+    std::vector<double> ssd;
+    int lo = 0, jb = 0, js = -1;
+    double second = kInf, runner_up = kInf;
+  };
+  auto refine = [&](int lo, int hi) {
+    Refined f;
+    f.lo = lo;
+    f.ssd = line_ssd(hw, level0(ci), level0(cj), pix, start + lo * ej, hi - lo + 1);
+    minima(f.ssd, f.jb, f.js, f.second, f.runner_up);
+    return f;
+  };
+  const bool two_pass = s.validity <= 0 && steps >= FLEXVO_COARSE_MIN_STEPS;
+  Refined f;
+  double second;
+  if (two_pass) {
+    const int hc = (p.init_half_window + 1) / 2, nc = (steps - 1) / 2 + 1;
+    const auto ssd = line_ssd(hc, level1(ci), level1(cj), 0.5 * pix - Vec2(0.25, 0.25),
+                              0.5 * start - Vec2(0.25, 0.25), nc);
+    int ic, is;
+    double coarse_second;
+    minima(ssd, ic, is, coarse_second, r.coarse_runner_up);
+    r.coarse_best_ssd = ssd[ic];
+    r.best = 2 * ic;
+    r.position = s0 + 2 * ic;
+    if (ic == 0 || ic == nc - 1) {
+      r.status = FLEXVO_OBS_BAD_MATCH;
+      return r;
+    }
+    // +-3 around each; windows that overlap or touch are searched as one.
+    int lo_a = std::max(2 * ic - 3, 0), hi_a = std::min(2 * ic + 3, steps - 1);
+    int lo_b = 0, hi_b = -1;
+    if (is >= 0) {
+      lo_b = std::max(2 * is - 3, 0);
+      hi_b = std::min(2 * is + 3, steps - 1);
+      if (lo_b <= hi_a + 1 && lo_a <= hi_b + 1) {
+        lo_a = std::min(lo_a, lo_b);
+        hi_a = std::max(hi_a, hi_b);
+        hi_b = lo_b - 1;
+      }
+    }
+    f = refine(lo_a, hi_a);
+    const bool two = hi_b >= lo_b;
+    Refined g;
+    if (two) {
+      g = refine(lo_b, hi_b);
+      if (g.ssd[g.jb] < f.ssd[f.jb]) std::swap(f, g);
+    }
+    second = f.second;
+    r.runner_up = f.runner_up;
+    if (two) {
+      const int fb = f.lo + f.jb, gb = g.lo + g.jb;
+      if (std::abs(gb - fb) >= 2) second = std::min(second, g.ssd[g.jb]);
+      // (a near tie of the two refined minima may pick either as the match)
+      if (gb != fb) r.runner_up = std::min(r.runner_up, g.ssd[g.jb]);
+    }
+  } else {
+    f = refine(0, steps - 1);
+    second = f.second;
+    r.runner_up = f.runner_up;
   }
-  int ib = 0;
-  for (int i = 1; i < steps; ++i)
-    if (ssd[i] < ssd[ib]) ib = i;
-  double second = kInf, runner_up = kInf;
-  for (int i = 0; i < steps; ++i) {
-    if (i != ib) runner_up = std::min(runner_up, ssd[i]);
-    if (std::abs(i - ib) > 1) second = std::min(second, ssd[i]);
-  }
+  const auto& ssd = f.ssd;
+  const int jb = f.jb, n_f = int(ssd.size());
+  const int ib = f.lo + jb;
   r.best = ib;
-  r.best_ssd = ssd[ib];
-  r.runner_up = runner_up;
+  r.best_ssd = ssd[jb];
   r.position = s0 + ib;
-  if (ssd[ib] * (5.0 / nw) > p.max_ssd) {  // max_ssd is per 5 samples
+  if (ssd[jb] * (5.0 / nw) > p.max_ssd) {  // max_ssd is per 5 samples
     r.status = FLEXVO_OBS_BAD_MATCH;
     return r;
   }
-  if (ib == 0 || ib == steps - 1) {  // no verified minimum
+  if (jb == 0 || jb == n_f - 1) {  // no verified minimum
     r.status = FLEXVO_OBS_BAD_MATCH;
     return r;
   }
-  if (second < p.ambiguity * ssd[ib]) {
+  if (second < p.ambiguity * ssd[jb]) {
     r.status = FLEXVO_OBS_AMBIGUOUS;
     return r;
   }
   double delta = 0;
-  if (ib > 0 && ib + 1 < steps) {
-    const double den = ssd[ib - 1] - 2 * ssd[ib] + ssd[ib + 1];
-    if (den > 0) delta = std::clamp(0.5 * (ssd[ib - 1] - ssd[ib + 1]) / den, -0.5, 0.5);
+  {
+    const double den = ssd[jb - 1] - 2 * ssd[jb] + ssd[jb + 1];
+    if (den > 0) delta = std::clamp(0.5 * (ssd[jb - 1] - ssd[jb + 1]) / den, -0.5, 0.5);
   }
   const double disp = ib + delta;
   const Vec2 hit = start + disp * ej;

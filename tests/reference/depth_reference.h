@@ -14,7 +14,9 @@ struct SearchResult {
   double position = 0;      // px from the projection of the range's smallest inverse depth
   double idepth = 0, var = 0;
   double best_ssd = 0;
-  double runner_up = 0;     // smallest SSD of any other sample (tie detection in tests)
+  double runner_up = 1e300;  // smallest SSD of any other sample (tie detection in tests)
+  // The same of the coarse pass (a pixel without prior on a long line; otherwise infinite).
+  double coarse_best_ssd = 0, coarse_runner_up = 1e300;
   int steps = 0;
 };
 
