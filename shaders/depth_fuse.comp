@@ -37,39 +37,52 @@ void main() {
     }
   }
 
-  // Products N_prior * N_obs for every inlier, merged (eq. 16) as they come.
+  // Products N_prior * N_obs for every inlier (at most 16 pairs per keyframe camera take part),
+  // merged (eq. 16): a first loop for the weights and the mean, a second for the variance
+  // about it (the products are recomputed rather than kept: lavapipe keeps indexed local
+  // arrays in slow per-invocation memory).
+  const bool any_prior = have_prior || prior_pair != 0xffffffffu;
   float sw = 0.0, swd = 0.0;
   int inliers = 0, outliers = 0;
-  float pd[16], pv[16], pw[16];  // at most 16 pairs per keyframe camera take part
-  int n = 0;
   for (uint k = 0; k < p.num_pairs; ++k) {
     if (pairs[k].key_cam != c || k == prior_pair) continue;
     const DepthObs ob = obs[pairs[k].obs_offset + pix];
     if (ob.status == FLEXVO_OBS_AMBIGUOUS || ob.status == FLEXVO_OBS_BAD_MATCH) ++failed;
-    if (ob.status != FLEXVO_OBS_OK || (!have_prior && prior_pair == 0xffffffffu)) continue;
+    if (ob.status != FLEXVO_OBS_OK || !any_prior) continue;
     const float diff = ob.idepth - d0;
     if (diff * diff > p.outlier_sigmas * p.outlier_sigmas * (v0 + ob.var)) {
       ++outliers;
       continue;
     }
-    if (n >= 16) continue;
-    depth_product(d0, v0, ob.idepth, ob.var, pd[n], pv[n], pw[n]);
-    sw += pw[n];
-    swd += pw[n] * pd[n];
+    if (inliers >= 16) continue;
+    float pd, pv, pw;
+    depth_product(d0, v0, ob.idepth, ob.var, pd, pv, pw);
+    sw += pw;
+    swd += pw * pd;
     ++inliers;
-    ++n;
   }
 
-  if (!have_prior && prior_pair == 0xffffffffu) {
+  if (!any_prior) {
     // Nothing observed a new pixel: repeated failures blacklist it.
     s.blacklist += failed;
     states[cam.offset + pix] = s;
     return;
   }
-  if (n > 0 && sw > 0.0) {
+  if (inliers > 0 && sw > 0.0) {
     const float d = swd / sw;
     float v = 0.0;
-    for (int i = 0; i < n; ++i) v += pw[i] / sw * (pv[i] + (pd[i] - d) * (pd[i] - d));
+    int n = 0;
+    for (uint k = 0; k < p.num_pairs && n < inliers; ++k) {
+      if (pairs[k].key_cam != c || k == prior_pair) continue;
+      const DepthObs ob = obs[pairs[k].obs_offset + pix];
+      if (ob.status != FLEXVO_OBS_OK) continue;
+      const float diff = ob.idepth - d0;
+      if (diff * diff > p.outlier_sigmas * p.outlier_sigmas * (v0 + ob.var)) continue;
+      float pd, pv, pw;
+      depth_product(d0, v0, ob.idepth, ob.var, pd, pv, pw);
+      v += pw / sw * (pv + (pd - d) * (pd - d));
+      ++n;
+    }
     d0 = d;
     v0 = v;
   } else if (have_prior && outliers + failed > 0) {
