@@ -368,27 +368,6 @@ void Mapper::initialise(const GpuFrame& frame,
   submit();
 }
 
-void Mapper::initialise_near(const GpuFrame& frame,
-                             const std::vector<Eigen::Isometry3d>& cam_from_rig,
-                             const std::vector<cv::Mat>& idepth, const std::vector<cv::Mat>& var) {
-  // Pixels without a prior are blacklisted for the search (skipped), not searched whole-line.
-  upload_state(state_from_depth(idepth, var, options_.max_blacklist + 1));
-  times_.clear();
-  counters_.clear();
-  counters_["bytes_uploaded"] += double(size_t(total_px_) * sizeof(gpu::DepthState));
-  if (cam_from_rig.size() != cams_.size())
-    throw Error("mapper: " + std::to_string(cam_from_rig.size()) +
-                " cam_from_rig pose(s) for a rig of " + std::to_string(cams_.size()));
-  key_cam_from_rig_ = cam_from_rig;
-  record_copy_images(frame, key_intensity_, &key_gradient_);
-  record_search(make_pairs(pairs_.static_pairs, Eigen::Isometry3d::Identity(), cam_from_rig),
-                true);
-  stream_.fill(state_, 0u);  // fused as new pixels: the observation alone
-  record_fuse();
-  record_regularise();
-  submit();
-}
-
 void Mapper::update(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk,
                     const std::vector<Eigen::Isometry3d>& cam_from_rig_frame) {
   times_.clear();
@@ -477,13 +456,10 @@ std::vector<float> Mapper::download_frame_intensity() const {
   return frame_intensity_.download_vector<float>(frame_intensity_.size() / sizeof(float));
 }
 
-
-std::vector<gpu::DepthState> Mapper::state_from_depth(const std::vector<cv::Mat>& idepth,
-                                                      const std::vector<cv::Mat>& var,
-                                                      int blacklist_missing) const {
+void Mapper::set_depth(const std::vector<cv::Mat>& idepth, const std::vector<cv::Mat>& var) {
   if (idepth.size() != cams_.size() || var.size() != cams_.size())
     throw Error("mapper: set_depth needs one inverse depth and one variance map per camera");
-  std::vector<gpu::DepthState> state(total_px_, gpu::DepthState{0, 0, 0, blacklist_missing});
+  std::vector<gpu::DepthState> state(total_px_, gpu::DepthState{0, 0, 0, 0});
   for (size_t c = 0; c < cams_.size(); ++c) {
     const auto& cam = cams_[c];
     if (idepth[c].type() != CV_32F || var[c].type() != CV_32F ||
@@ -498,11 +474,7 @@ std::vector<gpu::DepthState> Mapper::state_from_depth(const std::vector<cv::Mat>
           state[cam.offset + y * cam.width + x] = {d, v, options_.max_validity, 0};
       }
   }
-  return state;
-}
-
-void Mapper::set_depth(const std::vector<cv::Mat>& idepth, const std::vector<cv::Mat>& var) {
-  upload_state(state_from_depth(idepth, var, 0));
+  upload_state(state);
 }
 
 cv::Mat Mapper::download_channel(int cam, bool var) const {

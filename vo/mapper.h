@@ -97,11 +97,6 @@ class Mapper {
   // First keyframe: copies the frame's level-0 images and runs static stereo (absolute scale).
   // The frame's pyramids must have been built (stream submitted).
   void initialise(const GpuFrame& frame, const std::vector<Eigen::Isometry3d>& cam_from_rig);
-  // initialise() again for a rig close to the one `idepth` came from: each pixel is searched
-  // only within prior_sigmas sigma of idepth / var (NaN: not searched) and fused as a new
-  // pixel, so the result is a fresh static stereo at a fraction of the whole-line cost.
-  void initialise_near(const GpuFrame& frame, const std::vector<Eigen::Isometry3d>& cam_from_rig,
-                       const std::vector<cv::Mat>& idepth, const std::vector<cv::Mat>& var);
   // Depth update of the keyframe from a tracked frame: search over every dynamic pair,
   // fusion, regularisation.
   void update(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk,
@@ -148,10 +143,6 @@ class Mapper {
   gpu::DepthRegulariseParams regularise_params() const;
 
  private:
-  // States from inverse depth / variance maps (NaN: none, with `blacklist_missing`).
-  std::vector<gpu::DepthState> state_from_depth(const std::vector<cv::Mat>& idepth,
-                                                const std::vector<cv::Mat>& var,
-                                                int blacklist_missing) const;
   void record_copy_images(const GpuFrame& frame, vk::Buffer& intensity, vk::Buffer* gradient);
   void record_search(const std::vector<MapperPair>& pairs, bool static_stereo);
   void record_fuse();

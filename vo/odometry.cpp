@@ -762,22 +762,16 @@ void Odometry::settle_initial_pan(Motion& m, OdometryResult& r) {
   // centre, so the matched pixel pairs stay and the coarse candidates re-triangulate them
   // (exact for the match, on the host, far cheaper than a search per candidate).
   const std::vector<cv::Mat> depth0 = static_stereo(theta_kf0);
-  std::vector<cv::Mat> var0;
-  for (int c = 0; c < s.rig.num_cameras(); ++c) var0.push_back(s.mapper.variance(c));
   // Coarse grid: re-triangulated depth. Fine grid (a fifth of the step, +-2 points around the
   // coarse best): static stereo searched again, which the re-triangulation only approximates
-  // (regularisation and range clipping are not pan-invariant), but only near the
-  // re-triangulated depth (the match moves by about a pixel per 0.1 deg of pan; a whole-line
-  // search per candidate cost 7-11 static stereo runs on this one frame). Then a parabola.
+  // (regularisation and range clipping are not pan-invariant). Then a parabola.
   auto coarse = [&](double pan_offset) {
     const Eigen::VectorXd th = with_pan(pan_offset);
     return score(track_with(th, s.retriangulate(depth0, theta_kf0, th)));
   };
   auto searched = [&](double pan_offset) {
     const Eigen::VectorXd th = with_pan(pan_offset);
-    s.mapper.initialise_near(key, s.cam_from_rig(th), s.retriangulate(depth0, theta_kf0, th), var0);
-    s.add_mapper_counters(r);
-    return score(track_with(th, s.mapper_depth()));
+    return score(track_with(th, static_stereo(th)));
   };
   const double step = options_.initial_pan_step_deg * M_PI / 180.0;
   const int n = std::max(1, int(std::floor(options_.initial_pan_range_deg / options_.initial_pan_step_deg + 1e-9)));
