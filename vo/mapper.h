@@ -75,8 +75,10 @@ struct MapperOptions {
   // Prediction noise, relative to the inverse depth. Larger values let the next updates correct
   // propagated depth, which is more confident than it is right after many fusions:
   // paper-720p 640x360, 30 frames, true poses: recall@3% 0.857 at 0.005, 0.872 at 0.02, 0.877
-  // at 0.04; but in the 100-frame demo 0.02 let the tracker converge to a wrong pose near frame
-  // 45 (ATE 6.5% of path), so the default stays small until that is understood.
+  // at 0.04. In the 100-frame demo 0.02 once let the tracker converge to a wrong pose (ATE
+  // 6.5%); with the suspect check it no longer does, but pose accuracy drops (ATE 0.076% ->
+  // 0.106% at 0.02, 0.101% at 0.04) while recall@3% rises only from 0.816 to 0.836 / 0.846
+  // and still decays over the keyframes, so the default stays small.
   double propagation_rel_sigma = 0.005;
   double occlusion_margin = 0.1;         // a 3x3 neighbour this much nearer occludes
 
