@@ -105,6 +105,8 @@ TEST(CliRun, WritesEveryOutput) {
   std::getline(jl, first);
   EXPECT_EQ(nlohmann::json::parse(first)["status"], "initialising");
   EXPECT_TRUE(nlohmann::json::parse(first)["counters"].is_object());
+  // The first frame's static stereo has its GPU time as a map stage (lavapipe has timestamps).
+  EXPECT_GT(nlohmann::json::parse(first)["ms"].value("map.static_stereo_search", -1.0), 0.0) << first;
   EXPECT_NE(text.find("options as used:"), std::string::npos);
   // The cloud's vertex count matches its body (13 bytes a vertex).
   const auto [count, body] = ply_counts(out / "cloud.ply");
@@ -120,7 +122,7 @@ TEST(CliBench, RunTimesAGivenDataset) {
                               &text),
             0)
       << text;
-  for (const char* want : {"device: ", " frame ", " track ", " map ", "work per frame",
+  for (const char* want : {"device: ", " frame ", " track ", " map ", " map.search ", "work per frame",
                            "track_points_evaluated", "map_temporal_pixels_searched", "submissions"})
     EXPECT_NE(text.find(want), std::string::npos) << want << "\n" << text;
   ASSERT_NE(test::run_command(cli() + " bench run --dataset " + dataset().string() + " --frames 0:1",

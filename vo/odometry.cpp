@@ -261,7 +261,6 @@ struct Odometry::Impl {
     return m;
   }
 
-  // The mapper's work of its last call, added to the frame's counters.
   // The mapper's work of its last call: counters, and GPU ms per stage as "map.<stage>" (summed
   // over the calls of one frame; absent where the queue has no timestamps).
   void add_mapper_counters(OdometryResult& r) const {
