@@ -160,8 +160,9 @@ Frames render_rig(const Scene& scene, const Rig& rig, const Eigen::Isometry3d& w
 struct Gpu {
   vk::Context& ctx = test::context();
   vk::ImageOps ops{ctx};
-  std::unique_ptr<GpuFrame> frame(const Rig& rig, const std::vector<cv::Mat>& images) {
-    auto f = std::make_unique<GpuFrame>(ctx, ops, rig, 2);  // the mapper reads levels 0 and 1
+  std::unique_ptr<GpuFrame> frame(const Rig& rig, const std::vector<cv::Mat>& images,
+                                  int levels = 2) {  // the mapper reads levels 0 and 1
+    auto f = std::make_unique<GpuFrame>(ctx, ops, rig, levels);
     vk::Stream s(ctx);
     f->upload_and_record(s, images);
     s.submit_and_wait();
@@ -666,6 +667,22 @@ TEST(DepthMapper, OptionsValidateNamesTheField) {
   opt = MapperOptions{};
   opt.max_scale_change = 0.5;
   EXPECT_EQ(message(opt), "mapper option max_scale_change: must be >= 1");
+}
+
+// The coarse pass of the search reads pyramid level 1: a frame without one is refused by name.
+TEST(DepthMapper, RefusesFramesWithoutLevelOne) {
+  Gpu gpu;
+  const Rig rig = stereo_rig(64, 48, 60, 0.2);
+  Mapper mapper(gpu.ctx, rig, MapperOptions{});
+  const Frames f = render_rig(test_scene(), rig, Eigen::Isometry3d::Identity());
+  auto one_level = gpu.frame(rig, f.images, 1);
+  try {
+    mapper.initialise(*one_level, rest_poses(rig));
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "mapper: frame pyramids need at least 2 levels (the coarse search reads level 1)");
+  }
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
 }
 
 TEST(DepthMapper, InitialisePropagateToNewKeyframe) {
