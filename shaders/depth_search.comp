@@ -54,10 +54,11 @@ struct LineMatch {
   int ib, is;                        // best sample and that second, -1 if none
 };
 
-// A window of up to 16 samples in four vec4 registers, filled by pushing into the last slot:
-// no indexed local arrays (lavapipe keeps those in slow per-invocation memory) and no
-// unrolled loads (lavapipe runs straight-line code for every invocation, whether it needs it
-// or not; a loop costs only the lanes that run it).
+// A window of up to 16 samples in four vec4 registers, filled by pushing into the last slot,
+// and one loop-based line_ssd for every window size and pass rather than unrolled copies: on
+// lavapipe a kernel's cost per invocation grows with its code even where that code does not
+// run (an immediately returning search cost 200 ms per KITTI static stereo with three
+// unrolled array-based copies, 89 ms like this, 30 ms without line_ssd).
 struct Window16 { vec4 a0, a1, a2, a3; };
 // Shifts every sample one slot down and puts v into slot 15.
 void push(inout Window16 w, float v) {
