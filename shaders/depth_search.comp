@@ -245,13 +245,13 @@ void main() {
   }
   atomicAdd(counters[z].searched, 1u);
   // A pixel with prior, or on a short line: one pass over the whole line at level 0. A pixel
-  // without prior on a line of at least FLEXVO_COARSE_MIN_STEPS: coarse to fine. A coarse pass
+  // without prior on a line of at least p.coarse_min_steps (> 0): coarse to fine. A coarse pass
   // at level 1 over every second level-0 position with half the window finds the best and the
   // second best (not adjacent) positions; a level-0 pass of +-3 positions around each refines
   // them; the better is the match and the other is its second best for the ambiguity test
   // (as a whole-line search would have it, where the coarse pass found the right two).
   // Cost: (steps / 2) (hw + 1) + 14 (2 hw + 1) instead of steps (2 hw + 1).
-  const bool two_pass = s.validity <= 0 && steps >= FLEXVO_COARSE_MIN_STEPS;
+  const bool two_pass = s.validity <= 0 && p.coarse_min_steps > 0 && steps >= p.coarse_min_steps;
   int lo_f = 0, n_f = steps;  // the level-0 window of the result
   LineMatch lm, other;        // the result, and the refined coarse second (two_pass)
   other.ib = -1;

@@ -665,6 +665,9 @@ TEST(DepthMapper, OptionsValidateNamesTheField) {
   opt.init_half_window = 7;
   EXPECT_EQ(message(opt), "mapper option init_half_window: must be 2..6");
   opt = MapperOptions{};
+  opt.coarse_min_px = 4;
+  EXPECT_EQ(message(opt), "mapper option coarse_min_px: must be 0 (off) or >= 8");
+  opt = MapperOptions{};
   opt.max_scale_change = 0.5;
   EXPECT_EQ(message(opt), "mapper option max_scale_change: must be >= 1");
 }

@@ -59,6 +59,7 @@ void MapperOptions::validate() const {
   require(max_scale_change >= 1, "max_scale_change", "must be >= 1");
   require(init_half_window >= 2 && init_half_window <= FLEXVO_MAX_HALF_WINDOW, "init_half_window",
           "must be 2.." + std::to_string(FLEXVO_MAX_HALF_WINDOW));
+  require(coarse_min_px == 0 || coarse_min_px >= 8, "coarse_min_px", "must be 0 (off) or >= 8");
   require(outlier_sigmas > 0, "outlier_sigmas", "must be > 0");
   require(fail_var_factor >= 1, "fail_var_factor", "must be >= 1");
   require(max_var > 0, "max_var", "must be > 0");
@@ -165,6 +166,7 @@ gpu::DepthSearchParams Mapper::search_params() const {
   p.min_scale = static_cast<float>(1.0 / options_.max_scale_change);
   p.max_scale = static_cast<float>(options_.max_scale_change);
   p.init_half_window = options_.init_half_window;
+  p.coarse_min_steps = options_.coarse_min_px;
   return p;
 }
 

@@ -55,10 +55,14 @@ struct MapperOptions {
   double max_scale_change = 2.0;
   // Pixels without estimate are searched over the whole range with a window of
   // 2 * init_half_window + 1 samples (pixels with a prior: 5). A 5-sample window finds an
-  // equally good second match too often on a line hundreds of px long. Lines of 16 px or more
-  // are searched coarse to fine (pyramid level 1 with init_half_window + 1 samples first;
-  // docs/decisions.md, "Coarse-to-fine search").
+  // equally good second match too often on a line hundreds of px long.
   int init_half_window = 6;
+  // Lines of a pixel without estimate at least this many px long are searched coarse to fine
+  // (pyramid level 1 with init_half_window + 1 samples, then level 0 around the two best;
+  // docs/decisions.md, "Coarse-to-fine search"); 0: always the whole line at level 0. Speed
+  // against accuracy, measured: KITTI 06 run 2x faster with 16; street-drive 640x360 ATE
+  // 1.08% (0) -> 1.28% (16), KITTI 06 ATE 0.096 -> 0.052 m, Middlebury accuracy@3% 0.920 -> 0.917.
+  int coarse_min_px = 16;
   // Fusion.
   double outlier_sigmas = 2.0;     // farther than this from the prior (combined sigma): outlier
   double fail_var_factor = 1.1;    // prior variance grows by this per outlier

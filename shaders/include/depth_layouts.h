@@ -83,14 +83,12 @@ struct DepthSearchParams {
   float max_scale;       //   [min_scale, max_scale]: too distorted to match, skipped
   int init_half_window;  // pixels without prior: window of 2 * this + 1 samples (prior: 5);
                          // the shader takes it as specialization constant 3 (same value)
-  uint pad0;
+  int coarse_min_steps;  // lines of a pixel without prior this long: coarse to fine (0: never)
   uint pad1;
   uint pad2;
 };
 
 #define FLEXVO_MAX_HALF_WINDOW 6
-// Lines of a pixel without prior at least this many samples long are searched coarse to fine.
-#define FLEXVO_COARSE_MIN_STEPS 16
 
 // depth_fuse.comp: one invocation per (pixel, keyframe camera).
 struct DepthFuseParams {

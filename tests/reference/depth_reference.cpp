@@ -197,7 +197,7 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
     minima(f.ssd, f.jb, f.js, f.second, f.runner_up);
     return f;
   };
-  const bool two_pass = s.validity <= 0 && steps >= FLEXVO_COARSE_MIN_STEPS;
+  const bool two_pass = s.validity <= 0 && p.coarse_min_steps > 0 && steps >= p.coarse_min_steps;
   Refined f;
   double second;
   if (two_pass) {
