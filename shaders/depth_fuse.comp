@@ -11,6 +11,12 @@ layout(std430, binding = 2) readonly buffer Pairs { DepthPair pairs[]; };
 layout(std430, binding = 3) readonly buffer Observations { DepthObs obs[]; };
 layout(push_constant) uniform Push { DepthFuseParams p; };
 
+// An observation that agrees with the prior (d0, v0) within outlier_sigmas combined sigma.
+bool agrees(DepthObs ob, float d0, float v0) {
+  const float diff = ob.idepth - d0;
+  return diff * diff <= p.outlier_sigmas * p.outlier_sigmas * (v0 + ob.var);
+}
+
 void main() {
   const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y, c = gl_GlobalInvocationID.z;
   if (c >= p.num_cams) return;
@@ -49,8 +55,7 @@ void main() {
     const DepthObs ob = obs[pairs[k].obs_offset + pix];
     if (ob.status == FLEXVO_OBS_AMBIGUOUS || ob.status == FLEXVO_OBS_BAD_MATCH) ++failed;
     if (ob.status != FLEXVO_OBS_OK || !any_prior) continue;
-    const float diff = ob.idepth - d0;
-    if (diff * diff > p.outlier_sigmas * p.outlier_sigmas * (v0 + ob.var)) {
+    if (!agrees(ob, d0, v0)) {
       ++outliers;
       continue;
     }
@@ -75,9 +80,7 @@ void main() {
     for (uint k = 0; k < p.num_pairs && n < inliers; ++k) {
       if (pairs[k].key_cam != c || k == prior_pair) continue;
       const DepthObs ob = obs[pairs[k].obs_offset + pix];
-      if (ob.status != FLEXVO_OBS_OK) continue;
-      const float diff = ob.idepth - d0;
-      if (diff * diff > p.outlier_sigmas * p.outlier_sigmas * (v0 + ob.var)) continue;
+      if (ob.status != FLEXVO_OBS_OK || !agrees(ob, d0, v0)) continue;
       float pd, pv, pw;
       depth_product(d0, v0, ob.idepth, ob.var, pd, pv, pw);
       v += pw / sw * (pv + (pd - d) * (pd - d));

@@ -38,10 +38,6 @@ Level level1(DepthCamera c) { return Level(c.offset1, max(c.width / 2u, 1u), max
 FLEXVO_BILINEAR(sample_key, key_i)
 FLEXVO_BILINEAR(sample_frame, frame_i)
 
-// Window half size of a pixel without prior (mapper.init_half_window; a specialization
-// constant so that the window code below has constant bounds and slots).
-layout(constant_id = 3) const int kInitHalfWindow = 6;
-
 // Adds `terms` compared samples to pair z's 64-bit counter.
 void count_terms(uint z, uint terms) {
   if (atomicAdd(counters[z].ssd_terms_lo, terms) > 0xffffffffu - terms)
@@ -187,7 +183,7 @@ void main() {
   // Window: 5 samples around a prior; a longer one for the full-range search of a pixel without
   // prior, where a short window too often finds a second, equally good match somewhere on a
   // line hundreds of px long.
-  const int hw = s.validity > 0 ? 2 : kInitHalfWindow;
+  const int hw = s.validity > 0 ? 2 : p.init_half_window;
   const int nw = 2 * hw + 1;
   // Clip to the frame image with room for the +-hw window along the line (Liang-Barsky on s);
   // per axis the window reaches hw * |ej[k]| px.
@@ -260,7 +256,7 @@ void main() {
   for (int pass = two_pass ? 0 : 1; pass < 3; ++pass) {
     if (pass == 2 && hi_b < lo_b) break;
     const bool coarse = pass == 0;
-    const int hwp = coarse ? (kInitHalfWindow + 1) / 2 : hw;
+    const int hwp = coarse ? (p.init_half_window + 1) / 2 : hw;
     const int lo = coarse ? 0 : pass == 1 ? lo_a : lo_b;
     const int np = coarse ? (steps - 1) / 2 + 1 : (pass == 1 ? hi_a : hi_b) - lo + 1;
     count_terms(z, uint(np) * uint(2 * hwp + 1));

@@ -111,8 +111,7 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
   const size_t max_pairs =
       std::max<size_t>(1, std::max(pairs_.dynamic_pairs.size(), pairs_.static_pairs.size()));
 
-  search_ = vk::Kernel(ctx, {"depth_search", 8, sizeof(gpu::DepthSearchParams), kLocal2d,
-                             {uint32_t(options_.init_half_window)}});
+  search_ = vk::Kernel(ctx, {"depth_search", 8, sizeof(gpu::DepthSearchParams), kLocal2d, {}});
   fuse_ = vk::Kernel(ctx, {"depth_fuse", 4, sizeof(gpu::DepthFuseParams), kLocal2d, {}});
   regularise_ =
       vk::Kernel(ctx, {"depth_regularise", 3, sizeof(gpu::DepthRegulariseParams), kLocal2d,

@@ -81,8 +81,7 @@ struct DepthSearchParams {
   int max_blacklist;     // pixels with blacklist > this are skipped
   float min_scale;       // line scale between the images (frame px per keyframe px) outside
   float max_scale;       //   [min_scale, max_scale]: too distorted to match, skipped
-  int init_half_window;  // pixels without prior: window of 2 * this + 1 samples (prior: 5);
-                         // the shader takes it as specialization constant 3 (same value)
+  int init_half_window;  // pixels without prior: window of 2 * this + 1 samples (prior: 5)
   int coarse_min_steps;  // lines of a pixel without prior this long: coarse to fine (0: never)
   uint pad1;
   uint pad2;
