@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "runtime/error.h"
+#include "runtime/excerpt.h"
 
 namespace flexvo::vk {
 namespace {
@@ -75,7 +76,17 @@ VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBit
   return VK_FALSE;
 }
 
-VkInstance create_instance(bool validation, bool& debug_utils) {
+bool has_layer_extension(const char* layer, const char* name) {
+  uint32_t n = 0;
+  vkEnumerateInstanceExtensionProperties(layer, &n, nullptr);
+  std::vector<VkExtensionProperties> ext(n);
+  vkEnumerateInstanceExtensionProperties(layer, &n, ext.data());
+  for (const auto& e : ext)
+    if (std::strcmp(e.extensionName, name) == 0) return true;
+  return false;
+}
+
+VkInstance create_instance(bool validation, bool gpu_assisted, bool& debug_utils) {
   VkApplicationInfo app{};
   app.sType = VK_STRUCTURE_TYPE_APPLICATION_INFO;
   app.pApplicationName = "flexvo";
@@ -93,9 +104,26 @@ VkInstance create_instance(bool validation, bool& debug_utils) {
       extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
       debug_utils = true;
     }
+    if (!has_layer_extension(kValidationLayer, VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME))
+      throw Error(
+          "FLEXVO_VALIDATION: layer VK_LAYER_KHRONOS_validation lacks "
+          "VK_EXT_validation_features (synchronisation validation needs it)");
+    extensions.push_back(VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME);
   }
+  // Synchronisation validation always comes with validation; GPU-assisted on request.
+  std::vector<VkValidationFeatureEnableEXT> enables;
+  enables.push_back(VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT);
+  if (gpu_assisted) {
+    enables.push_back(VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT);
+    enables.push_back(VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_RESERVE_BINDING_SLOT_EXT);
+  }
+  VkValidationFeaturesEXT features{};
+  features.sType = VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT;
+  features.enabledValidationFeatureCount = static_cast<uint32_t>(enables.size());
+  features.pEnabledValidationFeatures = enables.data();
   VkInstanceCreateInfo ci{};
   ci.sType = VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO;
+  if (validation) ci.pNext = &features;
   if (has_instance_extension(VK_KHR_PORTABILITY_ENUMERATION_EXTENSION_NAME)) {
     extensions.push_back(VK_KHR_PORTABILITY_ENUMERATION_EXTENSION_NAME);
     ci.flags |= VK_INSTANCE_CREATE_ENUMERATE_PORTABILITY_BIT_KHR;
@@ -198,7 +226,14 @@ void check(VkResult result, const char* what) {
 ContextOptions ContextOptions::from_env() {
   ContextOptions o;
   if (const char* d = std::getenv("FLEXVO_DEVICE")) o.device = d;
-  if (const char* v = std::getenv("FLEXVO_VALIDATION")) o.validation = std::string(v) == "1";
+  if (const char* v = std::getenv("FLEXVO_VALIDATION")) {
+    const std::string value = v;
+    if (value != "0" && value != "1" && value != "gpu")
+      throw Error("FLEXVO_VALIDATION=" + printable_excerpt(value) + ": expected 0 (off), 1 (validation) or gpu "
+                  "(validation with GPU-assisted checks)");
+    o.validation = value != "0";
+    o.gpu_assisted = value == "gpu";
+  }
   return o;
 }
 
@@ -214,7 +249,7 @@ std::string describe(const DeviceInfo& i) {
 
 std::vector<DeviceInfo> list_devices() {
   bool debug = false;
-  VkInstance instance = create_instance(false, debug);
+  VkInstance instance = create_instance(false, false, debug);
   std::vector<DeviceInfo> out;
   auto devs = physical_devices(instance);
   for (uint32_t i = 0; i < devs.size(); ++i) out.push_back(query_info(devs[i], i));
@@ -224,7 +259,8 @@ std::vector<DeviceInfo> list_devices() {
 
 Context::Context(const ContextOptions& options) {
   bool debug_utils = false;
-  instance_ = create_instance(options.validation, debug_utils);
+  gpu_assisted_ = options.validation && options.gpu_assisted;
+  instance_ = create_instance(options.validation, gpu_assisted_, debug_utils);
   try {
     if (debug_utils) {
       auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(

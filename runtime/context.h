@@ -35,9 +35,15 @@ struct ContextOptions {
   // Index or case-insensitive name substring; empty: best device by type
   // (discrete > integrated > virtual > cpu).
   std::string device;
+  // The Khronos validation layer, with its synchronisation validation (hazards between
+  // dispatches, copies and host access that a missing barrier would cause).
   bool validation = false;
+  // With validation: GPU-assisted validation too (the layer instruments every shader and
+  // reports out-of-bounds descriptor and buffer accesses). Slow; for parity tests.
+  bool gpu_assisted = false;
   std::ostream* log = nullptr;  // device line is written here once, if set
-  // Reads FLEXVO_DEVICE and FLEXVO_VALIDATION (=1) from the environment.
+  // Reads FLEXVO_DEVICE and FLEXVO_VALIDATION (0 off, 1 validation with synchronisation
+  // checks, gpu also GPU-assisted validation) from the environment; other values are an Error.
   static ContextOptions from_env();
 };
 
@@ -61,6 +67,7 @@ class Context {
   VkPipelineCache pipeline_cache() const { return pipeline_cache_; }
   VkCommandPool command_pool() const { return command_pool_; }
   bool validation_enabled() const { return messenger_ != VK_NULL_HANDLE; }
+  bool gpu_assisted_validation() const { return validation_enabled() && gpu_assisted_; }
 
   // Memory type with all `required` flags (and `preferred` ones if possible); throws if none.
   uint32_t find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags required,
@@ -77,6 +84,7 @@ class Context {
 
   VkInstance instance_ = VK_NULL_HANDLE;
   VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+  bool gpu_assisted_ = false;
   VkPhysicalDevice physical_ = VK_NULL_HANDLE;
   VkDevice device_ = VK_NULL_HANDLE;
   VkQueue queue_ = VK_NULL_HANDLE;

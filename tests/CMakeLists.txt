@@ -52,6 +52,23 @@ if(TARGET flexvo_cli)
   endif()
 endif()
 
+# The kernel parity tests once more under GPU-assisted validation, which instruments every
+# shader and reports out-of-bounds descriptor accesses (synchronisation validation is part of
+# every run with validation). Label gpuav only: the sanitizer build does not run them.
+set(FLEXVO_GPUAV_RUNTIME_TESTS "Sizes/ImageKernels.*:Variants/Reduction.MatchesDoubleSum/*_1:Variants/Reduction.MatchesDoubleSum/*_129:Variants/Reduction.MatchesDoubleSum/*_703")
+set(FLEXVO_GPUAV_VO_TESTS "DepthKernels.*:DepthMapper.InitialisePropagateToNewKeyframe:Levels/TrackKernelParity.MatchesReference/1:Levels/TrackKernelParity.MatchesReference/5")
+foreach(binary runtime vo)
+  string(TOUPPER ${binary} upper)
+  if(TARGET flexvo_test_${binary} AND NOT FLEXVO_SANITIZE)
+    add_test(NAME flexvo_gpuav_${binary} COMMAND flexvo_test_${binary} --gtest_brief=1
+      --gtest_filter=${FLEXVO_GPUAV_${upper}_TESTS})
+    set_tests_properties(flexvo_gpuav_${binary} PROPERTIES LABELS "gpuav" TIMEOUT 300
+      ENVIRONMENT "FLEXVO_VALIDATION=gpu"
+      # fails too if no test ran or the context came up without GPU-assisted validation
+      FAIL_REGULAR_EXPRESSION "validation off;validation ON\n;PASSED  \\] 0 tests")
+  endif()
+endforeach()
+
 # The installed package is consumable: install into a scratch prefix, then configure, build and
 # run a tiny consumer with find_package(flexvo).
 if(NOT FLEXVO_SANITIZE)

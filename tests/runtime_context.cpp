@@ -9,6 +9,7 @@
 #include "runtime/shaders.h"
 #include "runtime/stream.h"
 #include "runtime/image_ops.h"
+#include "runtime/kernel.h"
 #include "support/test_support.h"
 
 namespace flexvo {
@@ -128,6 +129,51 @@ TEST(Runtime, ValidationMessagesAreCaptured) {
   vkCreateBuffer(ctx.device(), &ci, nullptr, &b);
   if (b) vkDestroyBuffer(ctx.device(), b, nullptr);
   EXPECT_GE(ctx.validation_message_count(), 1u);
+}
+
+// Validation includes synchronisation validation: a dispatch that reads what the one before it
+// wrote is clean with the barrier the stream records between them, and a read-after-write
+// hazard without it (what a wrong dispatch_concurrent would do).
+TEST(Runtime, SynchronizationValidationReportsAMissingBarrier) {
+  if (!test::context().validation_enabled()) GTEST_SKIP() << "validation layer not installed";
+  vk::ContextOptions o;
+  o.validation = true;
+  vk::Context ctx(o);
+  vk::Kernel convert(ctx, {"u8_to_float", 2, sizeof(gpu::ConvertParams), {8, 8, 1}, {}});
+  vk::Buffer a(ctx, 16 * 16 * sizeof(float)), b(ctx, 16 * 16 * sizeof(float)),
+      c(ctx, 16 * 16 * sizeof(float));
+  const gpu::ConvertParams p{16, 16, 16, 0};
+  const auto groups = convert.groups_for(16, 16);
+  vk::Stream s(ctx);
+  s.dispatch(convert, {&a, &b}, p, groups);
+  s.dispatch(convert, {&b, &c}, p, groups);
+  s.submit_and_wait();
+  EXPECT_EQ(ctx.validation_message_count(), 0u);
+  s.dispatch(convert, {&a, &b}, p, groups);
+  s.dispatch_concurrent(convert, {&b, &c}, p, groups);
+  s.submit_and_wait();
+  ASSERT_EQ(ctx.validation_message_count(), 1u);
+  EXPECT_NE(ctx.validation_messages()[0].find("SYNC-HAZARD-READ-AFTER-WRITE"), std::string::npos)
+      << ctx.validation_messages()[0];
+}
+
+// GPU-assisted validation (FLEXVO_VALIDATION=gpu) instruments the shaders: a kernel that reads
+// past the end of a buffer too small for its image is reported.
+TEST(Runtime, GpuAssistedValidationReportsAnOutOfBoundsRead) {
+  if (!test::context().validation_enabled()) GTEST_SKIP() << "validation layer not installed";
+  vk::ContextOptions o;
+  o.validation = true;
+  o.gpu_assisted = true;
+  vk::Context ctx(o);
+  vk::Kernel convert(ctx, {"u8_to_float", 2, sizeof(gpu::ConvertParams), {8, 8, 1}, {}});
+  vk::Buffer src(ctx, 16 * 8), dst(ctx, 16 * 16 * sizeof(float));  // src: half the image
+  vk::Stream s(ctx);
+  s.dispatch(convert, {&src, &dst}, gpu::ConvertParams{16, 16, 16, 0}, convert.groups_for(16, 16));
+  s.submit_and_wait();
+  ASSERT_GE(ctx.validation_message_count(), 1u);
+  const std::string m = ctx.validation_messages()[0];
+  EXPECT_NE(m.find("VUID-vkCmdDispatch-None-02706"), std::string::npos) << m;
+  EXPECT_NE(m.find("access out of bounds. Descriptor size is 128"), std::string::npos) << m;
 }
 
 }  // namespace

@@ -62,7 +62,9 @@ vk::Context& context() {
     if (!env) options.validation = validation_layer_installed();
     ctx = std::make_unique<vk::Context>(options);
     std::cerr << "[flexvo test] device: " << vk::describe(ctx->info())
-              << (ctx->validation_enabled() ? ", validation ON" : ", validation off") << "\n";
+              << (ctx->gpu_assisted_validation() ? ", validation ON (GPU-assisted)"
+                  : ctx->validation_enabled()    ? ", validation ON"
+                                                 : ", validation off") << "\n";
   }
   return *ctx;
 }
