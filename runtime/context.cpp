@@ -393,7 +393,7 @@ VkMemoryPropertyFlags Context::memory_type_flags(uint32_t type) const {
 
 size_t Context::validation_message_count() const {
   std::lock_guard lock(messages_mutex_);
-  return messages_.size();
+  return message_count_;
 }
 
 std::vector<std::string> Context::validation_messages() const {
@@ -403,7 +403,8 @@ std::vector<std::string> Context::validation_messages() const {
 
 void Context::report_validation_message(std::string message) {
   std::lock_guard lock(messages_mutex_);
-  messages_.push_back(std::move(message));
+  ++message_count_;
+  if (messages_.size() < kKeptValidationMessages) messages_.push_back(std::move(message));
 }
 
 }  // namespace flexvo::vk

@@ -74,7 +74,9 @@ class Context {
                             VkMemoryPropertyFlags preferred = 0) const;
   VkMemoryPropertyFlags memory_type_flags(uint32_t type) const;
 
-  // Validation-layer warnings and errors seen so far (each one fails a test).
+  // Validation-layer warnings and errors seen so far (each one fails a test): all counted,
+  // the first kKeptValidationMessages kept, so that a long run's memory stays bounded.
+  static constexpr size_t kKeptValidationMessages = 100;
   size_t validation_message_count() const;
   std::vector<std::string> validation_messages() const;
   void report_validation_message(std::string message);
@@ -95,6 +97,7 @@ class Context {
   DeviceInfo info_;
   mutable std::mutex messages_mutex_;
   std::vector<std::string> messages_;
+  size_t message_count_ = 0;
 };
 
 }  // namespace flexvo::vk

@@ -107,6 +107,15 @@ TEST(CliRun, WritesEveryOutput) {
   EXPECT_TRUE(nlohmann::json::parse(first)["counters"].is_object());
   // The first frame's static stereo has its GPU time as a map stage (lavapipe has timestamps).
   EXPECT_GT(nlohmann::json::parse(first)["ms"].value("map.static_stereo_search", -1.0), 0.0) << first;
+  // Resident memory per frame, and the peak in the summary (Linux /proc and getrusage).
+  const double rss = nlohmann::json::parse(first).value("rss_mib", -1.0);
+  EXPECT_GT(rss, 10.0) << first;
+  EXPECT_GE(summary.value("peak_rss_mib", -1.0), rss);
+  // The validation layer's messages are counted (the tests run with it on: none).
+  if (std::getenv("FLEXVO_VALIDATION") && std::string(std::getenv("FLEXVO_VALIDATION")) == "1")
+    EXPECT_EQ(summary["validation_messages"], 0);
+  else
+    EXPECT_TRUE(summary["validation_messages"].is_null());
   EXPECT_NE(text.find("options as used:"), std::string::npos);
   // The cloud's vertex count matches its body (13 bytes a vertex).
   const auto [count, body] = ply_counts(out / "cloud.ply");

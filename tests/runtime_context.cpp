@@ -44,6 +44,22 @@ TEST(Runtime, UnknownDeviceNameIsAClearError) {
   }
 }
 
+TEST(Runtime, ValidationSettingIsChecked) {
+  const char* before = std::getenv("FLEXVO_VALIDATION");
+  const std::string saved = before ? before : "";
+  setenv("FLEXVO_VALIDATION", "yes", 1);
+  EXPECT_EQ(test::error_of([] { vk::ContextOptions::from_env(); }),
+            "FLEXVO_VALIDATION=yes: expected 0 (off), 1 (validation) or gpu (validation with "
+            "GPU-assisted checks)");
+  setenv("FLEXVO_VALIDATION", "gpu", 1);
+  const auto gpu = vk::ContextOptions::from_env();
+  EXPECT_TRUE(gpu.validation && gpu.gpu_assisted);
+  setenv("FLEXVO_VALIDATION", "0", 1);
+  EXPECT_FALSE(vk::ContextOptions::from_env().validation);
+  if (before) setenv("FLEXVO_VALIDATION", saved.c_str(), 1);
+  else unsetenv("FLEXVO_VALIDATION");
+}
+
 TEST(Runtime, DeviceByIndexAndSubstring) {
   vk::ContextOptions o;
   o.device = std::to_string(test::context().info().index);

@@ -83,6 +83,16 @@ void check_out_folder(const std::string& out) {
                 std::strerror(errno));
 }
 
+// With the validation layer on, any message it reported is a flexvo bug worth a report: the
+// count goes into summary.json, the first few to stderr.
+void report_validation_messages(const vk::Context& ctx) {
+  const auto messages = ctx.validation_messages();
+  if (messages.empty()) return;
+  std::cerr << "flexvo run: the Vulkan validation layer reported " << ctx.validation_message_count()
+            << " message(s); the first:\n";
+  for (size_t i = 0; i < messages.size() && i < 3; ++i) std::cerr << "  " << messages[i] << "\n";
+}
+
 void run(const RunOptions& o) {
   if (o.out.empty()) throw Error("--out: must not be empty");
   if (o.oracle_depth && o.oracle_poses)
@@ -135,6 +145,7 @@ void run(const RunOptions& o) {
   }
   RunWriter writer(o.out);
   writer.set_device(ctx.info().name);
+  if (ctx.validation_enabled()) writer.set_validation_counter([&ctx] { return ctx.validation_message_count(); });
   Odometry odo(ctx, rig, options, &writer);
   writer.set_rig(odo.pinhole_rig());
   writer.set_param_names(odo.rig_model().param_names());
@@ -189,6 +200,7 @@ void run(const RunOptions& o) {
     }
     if (!stopped_by) progress.done();
   }
+  report_validation_messages(ctx);
   if (stopped_by) {
     std::cerr << "\nflexvo run: " << (stopped_by == SIGINT ? "interrupted (SIGINT)" : "terminated (SIGTERM)")
               << " after " << done << " frame(s); the files in " << o.out

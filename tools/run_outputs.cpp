@@ -3,6 +3,7 @@
 #include "tools/run_outputs.h"
 
 #include <fcntl.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <opencv2/imgcodecs.hpp>
@@ -28,6 +29,21 @@ std::string frame_name(int index) {
   char buf[32];
   std::snprintf(buf, sizeof(buf), "%06d", index);
   return buf;
+}
+
+// Resident memory of this process now (Linux /proc/self/statm; -1 elsewhere), MiB.
+double resident_mib() {
+  std::ifstream statm("/proc/self/statm");
+  long pages_total = 0, pages_resident = 0;
+  if (!(statm >> pages_total >> pages_resident)) return -1;
+  return double(pages_resident) * double(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
+}
+
+// Peak resident memory of this process so far, MiB.
+double peak_resident_mib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_maxrss) / 1024.0;  // ru_maxrss is in KiB on Linux
 }
 
 // Colour preview of an inverse depth map: near = warm, far = cool, no estimate = black.
@@ -304,6 +320,7 @@ void RunWriter::add_frame(int index, const OdometryResult& r) {
     j["valid_share"] = r.valid_share;
     j["ms"] = r.times.ms;
     j["ms"]["total"] = r.total_ms;
+    j["rss_mib"] = resident_mib();
     j["counters"] = nlohmann::json::object();
     for (const auto& [k, v] : r.counters) j["counters"][k] = v;
     frames_jsonl_.write(j.dump() + "\n");
@@ -391,6 +408,9 @@ void RunWriter::write_summary(bool complete, const std::string* stopped) {
   s["device"] = device_;
   s["rig_model"] = rig_model_;
   s["rig_params"] = param_names_;
+  s["peak_rss_mib"] = peak_resident_mib();
+  s["validation_messages"] =
+      validation_count_ ? nlohmann::json(validation_count_()) : nlohmann::json(nullptr);
   const auto t = stats_of(total_ms_);
   s["ms_per_frame"] = {{"median", t.median}, {"p95", t.p95}};
   s["ms_per_stage"] = nlohmann::json::object();

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <string>
 #include <string_view>
@@ -78,6 +79,9 @@ class RunWriter : public OdometryObserver {
   void set_param_names(const std::vector<std::string>& names) { param_names_ = names; }
   void set_world_from_start(const Eigen::Isometry3d& T) { world_from_start_ = T; }
   void set_frames_planned(size_t n) { frames_planned_ = n; }
+  // With the validation layer on: how many messages it has reported so far (summary.json's
+  // "validation_messages"; null when validation is off).
+  void set_validation_counter(std::function<size_t()> count) { validation_count_ = std::move(count); }
 
   // Creates the folder, removes every file an earlier run (or its evaluation) left there,
   // opens the per-frame files and writes summary.json with "complete": false.
@@ -109,6 +113,7 @@ class RunWriter : public OdometryObserver {
   std::vector<std::string> param_names_;
   Eigen::Isometry3d world_from_start_ = Eigen::Isometry3d::Identity();
   size_t frames_planned_ = 0;
+  std::function<size_t()> validation_count_;
   bool started_ = false, finished_ = false, failed_ = false;
   std::exception_ptr pending_;  // a failure inside on_keyframe, thrown by the next add_frame
 
