@@ -21,7 +21,8 @@ MAX_GROWTH = 0.05
 def main(run):
     frames = [json.loads(line) for line in open(f"{run}/frames.jsonl")]
     summary = json.load(open(f"{run}/summary.json"))
-    poses = [line.split() for line in open(f"{run}/trajectory_tum.txt") if line.strip()]
+    poses = [line.split() for line in open(f"{run}/trajectory_tum.txt")
+             if line.strip() and not line.startswith("#")]
     n = len(frames)
     nan_poses = sum(1 for p in poses if any(not math.isfinite(float(v)) for v in p[1:]))
     rss = [(f["frame"], f["rss_mib"]) for f in frames if f["frame"] % 100 == 0]

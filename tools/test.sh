@@ -2,7 +2,8 @@
 # The whole test suite on a fresh Debian 12 machine: set-up, Release build, every test with the
 # Vulkan validation layer on (any validation message fails), then the runtime, kernel, rigs and
 # host tests (dataset readers, trajectory I/O, eval, options, run outputs: no long GPU runs)
-# again in an AddressSanitizer + UndefinedBehaviorSanitizer build.
+# again in a clang AddressSanitizer + UndefinedBehaviorSanitizer build, which also runs the
+# parsers' libFuzzer targets for a bounded time.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 start=$(date +%s)
@@ -10,44 +11,44 @@ export FLEXVO_VALIDATION=${FLEXVO_VALIDATION:-1}
 jobs=$(nproc)
 
 echo "== Release build"
-FLEXVO_BUILD_DIR="$here/build" bash "$here/tools/setup.sh" -DFLEXVO_WERROR=ON
+FLEXVO_EXTRA_PACKAGES="clang libclang-rt-14-dev" FLEXVO_BUILD_DIR="$here/build" \
+  bash "$here/tools/setup.sh" -DFLEXVO_WERROR=ON
 echo "== Release tests (validation ${FLEXVO_VALIDATION}) at $(( $(date +%s) - start )) s"
 ctest --test-dir "$here/build" --output-on-failure -j"$jobs"
 
-echo "== Sanitizer build (ASan + UBSan) at $(( $(date +%s) - start )) s"
-cmake -S "$here" -B "$here/build-asan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DFLEXVO_SANITIZE=ON -DFLEXVO_WERROR=ON >/dev/null
-cmake --build "$here/build-asan" -j"$jobs" --target flexvo_test_runtime flexvo_test_rigs \
-  flexvo_test_host
+# The sanitizer half is one clang build: AddressSanitizer + UndefinedBehaviorSanitizer over the
+# runtime, kernel, rigs and host tests, and the libFuzzer targets of every parser (tests/fuzz)
+# in the same objects.
+echo "== Sanitizer and fuzzer build (clang: ASan + UBSan + libFuzzer) at $(( $(date +%s) - start )) s"
+CXX=clang++ cmake -S "$here" -B "$here/build-fuzz" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DFLEXVO_FUZZ=ON -DFLEXVO_WERROR=ON >/dev/null
+cmake --build "$here/build-fuzz" -j"$jobs" --target flexvo_test_runtime flexvo_test_rigs \
+  flexvo_test_host fuzz_all
 echo "== Sanitizer tests: runtime, kernels, rigs, host at $(( $(date +%s) - start )) s"
 # The CPU Vulkan driver (LLVM JIT) keeps allocations alive until exit; leaks inside it are not
 # ours, so leak checking uses a suppression file for the driver and loader only.
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0"
 export LSAN_OPTIONS="suppressions=$here/tests/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-ctest --test-dir "$here/build-asan" --output-on-failure -j"$jobs" -L 'runtime|kernels|rigs|host'
-# libFuzzer targets of the parsers (tests/fuzz), about 10 s each, when a fuzz build exists
-# (not built here; clang with libFuzzer, Debian's clang and libclang-rt-14-dev):
-#   CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLEXVO_FUZZ=ON
-#   cmake --build build-fuzz --target fuzz_all
-# New inputs go to a scratch copy of the seed corpus; findings to build-fuzz/findings/.
-fuzzers=("$here"/build-fuzz/tests/fuzz/fuzz_*)
-if [ -x "${fuzzers[0]}" ]; then
-  echo "== Fuzzers (${FLEXVO_FUZZ_SECONDS:-10} s each) at $(( $(date +%s) - start )) s"
-  mkdir -p "$here/build-fuzz/findings"
-  for f in "${fuzzers[@]}"; do
-    name=$(basename "$f")
-    corpus=$(mktemp -d)
-    cp -r "$here/tests/fuzz/corpus/$name/." "$corpus/"
-    log="$here/build-fuzz/findings/$name.log"
-    if ! "$f" -max_total_time="${FLEXVO_FUZZ_SECONDS:-10}" -max_len=8192 -rss_limit_mb=2048 \
-        -artifact_prefix="$here/build-fuzz/findings/$name-" "$corpus" >"$log" 2>&1; then
-      tail -n 40 "$log"
-      echo "fuzzer $name found a problem (input in build-fuzz/findings/)" >&2
-      exit 1
-    fi
-    echo "$name: $(grep -o 'Done [0-9]* runs in [0-9]* second(s)' "$log" | tail -n 1)"
-    rm -rf "$corpus"
-  done
-fi
+ctest --test-dir "$here/build-fuzz" --output-on-failure -j"$jobs" -L 'runtime|kernels|rigs|host'
+# Each fuzzer for FLEXVO_FUZZ_SECONDS (10) from the seed corpus (tests/fuzz/corpus/<target>);
+# new inputs go to a scratch copy of it, findings to build-fuzz/findings/.
+seconds=${FLEXVO_FUZZ_SECONDS:-10}
+echo "== Fuzzers (${seconds} s each) at $(( $(date +%s) - start )) s"
+mkdir -p "$here/build-fuzz/findings"
+for f in "$here"/build-fuzz/tests/fuzz/fuzz_*; do
+  [ -x "$f" ] || continue
+  name=$(basename "$f")
+  corpus=$(mktemp -d)
+  cp -r "$here/tests/fuzz/corpus/$name/." "$corpus/"
+  log="$here/build-fuzz/findings/$name.log"
+  if ! "$f" -max_total_time="$seconds" -max_len=8192 -rss_limit_mb=2048 \
+      -artifact_prefix="$here/build-fuzz/findings/$name-" "$corpus" >"$log" 2>&1; then
+    tail -n 40 "$log"
+    echo "fuzzer $name found a problem (input in build-fuzz/findings/)" >&2
+    exit 1
+  fi
+  echo "$name: $(grep -o 'Done [0-9]* runs in [0-9]* second(s)' "$log" | tail -n 1)"
+  rm -rf "$corpus"
+done
 echo "== all tests done in $(( $(date +%s) - start )) s"
