@@ -1,5 +1,25 @@
-# Compiles every kernel; the generated arrays are linked into flexvo_runtime.
-file(GLOB FLEXVO_SHADER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.comp)
-flexvo_embed_shaders(FLEXVO_SHADER_HEADERS FLEXVO_SHADER_REGISTRY ${FLEXVO_SHADER_SOURCES})
+# Compiles every kernel; the generated arrays are linked into flexvo_runtime. Kernels with
+# variants are one source compiled with different defines (names as the runtime loads them).
+foreach(kernel u8_to_float downsample gradients depth_search depth_fuse depth_regularise
+               depth_propagate_zbuf depth_propagate_write)
+  flexvo_shader(${kernel} ${kernel}.comp)
+endforeach()
+flexvo_shader(reduce29_shared reduce29.comp)
+flexvo_shader(reduce29_subgroup reduce29.comp DEFINES FLEXVO_SUBGROUP)
+foreach(kernel track_residual track_reduce)
+  foreach(reduction shared subgroup)
+    set(subgroup_defines)
+    set(suffix)
+    if(reduction STREQUAL "subgroup")
+      set(subgroup_defines FLEXVO_SUBGROUP)
+      set(suffix _subgroup)
+    endif()
+    flexvo_shader(${kernel}_pose${suffix} ${kernel}.comp
+                  DEFINES TRACK_WIDTH=TRACK_WIDTH_POSE ${subgroup_defines})
+    flexvo_shader(${kernel}${suffix} ${kernel}.comp
+                  DEFINES TRACK_WIDTH=TRACK_WIDTH_BRIGHT ${subgroup_defines})
+  endforeach()
+endforeach()
+flexvo_embed_shaders(FLEXVO_SHADER_HEADERS FLEXVO_SHADER_REGISTRY)
 add_library(flexvo_shaders OBJECT ${FLEXVO_SHADER_REGISTRY} ${FLEXVO_SHADER_HEADERS})
 target_include_directories(flexvo_shaders PRIVATE ${CMAKE_CURRENT_BINARY_DIR})

@@ -1,8 +1,117 @@
-// Tracking residuals, Jacobians and per-workgroup sums with affine brightness (46 floats).
+// Tracking residuals (§3.2, eq. 5): for every enabled pair (grid y) and block of keyframe points
+// (grid x), warps each point into frame camera j with camj_from_cami, samples the frame's
+// intensity and gradient bilinearly, forms r = I_j(warp) - (a I_i + b), its Huber weight and the
+// 6-vector Jacobian of the left perturbation of camj_from_cami, and writes one per-workgroup
+// partial of the TRACK_WIDTH-float layout (track_layouts.h). Compiled once per variant
+// (shaders/CMakeLists.txt): TRACK_WIDTH = TRACK_WIDTH_POSE or TRACK_WIDTH_BRIGHT, and
+// FLEXVO_SUBGROUP for the subgroup reduction.
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 #include "track_layouts.h"
-#define TRACK_WIDTH 46
+#ifndef TRACK_WIDTH
+#error "TRACK_WIDTH is set per variant by flexvo_shader() (shaders/CMakeLists.txt)"
+#endif
 #include "track_reduce.glsl"
-#include "track_residual_main.glsl"
+layout(std430, binding = 0) readonly buffer Points { vec4 points[]; };  // xn, yn, idepth, I_i
+layout(std430, binding = 1) readonly buffer Intensity { float intensity[]; };
+layout(std430, binding = 2) readonly buffer Gradient { vec2 gradient[]; };
+layout(std430, binding = 3) readonly buffer Pairs { TrackPair pairs[]; };
+layout(std430, binding = 4) writeonly buffer Partials { float partials[]; };
+layout(std430, binding = 5) writeonly buffer Debug { float debug_out[]; };
+layout(push_constant) uniform Push { TrackResidualParams p; };
+
+void main() {
+  const uint pair_index = gl_WorkGroupID.y;
+  if (pair_index >= p.num_pairs) return;
+  const TrackPair pr = pairs[pair_index];
+  const uint per_group = gl_WorkGroupSize.x * p.points_per_invocation;
+  // Whole workgroups past this pair's points leave together (uniform, before any barrier).
+  if (gl_WorkGroupID.x * per_group >= pr.point_count) return;
+
+  const mat3 R = mat3(pr.r00, pr.r10, pr.r20, pr.r01, pr.r11, pr.r21, pr.r02, pr.r12, pr.r22);
+  const vec3 t = vec3(pr.t0, pr.t1, pr.t2);
+  const float k = p.huber_threshold;
+  const float max_x = float(pr.width) - 2.0, max_y = float(pr.height) - 2.0;
+
+  float v[TRACK_WIDTH];
+  for (int c = 0; c < TRACK_WIDTH; ++c) v[c] = 0.0;
+
+  for (uint s = 0; s < p.points_per_invocation; ++s) {
+    const uint local = gl_WorkGroupID.x * per_group + s * gl_WorkGroupSize.x +
+                       gl_LocalInvocationIndex;
+    if (local >= pr.point_count) break;
+    const vec4 pt = points[pr.point_offset + local];
+    const float d = pt.z;
+    // X_j = R X_i + t with X_i = (xn, yn, 1) / d; q = d X_j avoids dividing by d.
+    const vec3 q = R * vec3(pt.x, pt.y, 1.0) + t * d;
+    bool valid = q.z > 0.0;
+    float r = 0.0, w = 0.0, u = -1.0, vv = -1.0, idz = 0.0;
+    float J[6] = float[6](0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    if (valid) {
+      const float x = q.x / q.z, y = q.y / q.z;
+      idz = d / q.z;  // 1 / Z_j
+      u = pr.fx * x + pr.cx;
+      vv = pr.fy * y + pr.cy;
+      // One pixel of margin: bilinear needs (x0 + 1) and the border gradients are one-sided.
+      valid = u >= 1.0 && vv >= 1.0 && u < max_x && vv < max_y;
+      if (valid) {
+        const float fx0 = floor(u), fy0 = floor(vv);
+        const float ax = u - fx0, ay = vv - fy0;
+        const uint i00 = pr.image_offset + uint(fy0) * pr.width + uint(fx0);
+        const uint i10 = i00 + 1, i01 = i00 + pr.width, i11 = i01 + 1;
+        const float w00 = (1.0 - ax) * (1.0 - ay), w10 = ax * (1.0 - ay);
+        const float w01 = (1.0 - ax) * ay, w11 = ax * ay;
+        const float Ij = w00 * intensity[i00] + w10 * intensity[i10] + w01 * intensity[i01] +
+                         w11 * intensity[i11];
+        const vec2 g = w00 * gradient[i00] + w10 * gradient[i10] + w01 * gradient[i01] +
+                       w11 * gradient[i11];
+        r = Ij - (pr.gain * pt.w + pr.bias);
+        const float ar = abs(r);
+        w = ar <= k ? 1.0 : k / ar;
+        // d r / d xi for the left perturbation X_j <- exp(xi) X_j, [v; w] order.
+        const float gu = g.x * pr.fx, gv = g.y * pr.fy;
+        J[0] = gu * idz;
+        J[1] = gv * idz;
+        J[2] = -(gu * x + gv * y) * idz;
+        J[3] = -(gu * x * y + gv * (1.0 + y * y));
+        J[4] = gu * (1.0 + x * x) + gv * x * y;
+        J[5] = gv * x - gu * y;
+        int n = 0;
+        for (int i = 0; i < 6; ++i)
+          for (int j = i; j < 6; ++j) v[n++] += J[i] * w * J[j];
+        for (int i = 0; i < 6; ++i) v[21 + i] += J[i] * w * r;
+        v[27] += w * (2.0 - w) * r * r;
+        v[28] += 1.0;
+#if TRACK_WIDTH == TRACK_WIDTH_BRIGHT
+        const float ja = -pt.w;  // d r / d a; d r / d b = -1
+        for (int i = 0; i < 6; ++i) {
+          v[29 + 2 * i] += J[i] * w * ja;
+          v[30 + 2 * i] -= J[i] * w;
+        }
+        v[41] += ja * w * ja;
+        v[42] -= ja * w;
+        v[43] += w;
+        v[44] += ja * w * r;
+        v[45] -= w * r;
+#endif
+      }
+    }
+    if (p.write_debug != 0u) {
+      const uint base = (pr.debug_offset + local) * TRACK_DEBUG_WIDTH;
+      debug_out[base + 0] = r;
+      debug_out[base + 1] = w;
+      debug_out[base + 2] = valid ? 1.0 : 0.0;
+      debug_out[base + 3] = u;
+      debug_out[base + 4] = vv;
+      debug_out[base + 5] = idz;
+      for (int i = 0; i < 6; ++i) debug_out[base + 6 + i] = J[i];
+    }
+  }
+
+  track_reduce_workgroup(v);
+  if (gl_LocalInvocationIndex == 0) {
+    const uint out_base = (pr.partial_offset + gl_WorkGroupID.x) * TRACK_WIDTH;
+    for (int c = 0; c < TRACK_WIDTH; ++c) partials[out_base + c] = v[c];
+  }
+}

@@ -1,8 +1,8 @@
 // Deterministic workgroup sum of FLEXVO_REDUCE_WIDTH floats per invocation; the result is
-// valid in invocation 0. Two variants: REDUCE_SUBGROUP (subgroupAdd, then shared memory across
+// valid in invocation 0. Two variants: FLEXVO_SUBGROUP (subgroupAdd, then shared memory across
 // subgroups) and a shared-memory tree. Both need a power-of-two workgroup size (x only).
 // The order of additions is fixed for a given device and workgroup size, so results repeat.
-#ifdef REDUCE_SUBGROUP
+#ifdef FLEXVO_SUBGROUP
 #extension GL_KHR_shader_subgroup_arithmetic : require
 #extension GL_KHR_shader_subgroup_basic : require
 shared float reduce_shared[FLEXVO_REDUCE_WIDTH * 128];  // up to 128 subgroups per workgroup

@@ -1,12 +1,12 @@
 // Deterministic workgroup sum of TRACK_WIDTH floats per invocation (the tracker's 29- or
 // 46-float layouts); result valid in invocation 0. Two variants, picked by the host from the
-// device's features: TRACK_REDUCE_SUBGROUP (subgroupAdd, then invocation 0 sums the subgroups'
+// device's features: FLEXVO_SUBGROUP (subgroupAdd, then invocation 0 sums the subgroups'
 // partials in subgroup order) and a shared-memory tree in chunks of TRACK_CHUNK components, so
 // shared memory stays at TRACK_CHUNK * workgroup floats (the 16 KiB Vulkan minimum holds for
 // any width). Both need a power-of-two workgroup size (x only) and call barrier(), so every
 // invocation must reach them. The order of additions is fixed for a device and workgroup size,
 // so results repeat bit for bit.
-#ifdef TRACK_REDUCE_SUBGROUP
+#ifdef FLEXVO_SUBGROUP
 #extension GL_KHR_shader_subgroup_arithmetic : require
 #extension GL_KHR_shader_subgroup_basic : require
 // At most 64 subgroups per workgroup: the host uses this variant only for workgroups of up to

@@ -1,7 +1,12 @@
-// Pass body shared by reduce29_shared.comp and reduce29_subgroup.comp: every workgroup sums
-// `elems_per_group` consecutive elements (29 floats each) with per-invocation Kahan sums, then
-// reduces across the workgroup and writes one partial. Run once over the data and once over
-// the partials (one workgroup) for the two-pass reduction.
+// Two-pass reduction of FLEXVO_REDUCE_WIDTH (29) floats per element: every workgroup sums
+// `elems_per_group` consecutive elements with per-invocation Kahan sums, then reduces across the
+// workgroup and writes one partial. Run once over the data and once over the partials (one
+// workgroup). Compiled once per variant (shaders/CMakeLists.txt): shared-memory tree, or
+// subgroup arithmetic with FLEXVO_SUBGROUP.
+#version 450
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+#include "reduce29.glsl"
 layout(std430, binding = 0) readonly buffer Src { float src[]; };
 layout(std430, binding = 1) writeonly buffer Dst { float dst[]; };
 layout(push_constant) uniform Push { ReduceParams p; };

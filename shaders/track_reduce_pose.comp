@@ -1,8 +1,0 @@
-// Pass 2 of the tracker's reduction, 29-float pose-only layout.
-#version 450
-#extension GL_GOOGLE_include_directive : require
-#include "common.glsl"
-#include "track_layouts.h"
-#define TRACK_WIDTH 29
-#include "track_reduce.glsl"
-#include "track_reduce_main.glsl"
