@@ -9,7 +9,7 @@ namespace {
 KernelSpec spec2d(const char* name, uint32_t push) {
   KernelSpec s;
   s.name = name;
-  s.num_buffers = 2;
+  s.num_buffers = IMAGE_OP_BINDINGS;
   s.push_constant_bytes = push;
   s.local_size = {16, 8, 1};
   return s;
@@ -61,17 +61,20 @@ void ImageOps::upload_u8(GpuPyramid& pyr, const uint8_t* pixels, uint32_t stride
 
 void ImageOps::record_convert(Stream& s, const Buffer& src, const gpu::ConvertParams& p,
                               Buffer& dst) const {
-  s.dispatch(convert_, {&src, &dst}, p, convert_.groups_for(p.width, p.height));
+  s.dispatch(convert_, {{IMAGE_OP_SRC, &src}, {IMAGE_OP_DST, &dst}}, p,
+             convert_.groups_for(p.width, p.height));
 }
 
 void ImageOps::record_downsample(Stream& s, const Buffer& src, Buffer& dst,
                                  const gpu::DownsampleParams& p) const {
-  s.dispatch(downsample_, {&src, &dst}, p, downsample_.groups_for(p.dst_width, p.dst_height));
+  s.dispatch(downsample_, {{IMAGE_OP_SRC, &src}, {IMAGE_OP_DST, &dst}}, p,
+             downsample_.groups_for(p.dst_width, p.dst_height));
 }
 
 void ImageOps::record_gradients(Stream& s, const Buffer& src, Buffer& dst,
                                 const gpu::GradientParams& p) const {
-  s.dispatch(gradients_, {&src, &dst}, p, gradients_.groups_for(p.width, p.height));
+  s.dispatch(gradients_, {{IMAGE_OP_SRC, &src}, {IMAGE_OP_DST, &dst}}, p,
+             gradients_.groups_for(p.width, p.height));
 }
 
 void ImageOps::record_build(Stream& stream, GpuPyramid& pyr) const {

@@ -4,12 +4,35 @@
 #include <utility>
 
 #include "runtime/error.h"
+#include "runtime/shader_interface.h"
 #include "runtime/shaders.h"
 
 namespace flexvo::vk {
+namespace {
+
+// The host's view of a kernel (spec) against the shader's (its SPIR-V).
+void check_interface(const KernelSpec& spec, std::span<const uint32_t> words) {
+  const ShaderInterface shader = shader_interface(spec.name, words);
+  bool contiguous = true;
+  for (size_t i = 0; i < shader.bindings.size(); ++i) contiguous &= shader.bindings[i] == i;
+  const std::string declared =
+      shader.bindings.empty() ? "no bindings"
+      : contiguous ? "bindings 0.." + std::to_string(shader.bindings.size() - 1)
+                   : "bindings that are not 0..n-1";
+  if (!contiguous || shader.bindings.size() != spec.num_buffers)
+    throw Error("kernel " + spec.name + ": the host gives num_buffers = " +
+                std::to_string(spec.num_buffers) + ", the shader declares " + declared);
+  if (shader.push_constant_bytes != spec.push_constant_bytes)
+    throw Error("kernel " + spec.name + ": the host gives push_constant_bytes = " +
+                std::to_string(spec.push_constant_bytes) + ", the shader's push constants are " +
+                std::to_string(shader.push_constant_bytes) + " bytes");
+}
+
+}  // namespace
 
 Kernel::Kernel(Context& ctx, const KernelSpec& spec) : ctx_(&ctx), spec_(spec) {
   const auto words = shaders::spirv(spec.name);
+  check_interface(spec, words);
   const uint64_t invocations =
       uint64_t(spec.local_size[0]) * spec.local_size[1] * spec.local_size[2];
   if (invocations == 0 || invocations > ctx.info().max_workgroup_invocations)

@@ -1,8 +1,10 @@
 // A compute pipeline from embedded SPIR-V. Convention for every kernel: set 0 holds
-// `num_buffers` storage buffers at bindings 0..n-1 (std430); one push-constant struct from
-// shaders/include/layouts.h; the workgroup size comes from specialization constants 0, 1, 2
+// `num_buffers` storage buffers at bindings 0..n-1 (std430), their indices and count named in
+// the kernel's layouts header (shaders/include/*layouts.h); one push-constant struct from the
+// same header; the workgroup size comes from specialization constants 0, 1, 2
 // (`layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z_id = 2) in;`), further
-// specialization constants (ids 3...) are 32-bit values given in `constants`.
+// specialization constants (ids 3...) are 32-bit values given in `constants`. The constructor
+// checks num_buffers and push_constant_bytes against the SPIR-V (always, a flexvo::Error).
 #pragma once
 
 #include <vulkan/vulkan.h>

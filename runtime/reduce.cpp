@@ -2,7 +2,6 @@
 #include "runtime/reduce.h"
 
 #include <algorithm>
-#include <cassert>
 
 #include "runtime/error.h"
 
@@ -23,7 +22,7 @@ Reducer::Reducer(Context& ctx, ReduceVariant variant, uint32_t workgroup)
   variant_ = variant;
   KernelSpec spec;
   spec.name = variant == ReduceVariant::kSubgroup ? "reduce29_subgroup" : "reduce29_shared";
-  spec.num_buffers = 2;
+  spec.num_buffers = REDUCE_BINDINGS;
   spec.push_constant_bytes = sizeof(gpu::ReduceParams);
   spec.local_size = {workgroup, 1, 1};
   kernel_ = Kernel(ctx, spec);
@@ -39,15 +38,17 @@ void Reducer::reserve_slots(uint32_t slots) {
 
 void Reducer::record(Stream& stream, const Buffer& src, uint32_t count, uint32_t src_offset,
                      Buffer& dst, uint32_t dst_offset, uint32_t scratch_slot) {
-  assert(scratch_slot < slots_);
+  if (scratch_slot >= slots_)
+    throw Error("Reducer::record: scratch slot " + std::to_string(scratch_slot) + " of " +
+                std::to_string(slots_) + " reserved");
   // Each group covers at least one element per invocation; at most kMaxGroups groups.
   uint32_t per_group = std::max<uint32_t>(workgroup_, (count + kMaxGroups - 1) / kMaxGroups);
   uint32_t groups = std::max<uint32_t>(1, (count + per_group - 1) / per_group);
   const uint32_t scratch = scratch_slot * kMaxGroups * kReduceWidth;
   gpu::ReduceParams p1{count, per_group, src_offset, scratch};
-  stream.dispatch(kernel_, {&src, &partials_}, p1, {groups, 1, 1});
+  stream.dispatch(kernel_, {{REDUCE_SRC, &src}, {REDUCE_DST, &partials_}}, p1, {groups, 1, 1});
   gpu::ReduceParams p2{groups, groups, scratch, dst_offset};
-  stream.dispatch(kernel_, {&partials_, &dst}, p2, {1, 1, 1});
+  stream.dispatch(kernel_, {{REDUCE_SRC, &partials_}, {REDUCE_DST, &dst}}, p2, {1, 1, 1});
 }
 
 std::array<double, kReduceWidth> Reducer::sum(Stream& stream, const Buffer& src, uint32_t count) {

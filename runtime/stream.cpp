@@ -1,7 +1,6 @@
 // Command recording, submission and GPU timestamps.
 #include "runtime/stream.h"
 
-#include <cassert>
 #include <cmath>
 #include <limits>
 
@@ -10,7 +9,35 @@
 namespace flexvo::vk {
 namespace {
 constexpr uint32_t kSetsPerPool = 256;
+
+// The buffers of one dispatch in binding order, after checking them against the kernel.
+std::vector<const Buffer*> buffers_by_binding(const Kernel& kernel,
+                                              std::initializer_list<Binding> buffers,
+                                              uint32_t push_bytes) {
+  const KernelSpec& spec = kernel.spec();
+  if (!kernel) throw Error("Stream::dispatch: the kernel was not created");
+  const std::string what = "kernel " + spec.name + ": ";
+  if (push_bytes != spec.push_constant_bytes)
+    throw Error(what + "dispatched with " + std::to_string(push_bytes) +
+                " push-constant bytes, the kernel takes " +
+                std::to_string(spec.push_constant_bytes));
+  std::vector<const Buffer*> out(spec.num_buffers, nullptr);
+  for (const Binding& b : buffers) {
+    if (b.index >= spec.num_buffers)
+      throw Error(what + "binding " + std::to_string(b.index) + " given, the kernel has " +
+                  (spec.num_buffers ? "bindings 0.." + std::to_string(spec.num_buffers - 1)
+                                    : std::string("none")));
+    if (!b.buffer || !*b.buffer)
+      throw Error(what + "binding " + std::to_string(b.index) + " given no buffer");
+    if (out[b.index]) throw Error(what + "binding " + std::to_string(b.index) + " given twice");
+    out[b.index] = b.buffer;
+  }
+  for (uint32_t i = 0; i < out.size(); ++i)
+    if (!out[i]) throw Error(what + "binding " + std::to_string(i) + " not given");
+  return out;
 }
+
+}  // namespace
 
 Stream::Stream(Context& ctx, uint32_t max_timestamps) : ctx_(ctx), max_timestamps_(max_timestamps) {
   VkCommandBufferAllocateInfo ai{};
@@ -67,7 +94,7 @@ void Stream::barrier() {
                        &mb, 0, nullptr, 0, nullptr);
 }
 
-VkDescriptorSet Stream::allocate_set(VkDescriptorSetLayout layout, uint32_t num_buffers) {
+VkDescriptorSet Stream::allocate_set(VkDescriptorSetLayout layout) {
   for (;;) {
     if (pool_index_ == pools_.size()) {
       VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kSetsPerPool * 8};
@@ -90,23 +117,21 @@ VkDescriptorSet Stream::allocate_set(VkDescriptorSetLayout layout, uint32_t num_
     if (r == VK_SUCCESS) return set;
     if (r != VK_ERROR_OUT_OF_POOL_MEMORY && r != VK_ERROR_FRAGMENTED_POOL)
       check(r, "vkAllocateDescriptorSets");
-    (void)num_buffers;
     ++pool_index_;
   }
 }
 
-void Stream::dispatch(const Kernel& kernel, std::initializer_list<const Buffer*> buffers,
-                      const void* push, uint32_t push_bytes, std::array<uint32_t, 3> groups) {
-  assert(buffers.size() == kernel.spec().num_buffers);
-  assert(push_bytes == kernel.spec().push_constant_bytes);
+void Stream::record_dispatch(const Kernel& kernel, std::initializer_list<Binding> buffers,
+                             const void* push, uint32_t push_bytes,
+                             std::array<uint32_t, 3> groups, bool barrier_before) {
+  const std::vector<const Buffer*> bound = buffers_by_binding(kernel, buffers, push_bytes);
   begin_if_needed();
-  if (need_barrier_ && !skip_next_barrier_) barrier();
-  skip_next_barrier_ = false;
-  VkDescriptorSet set = allocate_set(kernel.set_layout(), kernel.spec().num_buffers);
+  if (need_barrier_ && barrier_before) barrier();
+  VkDescriptorSet set = allocate_set(kernel.set_layout());
   std::vector<VkDescriptorBufferInfo> infos;
-  infos.reserve(buffers.size());
-  for (const Buffer* b : buffers) infos.push_back({b->handle(), 0, VK_WHOLE_SIZE});
-  std::vector<VkWriteDescriptorSet> writes(buffers.size());
+  infos.reserve(bound.size());
+  for (const Buffer* b : bound) infos.push_back({b->handle(), 0, VK_WHOLE_SIZE});
+  std::vector<VkWriteDescriptorSet> writes(bound.size());
   for (uint32_t i = 0; i < writes.size(); ++i) {
     writes[i] = {};
     writes[i].sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
@@ -157,7 +182,7 @@ void Stream::begin_stage(const std::string& name) {
 }
 
 void Stream::end_stage() {
-  assert(!open_stages_.empty());
+  if (open_stages_.empty()) throw Error("Stream::end_stage: no stage is open");
   const uint32_t s = open_stages_.back();
   open_stages_.pop_back();
   if (queries_ && next_query_ < max_timestamps_ && stage_queries_[s][0] != UINT32_MAX) {
@@ -169,7 +194,9 @@ void Stream::end_stage() {
 void Stream::submit_and_wait() {
   times_.clear();
   if (!recording_) return;
-  assert(open_stages_.empty());
+  if (!open_stages_.empty())
+    throw Error("Stream::submit_and_wait: stage '" + stage_names_[open_stages_.back()] +
+                "' is still open");
   check(vkEndCommandBuffer(cb_), "vkEndCommandBuffer");
   recording_ = false;
   VkSubmitInfo si{};

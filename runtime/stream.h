@@ -17,6 +17,13 @@
 
 namespace flexvo::vk {
 
+// One storage buffer at a binding index named in the kernel's layouts header
+// (e.g. {DEPTH_FUSE_STATES, &states}).
+struct Binding {
+  uint32_t index;
+  const Buffer* buffer;
+};
+
 struct StageTime {
   std::string name;
   double gpu_ms = 0;  // NaN when the queue has no timestamps
@@ -29,22 +36,25 @@ class Stream {
   Stream(const Stream&) = delete;
   Stream& operator=(const Stream&) = delete;
 
-  // Records a dispatch. Buffers bind to 0..n-1 in order. A compute->compute memory barrier is
-  // recorded before every dispatch after the first, so consecutive dispatches see each other's
-  // writes; use dispatch_concurrent() for independent dispatches that may overlap.
-  void dispatch(const Kernel& kernel, std::initializer_list<const Buffer*> buffers,
-                const void* push, uint32_t push_bytes, std::array<uint32_t, 3> groups);
+  // Records a dispatch. Every binding of the kernel is given exactly once, by index, and the
+  // push constants have the kernel's size; otherwise a flexvo::Error (always checked) and
+  // nothing is recorded. A compute->compute memory barrier is recorded before every dispatch
+  // after the first, so consecutive dispatches see each other's writes; use
+  // dispatch_concurrent() for independent dispatches that may overlap.
+  void dispatch(const Kernel& kernel, std::initializer_list<Binding> buffers, const void* push,
+                uint32_t push_bytes, std::array<uint32_t, 3> groups) {
+    record_dispatch(kernel, buffers, push, push_bytes, groups, true);
+  }
   template <class Push>
-  void dispatch(const Kernel& kernel, std::initializer_list<const Buffer*> buffers,
-                const Push& push, std::array<uint32_t, 3> groups) {
-    dispatch(kernel, buffers, &push, sizeof(Push), groups);
+  void dispatch(const Kernel& kernel, std::initializer_list<Binding> buffers, const Push& push,
+                std::array<uint32_t, 3> groups) {
+    record_dispatch(kernel, buffers, &push, sizeof(Push), groups, true);
   }
   // Same, without the barrier before it (caller guarantees independence from the previous one).
   template <class Push>
-  void dispatch_concurrent(const Kernel& kernel, std::initializer_list<const Buffer*> buffers,
+  void dispatch_concurrent(const Kernel& kernel, std::initializer_list<Binding> buffers,
                            const Push& push, std::array<uint32_t, 3> groups) {
-    skip_next_barrier_ = true;
-    dispatch(kernel, buffers, &push, sizeof(Push), groups);
+    record_dispatch(kernel, buffers, &push, sizeof(Push), groups, false);
   }
   void copy(const Buffer& src, Buffer& dst, size_t bytes, size_t src_offset = 0,
             size_t dst_offset = 0);
@@ -60,9 +70,12 @@ class Stream {
   uint32_t dispatch_count() const { return dispatches_; }
 
  private:
+  void record_dispatch(const Kernel& kernel, std::initializer_list<Binding> buffers,
+                       const void* push, uint32_t push_bytes, std::array<uint32_t, 3> groups,
+                       bool barrier_before);
   void begin_if_needed();
   void barrier();
-  VkDescriptorSet allocate_set(VkDescriptorSetLayout layout, uint32_t num_buffers);
+  VkDescriptorSet allocate_set(VkDescriptorSetLayout layout);
 
   Context& ctx_;
   VkCommandBuffer cb_ = VK_NULL_HANDLE;
@@ -73,7 +86,6 @@ class Stream {
   size_t pool_index_ = 0;
   bool recording_ = false;
   bool need_barrier_ = false;
-  bool skip_next_barrier_ = false;
   uint32_t dispatches_ = 0;
   uint32_t next_query_ = 0;
   std::vector<std::string> stage_names_;

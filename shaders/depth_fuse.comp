@@ -5,10 +5,10 @@
 // observations of every pair of that camera into its state with product-then-merge (14-16).
 #include "depth_common.glsl"
 
-layout(std430, binding = 0) buffer States { DepthState states[]; };
-layout(std430, binding = 1) readonly buffer Cameras { DepthCamera cams[]; };
-layout(std430, binding = 2) readonly buffer Pairs { DepthPair pairs[]; };
-layout(std430, binding = 3) readonly buffer Observations { DepthObs obs[]; };
+layout(std430, binding = DEPTH_FUSE_STATES) buffer States { DepthState states[]; };
+layout(std430, binding = DEPTH_FUSE_CAMERAS) readonly buffer Cameras { DepthCamera cams[]; };
+layout(std430, binding = DEPTH_FUSE_PAIRS) readonly buffer Pairs { DepthPair pairs[]; };
+layout(std430, binding = DEPTH_FUSE_OBSERVATIONS) readonly buffer Observations { DepthObs obs[]; };
 layout(push_constant) uniform Push { DepthFuseParams p; };
 
 // An observation that agrees with the prior (d0, v0) within outlier_sigmas combined sigma.

@@ -5,9 +5,13 @@
 // inverse depth with inflated variance; winners next to a clearly nearer surface are dropped.
 #include "depth_common.glsl"
 
-layout(std430, binding = 0) readonly buffer StatesOld { DepthState state_old[]; };
-layout(std430, binding = 1) readonly buffer ZBuffer { uint zbuf[]; };
-layout(std430, binding = 2) writeonly buffer StatesNew { DepthState state_new[]; };
+layout(std430, binding = DEPTH_PROPAGATE_STATES_OLD) readonly buffer StatesOld {
+  DepthState state_old[];
+};
+layout(std430, binding = DEPTH_PROPAGATE_ZBUF) readonly buffer ZBuffer { uint zbuf[]; };
+layout(std430, binding = DEPTH_PROPAGATE_STATES_NEW) writeonly buffer StatesNew {
+  DepthState state_new[];
+};
 layout(push_constant) uniform Push { DepthPropagateParams p; };
 
 void main() {
@@ -15,9 +19,9 @@ void main() {
   if (x >= p.width || y >= p.height) return;
   const DepthState s = state_old[p.offset + y * p.width + x];
   if (s.validity <= 0 || !(s.idepth > 0.0)) return;
-  const mat3 R = transpose(mat3(p.r00, p.r01, p.r02, p.r10, p.r11, p.r12, p.r20, p.r21, p.r22));
+  const mat3 R = pose_rotation(p.camnew_from_camold);
   const vec3 X = vec3((float(x) - p.cx) / p.fx, (float(y) - p.cy) / p.fy, 1.0) / s.idepth;
-  const vec3 Y = R * X + vec3(p.t0, p.t1, p.t2);
+  const vec3 Y = R * X + pose_translation(p.camnew_from_camold);
   if (!(Y.z > 0.0)) return;
   const vec2 q = depth_project(Y, p.fx, p.fy, p.cx, p.cy);
   const int u = int(floor(q.x + 0.5)), v = int(floor(q.y + 0.5));

@@ -5,9 +5,13 @@
 // of isolated estimates, hole filling. Reads state_in, writes state_out (no in-place races).
 #include "depth_common.glsl"
 
-layout(std430, binding = 0) readonly buffer StatesIn { DepthState state_in[]; };
-layout(std430, binding = 1) writeonly buffer StatesOut { DepthState state_out[]; };
-layout(std430, binding = 2) readonly buffer Cameras { DepthCamera cams[]; };
+layout(std430, binding = DEPTH_REGULARISE_STATES_IN) readonly buffer StatesIn {
+  DepthState state_in[];
+};
+layout(std430, binding = DEPTH_REGULARISE_STATES_OUT) writeonly buffer StatesOut {
+  DepthState state_out[];
+};
+layout(std430, binding = DEPTH_REGULARISE_CAMERAS) readonly buffer Cameras { DepthCamera cams[]; };
 layout(push_constant) uniform Push { DepthRegulariseParams p; };
 
 // Window half size (mapper.regularise_radius, also in the push constants for the CPU

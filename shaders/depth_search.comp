@@ -7,14 +7,20 @@
 
 // Intensities of pyramid levels 0 and 1 (half size; pixel centre x1 = x0 / 2 - 0.25), packed
 // at DepthCamera.offset and .offset1; level 1 serves the coarse pass of a search without prior.
-layout(std430, binding = 0) readonly buffer KeyIntensity { float key_i[]; };
-layout(std430, binding = 1) readonly buffer KeyGradient { vec2 key_g[]; };
-layout(std430, binding = 2) readonly buffer FrameIntensity { float frame_i[]; };
-layout(std430, binding = 3) readonly buffer States { DepthState states[]; };
-layout(std430, binding = 4) readonly buffer Cameras { DepthCamera cams[]; };
-layout(std430, binding = 5) readonly buffer Pairs { DepthPair pairs[]; };
-layout(std430, binding = 6) writeonly buffer Observations { DepthObs obs[]; };
-layout(std430, binding = 7) buffer Counters { DepthSearchCounters counters[]; };
+layout(std430, binding = DEPTH_SEARCH_KEY_INTENSITY) readonly buffer KeyIntensity {
+  float key_i[];
+};
+layout(std430, binding = DEPTH_SEARCH_KEY_GRADIENT) readonly buffer KeyGradient { vec2 key_g[]; };
+layout(std430, binding = DEPTH_SEARCH_FRAME_INTENSITY) readonly buffer FrameIntensity {
+  float frame_i[];
+};
+layout(std430, binding = DEPTH_SEARCH_STATES) readonly buffer States { DepthState states[]; };
+layout(std430, binding = DEPTH_SEARCH_CAMERAS) readonly buffer Cameras { DepthCamera cams[]; };
+layout(std430, binding = DEPTH_SEARCH_PAIRS) readonly buffer Pairs { DepthPair pairs[]; };
+layout(std430, binding = DEPTH_SEARCH_OBSERVATIONS) writeonly buffer Observations {
+  DepthObs obs[];
+};
+layout(std430, binding = DEPTH_SEARCH_COUNTERS) buffer Counters { DepthSearchCounters counters[]; };
 layout(push_constant) uniform Push { DepthSearchParams p; };
 
 // One camera's image at one pyramid level: w x h pixels from `off` in the packed buffer.
@@ -136,9 +142,8 @@ void main() {
   const DepthState s = states[ci.offset + y * ci.width + x];
   if (s.blacklist > p.max_blacklist) { reject(o, FLEXVO_OBS_SKIPPED); return; }
 
-  const mat3 R = transpose(mat3(pr.r00, pr.r01, pr.r02, pr.r10, pr.r11, pr.r12, pr.r20, pr.r21,
-                                pr.r22));  // mat3() takes columns; the pair stores rows
-  const vec3 t = vec3(pr.t0, pr.t1, pr.t2);
+  const mat3 R = pose_rotation(pr.camj_from_cami);
+  const vec3 t = pose_translation(pr.camj_from_cami);
   const vec2 pix = vec2(float(x), float(y));
   const vec3 ray = vec3((pix.x - pr.cxi) / pr.fxi, (pix.y - pr.cyi) / pr.fyi, 1.0);
   const vec3 a = R * ray;  // frame-camera point of inverse depth rho is (a + rho t) / rho

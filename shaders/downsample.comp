@@ -3,8 +3,8 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
-layout(std430, binding = 0) readonly buffer Src { float src[]; };
-layout(std430, binding = 1) writeonly buffer Dst { float dst[]; };
+layout(std430, binding = IMAGE_OP_SRC) readonly buffer Src { float src[]; };
+layout(std430, binding = IMAGE_OP_DST) writeonly buffer Dst { float dst[]; };
 layout(push_constant) uniform Push { DownsampleParams p; };
 
 const float kW[4] = float[4](0.125, 0.375, 0.375, 0.125);

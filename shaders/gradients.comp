@@ -3,8 +3,8 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
-layout(std430, binding = 0) readonly buffer Src { float src[]; };
-layout(std430, binding = 1) writeonly buffer Dst { vec2 dst[]; };
+layout(std430, binding = IMAGE_OP_SRC) readonly buffer Src { float src[]; };
+layout(std430, binding = IMAGE_OP_DST) writeonly buffer Dst { vec2 dst[]; };
 layout(push_constant) uniform Push { GradientParams p; };
 
 float at(int x, int y) { return src[p.src_offset + uint(y * int(p.width) + x)]; }

@@ -7,8 +7,8 @@
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 #include "reduce29.glsl"
-layout(std430, binding = 0) readonly buffer Src { float src[]; };
-layout(std430, binding = 1) writeonly buffer Dst { float dst[]; };
+layout(std430, binding = REDUCE_SRC) readonly buffer Src { float src[]; };
+layout(std430, binding = REDUCE_DST) writeonly buffer Dst { float dst[]; };
 layout(push_constant) uniform Push { ReduceParams p; };
 
 void main() {

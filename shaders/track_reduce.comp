@@ -11,9 +11,9 @@
 #error "TRACK_WIDTH is set per variant by flexvo_shader() (shaders/CMakeLists.txt)"
 #endif
 #include "track_reduce.glsl"
-layout(std430, binding = 0) readonly buffer Pairs { TrackPair pairs[]; };
-layout(std430, binding = 1) readonly buffer Partials { float partials[]; };
-layout(std430, binding = 2) writeonly buffer Sums { float sums[]; };
+layout(std430, binding = TRACK_REDUCE_PAIRS) readonly buffer Pairs { TrackPair pairs[]; };
+layout(std430, binding = TRACK_REDUCE_PARTIALS) readonly buffer Partials { float partials[]; };
+layout(std430, binding = TRACK_REDUCE_SUMS) writeonly buffer Sums { float sums[]; };
 layout(push_constant) uniform Push { TrackReduceParams p; };
 
 void main() {

@@ -13,12 +13,15 @@
 #error "TRACK_WIDTH is set per variant by flexvo_shader() (shaders/CMakeLists.txt)"
 #endif
 #include "track_reduce.glsl"
-layout(std430, binding = 0) readonly buffer Points { vec4 points[]; };  // xn, yn, idepth, I_i
-layout(std430, binding = 1) readonly buffer Intensity { float intensity[]; };
-layout(std430, binding = 2) readonly buffer Gradient { vec2 gradient[]; };
-layout(std430, binding = 3) readonly buffer Pairs { TrackPair pairs[]; };
-layout(std430, binding = 4) writeonly buffer Partials { float partials[]; };
-layout(std430, binding = 5) writeonly buffer Debug { float debug_out[]; };
+// Points: xn, yn, idepth, I_i.
+layout(std430, binding = TRACK_RESIDUAL_POINTS) readonly buffer Points { vec4 points[]; };
+layout(std430, binding = TRACK_RESIDUAL_INTENSITY) readonly buffer Intensity {
+  float intensity[];
+};
+layout(std430, binding = TRACK_RESIDUAL_GRADIENT) readonly buffer Gradient { vec2 gradient[]; };
+layout(std430, binding = TRACK_RESIDUAL_PAIRS) readonly buffer Pairs { TrackPair pairs[]; };
+layout(std430, binding = TRACK_RESIDUAL_PARTIALS) writeonly buffer Partials { float partials[]; };
+layout(std430, binding = TRACK_RESIDUAL_DEBUG) writeonly buffer Debug { float debug_out[]; };
 layout(push_constant) uniform Push { TrackResidualParams p; };
 
 void main() {
@@ -29,8 +32,8 @@ void main() {
   // Whole workgroups past this pair's points leave together (uniform, before any barrier).
   if (gl_WorkGroupID.x * per_group >= pr.point_count) return;
 
-  const mat3 R = mat3(pr.r00, pr.r10, pr.r20, pr.r01, pr.r11, pr.r21, pr.r02, pr.r12, pr.r22);
-  const vec3 t = vec3(pr.t0, pr.t1, pr.t2);
+  const mat3 R = pose_rotation(pr.camj_from_cami);
+  const vec3 t = pose_translation(pr.camj_from_cami);
   const float k = p.huber_threshold;
   const float max_x = float(pr.width) - 2.0, max_y = float(pr.height) - 2.0;
 
@@ -77,23 +80,23 @@ void main() {
         J[3] = -(gu * x * y + gv * (1.0 + y * y));
         J[4] = gu * (1.0 + x * x) + gv * x * y;
         J[5] = gv * x - gu * y;
-        int n = 0;
+        int n = TRACK_SUM_H;
         for (int i = 0; i < 6; ++i)
           for (int j = i; j < 6; ++j) v[n++] += J[i] * w * J[j];
-        for (int i = 0; i < 6; ++i) v[21 + i] += J[i] * w * r;
-        v[27] += w * (2.0 - w) * r * r;
-        v[28] += 1.0;
+        for (int i = 0; i < 6; ++i) v[TRACK_SUM_G + i] += J[i] * w * r;
+        v[TRACK_SUM_ENERGY] += w * (2.0 - w) * r * r;
+        v[TRACK_SUM_COUNT] += 1.0;
 #if TRACK_WIDTH == TRACK_WIDTH_BRIGHT
         const float ja = -pt.w;  // d r / d a; d r / d b = -1
         for (int i = 0; i < 6; ++i) {
-          v[29 + 2 * i] += J[i] * w * ja;
-          v[30 + 2 * i] -= J[i] * w;
+          v[TRACK_SUM_H_POSE_AB + 2 * i] += J[i] * w * ja;
+          v[TRACK_SUM_H_POSE_AB + 2 * i + 1] -= J[i] * w;
         }
-        v[41] += ja * w * ja;
-        v[42] -= ja * w;
-        v[43] += w;
-        v[44] += ja * w * r;
-        v[45] -= w * r;
+        v[TRACK_SUM_H_AB] += ja * w * ja;
+        v[TRACK_SUM_H_AB + 1] -= ja * w;
+        v[TRACK_SUM_H_AB + 2] += w;
+        v[TRACK_SUM_G_AB] += ja * w * r;
+        v[TRACK_SUM_G_AB + 1] -= w * r;
 #endif
       }
     }

@@ -11,6 +11,7 @@
 
 #include "runtime/error.h"
 #include "runtime/image_ops.h"
+#include "vo/packed_pose.h"
 
 namespace flexvo {
 
@@ -30,13 +31,6 @@ constexpr int kMaxPairsPerCamera = 16;  // depth_fuse.comp keeps this many produ
 
 void require(bool ok, const std::string& field, const std::string& what) {
   if (!ok) throw Error("mapper option " + field + ": " + what);
-}
-
-void fill_transform(const Eigen::Isometry3d& T, float* r, float* t) {
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) r[3 * i + j] = static_cast<float>(T.linear()(i, j));
-    t[i] = static_cast<float>(T.translation()(i));
-  }
 }
 
 }  // namespace
@@ -111,15 +105,17 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
   const size_t max_pairs =
       std::max<size_t>(1, std::max(pairs_.dynamic_pairs.size(), pairs_.static_pairs.size()));
 
-  search_ = vk::Kernel(ctx, {"depth_search", 8, sizeof(gpu::DepthSearchParams), kLocal2d, {}});
-  fuse_ = vk::Kernel(ctx, {"depth_fuse", 4, sizeof(gpu::DepthFuseParams), kLocal2d, {}});
-  regularise_ =
-      vk::Kernel(ctx, {"depth_regularise", 3, sizeof(gpu::DepthRegulariseParams), kLocal2d,
-                       {uint32_t(options_.regularise_radius)}});
-  prop_zbuf_ = vk::Kernel(
-      ctx, {"depth_propagate_zbuf", 2, sizeof(gpu::DepthPropagateParams), kLocal2d, {}});
-  prop_write_ = vk::Kernel(
-      ctx, {"depth_propagate_write", 3, sizeof(gpu::DepthPropagateParams), kLocal2d, {}});
+  search_ = vk::Kernel(ctx, {"depth_search", DEPTH_SEARCH_BINDINGS,
+                             sizeof(gpu::DepthSearchParams), kLocal2d, {}});
+  fuse_ = vk::Kernel(ctx, {"depth_fuse", DEPTH_FUSE_BINDINGS, sizeof(gpu::DepthFuseParams),
+                           kLocal2d, {}});
+  regularise_ = vk::Kernel(ctx, {"depth_regularise", DEPTH_REGULARISE_BINDINGS,
+                                 sizeof(gpu::DepthRegulariseParams), kLocal2d,
+                                 {uint32_t(options_.regularise_radius)}});
+  prop_zbuf_ = vk::Kernel(ctx, {"depth_propagate_zbuf", DEPTH_PROPAGATE_ZBUF_BINDINGS,
+                                sizeof(gpu::DepthPropagateParams), kLocal2d, {}});
+  prop_write_ = vk::Kernel(ctx, {"depth_propagate_write", DEPTH_PROPAGATE_WRITE_BINDINGS,
+                                 sizeof(gpu::DepthPropagateParams), kLocal2d, {}});
 
   key_intensity_ = vk::Buffer(ctx, intensity_px * sizeof(float));
   key_gradient_ = vk::Buffer(ctx, size_t(total_px_) * 2 * sizeof(float));
@@ -256,7 +252,7 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
   uint32_t obs_offset = 0;
   for (const auto& mp : pairs) {
     gpu::DepthPair d{};
-    fill_transform(mp.camj_from_cami, &d.r00, &d.t0);
+    d.camj_from_cami = pack_pose(mp.camj_from_cami);
     const auto& ki = intrinsics_[mp.cams.key_cam];
     const auto& kj = intrinsics_[mp.cams.frame_cam];
     d.fxi = float(ki.fx), d.fyi = float(ki.fy), d.cxi = float(ki.cx), d.cyi = float(ki.cy);
@@ -278,8 +274,14 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
   pending_counters_ = true;
   pending_static_ = static_stereo;
   stream_.dispatch(search_,
-                   {&key_intensity_, &key_gradient_, &frame, &state_, &cams_buf_, &pairs_buf_,
-                    &obs_, &search_counters_},
+                   {{DEPTH_SEARCH_KEY_INTENSITY, &key_intensity_},
+                    {DEPTH_SEARCH_KEY_GRADIENT, &key_gradient_},
+                    {DEPTH_SEARCH_FRAME_INTENSITY, &frame},
+                    {DEPTH_SEARCH_STATES, &state_},
+                    {DEPTH_SEARCH_CAMERAS, &cams_buf_},
+                    {DEPTH_SEARCH_PAIRS, &pairs_buf_},
+                    {DEPTH_SEARCH_OBSERVATIONS, &obs_},
+                    {DEPTH_SEARCH_COUNTERS, &search_counters_}},
                    search_params(),
                    search_.groups_for(max_w_, max_h_, static_cast<uint32_t>(last_pairs_.size())));
   stream_.end_stage();
@@ -288,14 +290,23 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
 void Mapper::record_fuse() {
   if (last_pair_count_ == 0) return;
   stream_.begin_stage("fusion");
-  stream_.dispatch(fuse_, {&state_, &cams_buf_, &pairs_buf_, &obs_}, fuse_params(),
+  stream_.dispatch(fuse_,
+                   {{DEPTH_FUSE_STATES, &state_},
+                    {DEPTH_FUSE_CAMERAS, &cams_buf_},
+                    {DEPTH_FUSE_PAIRS, &pairs_buf_},
+                    {DEPTH_FUSE_OBSERVATIONS, &obs_}},
+                   fuse_params(),
                    fuse_.groups_for(max_w_, max_h_, static_cast<uint32_t>(cams_.size())));
   stream_.end_stage();
 }
 
 void Mapper::record_regularise() {
   stream_.begin_stage("regularise");
-  stream_.dispatch(regularise_, {&state_, &state_tmp_, &cams_buf_}, regularise_params(),
+  stream_.dispatch(regularise_,
+                   {{DEPTH_REGULARISE_STATES_IN, &state_},
+                    {DEPTH_REGULARISE_STATES_OUT, &state_tmp_},
+                    {DEPTH_REGULARISE_CAMERAS, &cams_buf_}},
+                   regularise_params(),
                    regularise_.groups_for(max_w_, max_h_, static_cast<uint32_t>(cams_.size())));
   stream_.copy(state_tmp_, state_, size_t(total_px_) * sizeof(gpu::DepthState));
   stream_.end_stage();
@@ -314,7 +325,7 @@ void Mapper::record_propagate(const Eigen::Isometry3d& rignew_from_rigk,
     gpu::DepthPropagateParams p{};
     const Eigen::Isometry3d camnew_from_camold =
         cam_from_rig_new[c] * rignew_from_rigk * key_cam_from_rig_[c].inverse();
-    fill_transform(camnew_from_camold, &p.r00, &p.t0);
+    p.camnew_from_camold = pack_pose(camnew_from_camold);
     const auto& k = intrinsics_[c];
     p.fx = float(k.fx), p.fy = float(k.fy), p.cx = float(k.cx), p.cy = float(k.cy);
     p.width = cams_[c].width;
@@ -327,13 +338,18 @@ void Mapper::record_propagate(const Eigen::Isometry3d& rignew_from_rigk,
   // Cameras write disjoint ranges, so each pass's dispatches may overlap.
   for (size_t c = 0; c < cams_.size(); ++c) {
     const auto groups = prop_zbuf_.groups_for(cams_[c].width, cams_[c].height);
-    if (c == 0) stream_.dispatch(prop_zbuf_, {&state_, &zbuf_}, params[c], groups);
-    else stream_.dispatch_concurrent(prop_zbuf_, {&state_, &zbuf_}, params[c], groups);
+    const std::initializer_list<vk::Binding> buffers = {{DEPTH_PROPAGATE_STATES_OLD, &state_},
+                                                        {DEPTH_PROPAGATE_ZBUF, &zbuf_}};
+    if (c == 0) stream_.dispatch(prop_zbuf_, buffers, params[c], groups);
+    else stream_.dispatch_concurrent(prop_zbuf_, buffers, params[c], groups);
   }
   for (size_t c = 0; c < cams_.size(); ++c) {
     const auto groups = prop_write_.groups_for(cams_[c].width, cams_[c].height);
-    if (c == 0) stream_.dispatch(prop_write_, {&state_, &zbuf_, &state_tmp_}, params[c], groups);
-    else stream_.dispatch_concurrent(prop_write_, {&state_, &zbuf_, &state_tmp_}, params[c], groups);
+    const std::initializer_list<vk::Binding> buffers = {{DEPTH_PROPAGATE_STATES_OLD, &state_},
+                                                        {DEPTH_PROPAGATE_ZBUF, &zbuf_},
+                                                        {DEPTH_PROPAGATE_STATES_NEW, &state_tmp_}};
+    if (c == 0) stream_.dispatch(prop_write_, buffers, params[c], groups);
+    else stream_.dispatch_concurrent(prop_write_, buffers, params[c], groups);
   }
   stream_.copy(state_tmp_, state_, size_t(total_px_) * sizeof(gpu::DepthState));
   stream_.end_stage();

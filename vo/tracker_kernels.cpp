@@ -6,6 +6,7 @@
 #include <string>
 
 #include "runtime/error.h"
+#include "vo/packed_pose.h"
 
 namespace flexvo {
 namespace {
@@ -24,14 +25,7 @@ vk::KernelSpec spec(const char* name, uint32_t buffers, uint32_t push, uint32_t 
 gpu::TrackPair make_track_pair(const PairState& pair, const PinholeLevel& k, uint32_t image_offset,
                                uint32_t point_offset, uint32_t point_count) {
   gpu::TrackPair p{};
-  const Eigen::Matrix3d R = pair.camj_from_cami.linear();
-  const Eigen::Vector3d t = pair.camj_from_cami.translation();
-  float* r = &p.r00;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) r[3 * i + j] = static_cast<float>(R(i, j));
-  p.t0 = static_cast<float>(t.x());
-  p.t1 = static_cast<float>(t.y());
-  p.t2 = static_cast<float>(t.z());
+  p.camj_from_cami = pack_pose(pair.camj_from_cami);
   p.fx = static_cast<float>(k.fx);
   p.fy = static_cast<float>(k.fy);
   p.cx = static_cast<float>(k.cx);
@@ -60,10 +54,11 @@ TrackKernels::TrackKernels(vk::Context& ctx, int workgroup_size, int points_per_
   subgroup_ = reduction == "subgroup" || (reduction == "auto" && can_subgroup);
   const std::string suffix = subgroup_ ? "_subgroup" : "";
   const uint32_t rp = sizeof(gpu::TrackResidualParams), dp = sizeof(gpu::TrackReduceParams);
-  residual_pose_ = vk::Kernel(ctx, spec(("track_residual_pose" + suffix).c_str(), 6, rp, workgroup_));
-  residual_bright_ = vk::Kernel(ctx, spec(("track_residual" + suffix).c_str(), 6, rp, workgroup_));
-  reduce_pose_ = vk::Kernel(ctx, spec(("track_reduce_pose" + suffix).c_str(), 3, dp, workgroup_));
-  reduce_bright_ = vk::Kernel(ctx, spec(("track_reduce" + suffix).c_str(), 3, dp, workgroup_));
+  const uint32_t nr = TRACK_RESIDUAL_BINDINGS, nd = TRACK_REDUCE_BINDINGS, wg = workgroup_;
+  residual_pose_ = vk::Kernel(ctx, spec(("track_residual_pose" + suffix).c_str(), nr, rp, wg));
+  residual_bright_ = vk::Kernel(ctx, spec(("track_residual" + suffix).c_str(), nr, rp, wg));
+  reduce_pose_ = vk::Kernel(ctx, spec(("track_reduce_pose" + suffix).c_str(), nd, dp, wg));
+  reduce_bright_ = vk::Kernel(ctx, spec(("track_reduce" + suffix).c_str(), nd, dp, wg));
   debug_ = vk::Buffer(ctx, 16);
 }
 
@@ -132,11 +127,18 @@ std::vector<PairSums> TrackKernels::evaluate(vk::Stream& stream, const KeyframeP
   stream.begin_stage("track_residual");
   if (max_groups > 0)
     stream.dispatch(brightness ? residual_bright_ : residual_pose_,
-                    {&points.buffer(), &frame_intensity_, &frame_gradient_, &pairs_, &partials_,
-                     &debug_},
+                    {{TRACK_RESIDUAL_POINTS, &points.buffer()},
+                     {TRACK_RESIDUAL_INTENSITY, &frame_intensity_},
+                     {TRACK_RESIDUAL_GRADIENT, &frame_gradient_},
+                     {TRACK_RESIDUAL_PAIRS, &pairs_},
+                     {TRACK_RESIDUAL_PARTIALS, &partials_},
+                     {TRACK_RESIDUAL_DEBUG, &debug_}},
                     rp, {max_groups, static_cast<uint32_t>(pairs.size()), 1});
-  stream.dispatch(brightness ? reduce_bright_ : reduce_pose_, {&pairs_, &partials_, &sums_}, dp,
-                  {static_cast<uint32_t>(pairs.size()), 1, 1});
+  stream.dispatch(brightness ? reduce_bright_ : reduce_pose_,
+                  {{TRACK_REDUCE_PAIRS, &pairs_},
+                   {TRACK_REDUCE_PARTIALS, &partials_},
+                   {TRACK_REDUCE_SUMS, &sums_}},
+                  dp, {static_cast<uint32_t>(pairs.size()), 1, 1});
   stream.end_stage();
   stream.submit_and_wait();
   if (gpu_ms)

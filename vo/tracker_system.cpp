@@ -7,23 +7,24 @@ namespace flexvo {
 
 PairSystem unpack_pair_sums(const PairSums& s, bool brightness) {
   PairSystem p;
-  int n = 0;
+  int n = TRACK_SUM_H;
   for (int i = 0; i < 6; ++i)
     for (int j = i; j < 6; ++j) {
       p.H(i, j) = s[n];
       p.H(j, i) = s[n];
       ++n;
     }
-  for (int i = 0; i < 6; ++i) p.g(i) = s[21 + i];
-  p.energy = s[27];
-  p.count = s[28];
+  for (int i = 0; i < 6; ++i) p.g(i) = s[TRACK_SUM_G + i];
+  p.energy = s[TRACK_SUM_ENERGY];
+  p.count = s[TRACK_SUM_COUNT];
   if (brightness) {
     for (int i = 0; i < 6; ++i) {
-      p.H_pose_ab(i, 0) = s[29 + 2 * i];
-      p.H_pose_ab(i, 1) = s[30 + 2 * i];
+      p.H_pose_ab(i, 0) = s[TRACK_SUM_H_POSE_AB + 2 * i];
+      p.H_pose_ab(i, 1) = s[TRACK_SUM_H_POSE_AB + 2 * i + 1];
     }
-    p.H_ab << s[41], s[42], s[42], s[43];
-    p.g_ab << s[44], s[45];
+    p.H_ab << s[TRACK_SUM_H_AB], s[TRACK_SUM_H_AB + 1], s[TRACK_SUM_H_AB + 1],
+        s[TRACK_SUM_H_AB + 2];
+    p.g_ab << s[TRACK_SUM_G_AB], s[TRACK_SUM_G_AB + 1];
   }
   return p;
 }

@@ -3,11 +3,39 @@
 #ifndef FLEXVO_DEPTH_LAYOUTS_H
 #define FLEXVO_DEPTH_LAYOUTS_H
 
+#include "layouts.h"
+
 #ifdef __cplusplus
-#include <cstdint>
 namespace flexvo::gpu {
-using uint = std::uint32_t;
 #endif
+
+// Binding indices (see layouts.h). depth_search.comp:
+#define DEPTH_SEARCH_KEY_INTENSITY 0
+#define DEPTH_SEARCH_KEY_GRADIENT 1
+#define DEPTH_SEARCH_FRAME_INTENSITY 2
+#define DEPTH_SEARCH_STATES 3
+#define DEPTH_SEARCH_CAMERAS 4
+#define DEPTH_SEARCH_PAIRS 5
+#define DEPTH_SEARCH_OBSERVATIONS 6
+#define DEPTH_SEARCH_COUNTERS 7
+#define DEPTH_SEARCH_BINDINGS 8
+// depth_fuse.comp:
+#define DEPTH_FUSE_STATES 0
+#define DEPTH_FUSE_CAMERAS 1
+#define DEPTH_FUSE_PAIRS 2
+#define DEPTH_FUSE_OBSERVATIONS 3
+#define DEPTH_FUSE_BINDINGS 4
+// depth_regularise.comp:
+#define DEPTH_REGULARISE_STATES_IN 0
+#define DEPTH_REGULARISE_STATES_OUT 1
+#define DEPTH_REGULARISE_CAMERAS 2
+#define DEPTH_REGULARISE_BINDINGS 3
+// depth_propagate_zbuf.comp binds the first two, depth_propagate_write.comp all three:
+#define DEPTH_PROPAGATE_STATES_OLD 0
+#define DEPTH_PROPAGATE_ZBUF 1
+#define DEPTH_PROPAGATE_STATES_NEW 2
+#define DEPTH_PROPAGATE_ZBUF_BINDINGS 2
+#define DEPTH_PROPAGATE_WRITE_BINDINGS 3
 
 // Keyframe depth state of one pixel (LSD-SLAM's hypothesis). validity == 0: no estimate.
 struct DepthState {
@@ -53,8 +81,7 @@ struct DepthCamera {
 
 // A (keyframe camera i, frame camera j) pair: camj_from_cami and both pinhole intrinsics.
 struct DepthPair {
-  float r00, r01, r02, r10, r11, r12, r20, r21, r22;  // rotation, row-major
-  float t0, t1, t2;                                   // translation
+  PackedPose camj_from_cami;
   float fxi, fyi, cxi, cyi;                           // keyframe camera
   float fxj, fyj, cxj, cyj;                           // frame camera
   uint key_cam;
@@ -119,8 +146,7 @@ struct DepthRegulariseParams {
 
 // depth_propagate_*.comp: forward warp of one camera's state to the new keyframe.
 struct DepthPropagateParams {
-  float r00, r01, r02, r10, r11, r12, r20, r21, r22;  // camnew_from_camold
-  float t0, t1, t2;
+  PackedPose camnew_from_camold;
   float fx, fy, cx, cy;
   uint width;
   uint height;

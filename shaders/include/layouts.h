@@ -1,5 +1,6 @@
-// Push-constant layouts shared by GLSL and C++. Only 32-bit scalars, so std430 and the C++
-// struct layout agree without padding; the C++ side checks sizes with static_assert.
+// Push-constant layouts, binding indices and the packed pose shared by GLSL and C++. Only
+// 32-bit scalars, so std430 and the C++ struct layout agree without padding; the C++ side
+// checks sizes with static_assert, vk::Kernel checks bindings and push size against the SPIR-V.
 #ifndef FLEXVO_LAYOUTS_H
 #define FLEXVO_LAYOUTS_H
 
@@ -8,6 +9,25 @@
 namespace flexvo::gpu {
 using uint = std::uint32_t;
 #endif
+
+// A rigid transform a_from_b as the kernels read it (float): rotation row-major, then
+// translation. Packed by pack_pose() (vo/packed_pose.h), unpacked by pose_rotation() and
+// pose_translation() (shaders/include/common.glsl).
+struct PackedPose {
+  float r00, r01, r02, r10, r11, r12, r20, r21, r22;
+  float t0, t1, t2;
+};
+
+// Binding indices of every kernel's storage buffers (set 0), named in the GLSL declarations
+// and in the host's dispatch calls; <KERNEL>_BINDINGS counts them (bindings 0..count-1).
+// u8_to_float.comp, downsample.comp, gradients.comp:
+#define IMAGE_OP_SRC 0
+#define IMAGE_OP_DST 1
+#define IMAGE_OP_BINDINGS 2
+// reduce29.comp:
+#define REDUCE_SRC 0
+#define REDUCE_DST 1
+#define REDUCE_BINDINGS 2
 
 // u8_to_float.comp: 8-bit image (4 pixels per uint, row stride in bytes) to float.
 struct ConvertParams {

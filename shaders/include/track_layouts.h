@@ -3,20 +3,40 @@
 #ifndef FLEXVO_TRACK_LAYOUTS_H
 #define FLEXVO_TRACK_LAYOUTS_H
 
+#include "layouts.h"
+
 #ifdef __cplusplus
-#include <cstdint>
 namespace flexvo::gpu {
-using uint = std::uint32_t;
 #endif
 
-// Per-point sums reduced by the tracking kernels. Pose-only layout (29 floats, as the runtime's
-// reduce29): [0,21) upper triangle of J^T W J row by row (J the 6-vector d r / d xi of the left
-// perturbation of camj_from_cami, [v; w]); [21,27) J^T W r; 27 sum of 2 rho_huber(r) (= W r^2
-// for inliers, 2k|r| - k^2 beyond the Huber threshold k: twice the robust energy); 28 count of
-// valid points. The brightness layout appends 17 floats for the affine model
-// r = I_j(warp) - (a I_i + b) with J_ab = (-I_i, -1): [29,41) J^T W J_ab (6 x 2, row-major),
-// [41,44) upper triangle of J_ab^T W J_ab (aa, ab, bb), [44,46) J_ab^T W r.
+// Binding indices (see layouts.h). track_residual.comp:
+#define TRACK_RESIDUAL_POINTS 0
+#define TRACK_RESIDUAL_INTENSITY 1
+#define TRACK_RESIDUAL_GRADIENT 2
+#define TRACK_RESIDUAL_PAIRS 3
+#define TRACK_RESIDUAL_PARTIALS 4
+#define TRACK_RESIDUAL_DEBUG 5
+#define TRACK_RESIDUAL_BINDINGS 6
+// track_reduce.comp:
+#define TRACK_REDUCE_PAIRS 0
+#define TRACK_REDUCE_PARTIALS 1
+#define TRACK_REDUCE_SUMS 2
+#define TRACK_REDUCE_BINDINGS 3
+
+// Per-point sums reduced by the tracking kernels, as offsets into one record. Pose-only layout
+// (TRACK_WIDTH_POSE floats, as the runtime's reduce29), J the 6-vector d r / d xi of the left
+// perturbation of camj_from_cami, [v; w]:
+#define TRACK_SUM_H 0        // 21: upper triangle of J^T W J, row by row
+#define TRACK_SUM_G 21       // 6: J^T W r
+#define TRACK_SUM_ENERGY 27  // sum of 2 rho_huber(r) (= W r^2 for inliers, 2k|r| - k^2 beyond
+                             // the Huber threshold k: twice the robust energy)
+#define TRACK_SUM_COUNT 28   // valid points
 #define TRACK_WIDTH_POSE 29
+// The brightness layout appends the affine model r = I_j(warp) - (a I_i + b) with
+// J_ab = (-I_i, -1):
+#define TRACK_SUM_H_POSE_AB 29  // 12: J^T W J_ab (6 x 2, row-major)
+#define TRACK_SUM_H_AB 41       // 3: upper triangle of J_ab^T W J_ab (aa, ab, bb)
+#define TRACK_SUM_G_AB 44       // 2: J_ab^T W r
 #define TRACK_WIDTH_BRIGHT 46
 
 // Per-point debug record (parity tests only): r, W, valid, u, v (warped pixel in frame camera
@@ -25,9 +45,7 @@ using uint = std::uint32_t;
 
 // One enabled camera pair (keyframe camera ci, frame camera cj) at one pyramid level.
 struct TrackPair {
-  // camj_from_cami: rotation row-major, then translation (metres).
-  float r00, r01, r02, r10, r11, r12, r20, r21, r22;
-  float t0, t1, t2;
+  PackedPose camj_from_cami;  // metres
   float fx, fy, cx, cy;  // frame camera j at this level
   float gain, bias;      // affine brightness a, b of this pair (1, 0 when not estimated)
   uint width, height;    // frame camera j image size at this level

@@ -58,9 +58,10 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
   const auto& cj = (*in.cams)[pr.frame_cam];
   const auto& s = (*in.state)[ci.offset + size_t(y) * ci.width + x];
   if (s.blacklist > p.max_blacklist) return r;
+  const gpu::PackedPose& T = pr.camj_from_cami;
   Eigen::Matrix3d R;
-  R << pr.r00, pr.r01, pr.r02, pr.r10, pr.r11, pr.r12, pr.r20, pr.r21, pr.r22;
-  const Vec3 t(pr.t0, pr.t1, pr.t2);
+  R << T.r00, T.r01, T.r02, T.r10, T.r11, T.r12, T.r20, T.r21, T.r22;
+  const Vec3 t(T.t0, T.t1, T.t2);
   const Vec2 pix(x, y);
   const Vec3 ray((x - double(pr.cxi)) / pr.fxi, (y - double(pr.cyi)) / pr.fyi, 1.0);
   const Vec3 a = R * ray;

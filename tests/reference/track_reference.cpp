@@ -75,23 +75,23 @@ PairSums track_pair_sums(const std::vector<TrackPoint>& points,
     if (!res.valid) continue;
     const Vec6& J = res.J;
     const double w = res.w, r = res.r;
-    int n = 0;
+    int n = TRACK_SUM_H;
     for (int i = 0; i < 6; ++i)
       for (int j = i; j < 6; ++j) s[n++] += J(i) * w * J(j);
-    for (int i = 0; i < 6; ++i) s[21 + i] += J(i) * w * r;
-    s[27] += 2.0 * huber_rho(r, huber);
-    s[28] += 1;
+    for (int i = 0; i < 6; ++i) s[TRACK_SUM_G + i] += J(i) * w * r;
+    s[TRACK_SUM_ENERGY] += 2.0 * huber_rho(r, huber);
+    s[TRACK_SUM_COUNT] += 1;
     if (brightness) {
       const Eigen::Vector2d jab(-p.intensity, -1.0);
       for (int i = 0; i < 6; ++i) {
-        s[29 + 2 * i] += J(i) * w * jab(0);
-        s[30 + 2 * i] += J(i) * w * jab(1);
+        s[TRACK_SUM_H_POSE_AB + 2 * i] += J(i) * w * jab(0);
+        s[TRACK_SUM_H_POSE_AB + 2 * i + 1] += J(i) * w * jab(1);
       }
-      s[41] += jab(0) * w * jab(0);
-      s[42] += jab(0) * w * jab(1);
-      s[43] += jab(1) * w * jab(1);
-      s[44] += jab(0) * w * r;
-      s[45] += jab(1) * w * r;
+      s[TRACK_SUM_H_AB] += jab(0) * w * jab(0);
+      s[TRACK_SUM_H_AB + 1] += jab(0) * w * jab(1);
+      s[TRACK_SUM_H_AB + 2] += jab(1) * w * jab(1);
+      s[TRACK_SUM_G_AB] += jab(0) * w * r;
+      s[TRACK_SUM_G_AB + 1] += jab(1) * w * r;
     }
   }
   return s;
