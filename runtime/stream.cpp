@@ -16,24 +16,27 @@ std::vector<const Buffer*> buffers_by_binding(const Kernel& kernel,
                                               uint32_t push_bytes) {
   const KernelSpec& spec = kernel.spec();
   if (!kernel) throw Error("Stream::dispatch: the kernel was not created");
-  const std::string what = "kernel " + spec.name + ": ";
+  const auto error = [&](uint32_t binding, const std::string& what) {
+    return Error("kernel " + spec.name + ": binding " + std::to_string(binding) + " " + what);
+  };
   if (push_bytes != spec.push_constant_bytes)
-    throw Error(what + "dispatched with " + std::to_string(push_bytes) +
+    throw Error("kernel " + spec.name + ": dispatched with " + std::to_string(push_bytes) +
                 " push-constant bytes, the kernel takes " +
                 std::to_string(spec.push_constant_bytes));
   std::vector<const Buffer*> out(spec.num_buffers, nullptr);
   for (const Binding& b : buffers) {
-    if (b.index >= spec.num_buffers)
-      throw Error(what + "binding " + std::to_string(b.index) + " given, the kernel has " +
-                  (spec.num_buffers ? "bindings 0.." + std::to_string(spec.num_buffers - 1)
-                                    : std::string("none")));
-    if (!b.buffer || !*b.buffer)
-      throw Error(what + "binding " + std::to_string(b.index) + " given no buffer");
-    if (out[b.index]) throw Error(what + "binding " + std::to_string(b.index) + " given twice");
+    if (b.index >= spec.num_buffers) {
+      const std::string has = spec.num_buffers
+                                  ? "bindings 0.." + std::to_string(spec.num_buffers - 1)
+                                  : std::string("none");
+      throw error(b.index, "given, the kernel has " + has);
+    }
+    if (!b.buffer || !*b.buffer) throw error(b.index, "given no buffer");
+    if (out[b.index]) throw error(b.index, "given twice");
     out[b.index] = b.buffer;
   }
   for (uint32_t i = 0; i < out.size(); ++i)
-    if (!out[i]) throw Error(what + "binding " + std::to_string(i) + " not given");
+    if (!out[i]) throw error(i, "not given");
   return out;
 }
 
