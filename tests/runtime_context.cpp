@@ -155,18 +155,18 @@ TEST(Runtime, SynchronizationValidationReportsAMissingBarrier) {
   vk::ContextOptions o;
   o.validation = true;
   vk::Context ctx(o);
-  vk::Kernel convert(ctx, {"u8_to_float", 2, sizeof(gpu::ConvertParams), {8, 8, 1}, {}});
+  vk::Kernel convert(ctx, {"u8_to_float", IMAGE_OP_BINDINGS, sizeof(gpu::ConvertParams), {8, 8, 1}, {}});
   vk::Buffer a(ctx, 16 * 16 * sizeof(float)), b(ctx, 16 * 16 * sizeof(float)),
       c(ctx, 16 * 16 * sizeof(float));
   const gpu::ConvertParams p{16, 16, 16, 0};
   const auto groups = convert.groups_for(16, 16);
   vk::Stream s(ctx);
-  s.dispatch(convert, {&a, &b}, p, groups);
-  s.dispatch(convert, {&b, &c}, p, groups);
+  s.dispatch(convert, {{IMAGE_OP_SRC, &a}, {IMAGE_OP_DST, &b}}, p, groups);
+  s.dispatch(convert, {{IMAGE_OP_SRC, &b}, {IMAGE_OP_DST, &c}}, p, groups);
   s.submit_and_wait();
   EXPECT_EQ(ctx.validation_message_count(), 0u);
-  s.dispatch(convert, {&a, &b}, p, groups);
-  s.dispatch_concurrent(convert, {&b, &c}, p, groups);
+  s.dispatch(convert, {{IMAGE_OP_SRC, &a}, {IMAGE_OP_DST, &b}}, p, groups);
+  s.dispatch_concurrent(convert, {{IMAGE_OP_SRC, &b}, {IMAGE_OP_DST, &c}}, p, groups);
   s.submit_and_wait();
   ASSERT_EQ(ctx.validation_message_count(), 1u);
   EXPECT_NE(ctx.validation_messages()[0].find("SYNC-HAZARD-READ-AFTER-WRITE"), std::string::npos)
@@ -181,10 +181,10 @@ TEST(Runtime, GpuAssistedValidationReportsAnOutOfBoundsRead) {
   o.validation = true;
   o.gpu_assisted = true;
   vk::Context ctx(o);
-  vk::Kernel convert(ctx, {"u8_to_float", 2, sizeof(gpu::ConvertParams), {8, 8, 1}, {}});
+  vk::Kernel convert(ctx, {"u8_to_float", IMAGE_OP_BINDINGS, sizeof(gpu::ConvertParams), {8, 8, 1}, {}});
   vk::Buffer src(ctx, 16 * 8), dst(ctx, 16 * 16 * sizeof(float));  // src: half the image
   vk::Stream s(ctx);
-  s.dispatch(convert, {&src, &dst}, gpu::ConvertParams{16, 16, 16, 0}, convert.groups_for(16, 16));
+  s.dispatch(convert, {{IMAGE_OP_SRC, &src}, {IMAGE_OP_DST, &dst}}, gpu::ConvertParams{16, 16, 16, 0}, convert.groups_for(16, 16));
   s.submit_and_wait();
   ASSERT_GE(ctx.validation_message_count(), 1u);
   const std::string m = ctx.validation_messages()[0];

@@ -70,7 +70,7 @@ void MapperOptions::validate() const {
 }
 
 Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
-    : ctx_(ctx), rig_(rig), options_(options), stream_(ctx) {
+    : rig_(rig), options_(options), stream_(ctx) {
   options_.validate();
   pairs_ = parse_pairs(options_.pairs, rig_.num_cameras(), "mapper pairs");
   for (int c = 0; c < rig_.num_cameras(); ++c) {

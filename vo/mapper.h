@@ -161,7 +161,6 @@ class Mapper {
   void submit();
   cv::Mat download_channel(int cam, bool var) const;
 
-  vk::Context& ctx_;
   Rig rig_;
   MapperOptions options_;
   PairConfig pairs_;
