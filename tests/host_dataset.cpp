@@ -17,19 +17,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Runs `f`, expects a flexvo::Error whose message contains every one of `parts`.
-template <typename F>
-void expect_error(F&& f, std::initializer_list<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "expected a flexvo::Error";
-  } catch (const Error& e) {
-    const std::string msg = e.what();
-    for (const auto& p : parts)
-      EXPECT_NE(msg.find(p), std::string::npos) << "message: " << msg << "\nmissing: " << p;
-  }
-}
-
 TEST(Dataset, KittiSequence06) {
   FLEXVO_REQUIRE_DATA(dir, "kitti06_f0-50");
   auto ds = open_dataset(dir);
@@ -136,18 +123,22 @@ TEST(Pfm, RoundTripBottomToTopLittleEndian) {
   EXPECT_TRUE(std::isnan(back.at<float>(1, 1)));
   // Truncated file.
   std::ofstream(dir / "short.pfm", std::ios::binary) << header.substr(0, 20);
-  expect_error([&] { read_pfm(dir / "short.pfm"); }, {"short.pfm", "truncated"});
+  EXPECT_TRUE(
+      test::error_contains([&] { read_pfm(dir / "short.pfm"); }, {"short.pfm", "truncated"}));
   // A header claiming 40 GB is refused against the file's size, before allocating it.
   std::ofstream(dir / "huge.pfm", std::ios::binary) << "Pf\n100000 100000\n-1.0\n0123456789abcdef";
-  expect_error([&] { read_pfm(dir / "huge.pfm"); },
-               {"huge.pfm: truncated PFM: expected 40000000000 bytes of data for 100000x100000x1, "
-                "found 16"});
+  EXPECT_TRUE(test::error_contains(
+      [&] { read_pfm(dir / "huge.pfm"); },
+      {"huge.pfm: truncated PFM: expected 40000000000 bytes of data for 100000x100000x1, "
+       "found 16"}));
   std::ofstream(dir / "junk.pfm", std::ios::binary) << "\x1b[2J\x01" << std::string(100, 'A');
-  expect_error([&] { read_pfm(dir / "junk.pfm"); },
-               {"junk.pfm: not a PFM file (expected a 'Pf' or 'PF' header, found "
-                "'\\x1b[2J\\x01" +
-                    std::string(35, 'A') + "...')"});
-  expect_error([&] { read_pfm(dir / "none.pfm"); }, {"none.pfm", "cannot open"});
+  EXPECT_TRUE(
+      test::error_contains([&] { read_pfm(dir / "junk.pfm"); },
+                           {"junk.pfm: not a PFM file (expected a 'Pf' or 'PF' header, found "
+                            "'\\x1b[2J\\x01" +
+                            std::string(35, 'A') + "...')"}));
+  EXPECT_TRUE(
+      test::error_contains([&] { read_pfm(dir / "none.pfm"); }, {"none.pfm", "cannot open"}));
 }
 
 TEST(TrajectoryIo, TumRoundTripAndBadLines) {
@@ -172,10 +163,11 @@ TEST(TrajectoryIo, TumRoundTripAndBadLines) {
   ASSERT_EQ(kb.size(), 2u);
   EXPECT_TRUE(kb[1].isApprox(k[1], 1e-10));
   std::ofstream(dir / "bad.txt") << "1 0 0 4 0 1 0 8 0 0 1 12\n1 2 3\n";
-  expect_error([&] { read_kitti_poses(dir / "bad.txt"); },
-               {"bad.txt:2", "expected 12 numbers", "found 3"});
+  EXPECT_TRUE(test::error_contains([&] { read_kitti_poses(dir / "bad.txt"); },
+                                   {"bad.txt:2", "expected 12 numbers", "found 3"}));
   std::ofstream(dir / "back.txt") << "2.0 0 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n";
-  expect_error([&] { read_tum_trajectory(dir / "back.txt"); }, {"back.txt:2", "backwards"});
+  EXPECT_TRUE(test::error_contains([&] { read_tum_trajectory(dir / "back.txt"); },
+                                   {"back.txt:2", "backwards"}));
   EXPECT_EQ(parse_seconds_ns("1403715273.262142976", "x"), 1403715273262142976LL);
   EXPECT_EQ(parse_seconds_ns("1.000000e-01", "x"), 100'000'000LL);
 }
@@ -199,12 +191,14 @@ fs::path make_tiny_kitti(const std::string& name) {
 }
 
 TEST(DatasetBadInput, MissingFolder) {
-  expect_error([] { open_dataset("/nonexistent/flexvo_data"); },
-               {"/nonexistent/flexvo_data", "not found"});
-  expect_error([] { open_dataset("/nonexistent/kitti", DatasetFormat::kKitti); },
-               {"/nonexistent/kitti", "folder not found"});
+  EXPECT_TRUE(test::error_contains([] { open_dataset("/nonexistent/flexvo_data"); },
+                                   {"/nonexistent/flexvo_data", "not found"}));
+  EXPECT_TRUE(
+      test::error_contains([] { open_dataset("/nonexistent/kitti", DatasetFormat::kKitti); },
+                           {"/nonexistent/kitti", "folder not found"}));
   const fs::path dir = test::temp_dir("ds_unknown");
-  expect_error([&] { open_dataset(dir); }, {dir.string(), "cannot tell the dataset format"});
+  EXPECT_TRUE(test::error_contains([&] { open_dataset(dir); },
+                                   {dir.string(), "cannot tell the dataset format"}));
 }
 
 TEST(DatasetBadInput, TinyKittiReads) {
@@ -218,32 +212,24 @@ TEST(DatasetBadInput, TinyKittiReads) {
 TEST(DatasetBadInput, MissingImage) {
   const fs::path dir = make_tiny_kitti("ds_missing_image");
   fs::remove(dir / "image_1" / "000002.png");
-  expect_error([&] { open_dataset(dir); }, {"image_1/000002.png", "missing image"});
+  EXPECT_TRUE(
+      test::error_contains([&] { open_dataset(dir); }, {"image_1/000002.png", "missing image"}));
 }
 
 TEST(DatasetBadInput, UnreadableImage) {
   const fs::path dir = make_tiny_kitti("ds_unreadable_image");
   std::ofstream(dir / "image_0" / "000001.png", std::ios::binary) << "this is not a png";
   auto ds = open_dataset(dir);
-  expect_error([&] { ds->frame(1); }, {"image_0/000001.png", "cannot read image"});
+  EXPECT_TRUE(
+      test::error_contains([&] { ds->frame(1); }, {"image_0/000001.png", "cannot read image"}));
 }
 
 TEST(DatasetBadInput, ImageSizeDiffersFromCalibration) {
   const fs::path dir = make_tiny_kitti("ds_wrong_size");
   cv::imwrite((dir / "image_1" / "000001.png").string(), cv::Mat(31, 40, CV_8UC1, cv::Scalar(0)));
   auto ds = open_dataset(dir);
-  expect_error([&] { ds->frame(1); }, {"image_1/000001.png", "is 40x31", "says 40x30"});
-}
-
-// The message of the flexvo::Error `f` throws.
-template <typename F>
-std::string message_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
+  EXPECT_TRUE(test::error_contains([&] { ds->frame(1); },
+                                   {"image_1/000001.png", "is 40x31", "says 40x30"}));
 }
 
 TEST(DatasetBadInput, TimesNotFiniteNegativeOrBeyondInt64) {
@@ -262,18 +248,18 @@ TEST(DatasetBadInput, TimesNotFiniteNegativeOrBeyondInt64) {
   };
   for (const auto& [text, message] : cases) {
     std::ofstream(dir / "times.txt") << text;
-    EXPECT_EQ(message_of([&] { open_dataset(dir); }), message);
+    EXPECT_EQ(test::error_of([&] { open_dataset(dir); }), message);
   }
 }
 
 TEST(DatasetBadInput, TimesShorterOrLongerThanTheImages) {
   const fs::path dir = make_tiny_kitti("ds_times_count");
   std::ofstream(dir / "times.txt") << "0.0\n0.1\n";
-  EXPECT_EQ(message_of([&] { open_dataset(dir); }),
+  EXPECT_EQ(test::error_of([&] { open_dataset(dir); }),
             (dir / "times.txt").string() + ": has 2 timestamps but " + (dir / "image_0").string() +
                 " has 3 images (expected one timestamp per image)");
   std::ofstream(dir / "times.txt") << "0.0\n0.1\n0.2\n0.3\n";
-  EXPECT_EQ(message_of([&] { open_dataset(dir); }),
+  EXPECT_EQ(test::error_of([&] { open_dataset(dir); }),
             (dir / "image_0" / "000003.png").string() +
                 ": missing image (times.txt lists 4 frames, image_0/ has 3 images)");
 }
@@ -282,26 +268,27 @@ TEST(DatasetBadInput, UnreadableFolderGivesPathAndReason) {
   const fs::path dir = make_tiny_kitti("ds_unreadable_folder");
   fs::remove_all(dir / "image_1");
   fs::create_directory_symlink("image_1", dir / "image_1");  // a loop: nothing can read it
-  EXPECT_EQ(message_of([&] { open_dataset(dir); }),
+  EXPECT_EQ(test::error_of([&] { open_dataset(dir); }),
             (dir / "image_1").string() + ": cannot read: Too many levels of symbolic links");
 }
 
 TEST(DatasetBadInput, TimestampsBackwards) {
   const fs::path dir = make_tiny_kitti("ds_backwards");
   std::ofstream(dir / "times.txt") << "0.0\n0.2\n0.1\n";
-  expect_error([&] { open_dataset(dir); }, {"times.txt:3", "goes backwards"});
+  EXPECT_TRUE(test::error_contains([&] { open_dataset(dir); }, {"times.txt:3", "goes backwards"}));
 }
 
 TEST(DatasetBadInput, EmptySequence) {
   const fs::path dir = make_tiny_kitti("ds_empty");
   std::ofstream(dir / "times.txt") << "";
-  expect_error([&] { open_dataset(dir); }, {dir.string(), "empty sequence"});
+  EXPECT_TRUE(test::error_contains([&] { open_dataset(dir); }, {dir.string(), "empty sequence"}));
 }
 
 TEST(DatasetBadInput, MismatchedCameraCounts) {
   const fs::path dir = make_tiny_kitti("ds_cameras");
   fs::create_directories(dir / "image_2");
-  expect_error([&] { open_dataset(dir); }, {"mismatched camera counts", "2 cameras", "image_2"});
+  EXPECT_TRUE(test::error_contains([&] { open_dataset(dir); },
+                                   {"mismatched camera counts", "2 cameras", "image_2"}));
   // The other way round is what real KITTI downloads look like: documented warning and skip.
   const fs::path dir2 = make_tiny_kitti("ds_cameras_fewer");
   fs::remove_all(dir2 / "image_1");
@@ -317,7 +304,8 @@ TEST(DatasetBadInput, MismatchedCameraCounts) {
 TEST(DatasetBadInput, PosesCountMismatch) {
   const fs::path dir = make_tiny_kitti("ds_poses");
   std::ofstream(dir / "poses.txt") << "1 0 0 0 0 1 0 0 0 0 1 0\n";
-  expect_error([&] { open_dataset(dir); }, {"poses.txt", "has 1 poses", "(3)"});
+  EXPECT_TRUE(
+      test::error_contains([&] { open_dataset(dir); }, {"poses.txt", "has 1 poses", "(3)"}));
 }
 
 // EuRoC copy with cam1 missing one frame and cam0 listing a frame twice out of order.
@@ -376,14 +364,15 @@ TEST(DatasetBadInput, EurocTimestampsBackwardsAndMissingImage) {
     std::ofstream out(dir / "mav0/cam0/data.csv");
     out << lines[0] << "\n" << lines[2] << "\n" << lines[1] << "\n";
   }
-  expect_error([&] { open_dataset(dir); }, {"cam0/data.csv:3", "goes backwards"});
+  EXPECT_TRUE(
+      test::error_contains([&] { open_dataset(dir); }, {"cam0/data.csv:3", "goes backwards"}));
   {
     std::ofstream out(dir / "mav0/cam0/data.csv");
     for (const auto& l : lines) out << l << "\n";
   }
   const std::string file = lines[3].substr(lines[3].find(',') + 1);
   fs::remove(dir / "mav0/cam0/data" / file);
-  expect_error([&] { open_dataset(dir); }, {file, "missing image"});
+  EXPECT_TRUE(test::error_contains([&] { open_dataset(dir); }, {file, "missing image"}));
 }
 
 }  // namespace

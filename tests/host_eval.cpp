@@ -241,20 +241,10 @@ TEST(EvalAssociate, ByTimeWithToleranceAndByIndex) {
   EXPECT_EQ(a.est_count, 10u);
   for (size_t i = 0; i < a.gt.size(); ++i)
     EXPECT_TRUE(a.gt[i].translation().isApprox(a.est[i].translation())) << i;
-  try {
-    associate_by_time(gt, est, 2'000'000, "gt.txt", "est.txt");
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("est.txt"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("gt.txt"), std::string::npos) << e.what();
-  }
-  try {
-    associate_by_index(gt, est, "gt.txt", "est.txt");
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("10 poses"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("has 20"), std::string::npos) << e.what();
-  }
+  EXPECT_TRUE(test::error_contains(
+      [&] { associate_by_time(gt, est, 2'000'000, "gt.txt", "est.txt"); }, {"est.txt", "gt.txt"}));
+  EXPECT_TRUE(test::error_contains([&] { associate_by_index(gt, est, "gt.txt", "est.txt"); },
+                                   {"10 poses", "has 20"}));
   EXPECT_EQ(associate_by_index(gt, gt, "a", "b").gt.size(), 20u);
 }
 
@@ -294,14 +284,8 @@ TEST(EvalRigParams, BadTablesNameFileAndField) {
     {
       std::ofstream(dir / name) << text;
     }
-    try {
-      read_param_table(dir / name);
-      FAIL() << name << ": expected an error";
-    } catch (const Error& e) {
-      const std::string m = e.what();
-      EXPECT_NE(m.find(name), std::string::npos) << m;
-      EXPECT_NE(m.find(needle), std::string::npos) << m;
-    }
+    EXPECT_TRUE(test::error_contains([&] { read_param_table(dir / name); }, {name, needle}))
+        << name;
   };
   expect_error("header.csv", "time,roll\n0.0,1\n", "expected the header");
   expect_error("count.csv", "timestamp,roll,pan\n0.0,1\n", "found 2");

@@ -14,12 +14,7 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string load_error(const fs::path& path) {
-  try {
-    OdometryOptions::from_yaml(path);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return test::error_of([&] { OdometryOptions::from_yaml(path); });
 }
 
 fs::path write(const fs::path& dir, const std::string& name, const std::string& text) {
@@ -53,12 +48,7 @@ TEST(OptionsYaml, OversizedFileFolderAndGarbage) {
 TEST(OptionsSet, NonFiniteAndMalformedValues) {
   OdometryOptions o;
   auto error_of = [&](const std::string& key, const std::string& value) {
-    try {
-      o.set(key, value, "--set");
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("(no error)");
+    return test::error_of([&] { o.set(key, value, "--set"); });
   };
   // The stream parse refuses nan and inf spellings outright; 1e999 overflows.
   EXPECT_EQ(error_of("tracker.huber_k", "1e999"),

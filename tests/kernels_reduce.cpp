@@ -61,12 +61,8 @@ INSTANTIATE_TEST_SUITE_P(
     });
 
 TEST(Reduction, RejectsNonPowerOfTwoWorkgroup) {
-  try {
-    vk::Reducer r(test::context(), vk::ReduceVariant::kShared, 100);
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "reduction workgroup size must be a power of two, got 100");
-  }
+  FLEXVO_EXPECT_ERROR(vk::Reducer r(test::context(), vk::ReduceVariant::kShared, 100),
+                      "reduction workgroup size must be a power of two, got 100");
 }
 
 }  // namespace

@@ -3,12 +3,14 @@
 // border, a blob lands where the pinhole target says).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
 #include "rigs/camera.h"
 #include "runtime/error.h"
+#include "support/test_support.h"
 
 namespace flexvo {
 namespace {
@@ -53,16 +55,16 @@ TEST(Camera, JacobianMatchesCentralDifferences) {
       Eigen::Vector2d uv;
       Eigen::Matrix<double, 2, 3> J;
       ASSERT_TRUE(project(cam, p, &uv, &J));
-      for (int k = 0; k < 3; ++k) {
-        const double h = 1e-6;
-        Eigen::Vector3d d = Eigen::Vector3d::Zero();
-        d[k] = h;
-        Eigen::Vector2d a, b;
-        ASSERT_TRUE(project(cam, p + d, &a));
-        ASSERT_TRUE(project(cam, p - d, &b));
-        EXPECT_LT(((a - b) / (2 * h) - J.col(k)).cwiseAbs().maxCoeff(), 1e-5)
-            << camera_model_name(c.model) << " p " << p.transpose() << " column " << k;
-      }
+      auto projected = [&](const Eigen::VectorXd& q) -> Eigen::VectorXd {
+        Eigen::Vector2d a;
+        if (!project(cam, Eigen::Vector3d(q), &a)) {
+          ADD_FAILURE() << "project failed at " << q.transpose();
+          a.setConstant(NAN);
+        }
+        return a;
+      };
+      EXPECT_TRUE(test::jacobian_matches(J, projected, p, 1e-6, 1e-5))
+          << camera_model_name(c.model) << " p " << p.transpose();
     }
   }
 }

@@ -25,14 +25,9 @@ fs::path write(const fs::path& dir, const std::string& name, const std::string& 
   return p;
 }
 
-// The message of the flexvo::Error that loading throws ("no error" when none).
+// The message of the flexvo::Error that loading throws ("(no error)" when none).
 std::string load_error(const std::vector<fs::path>& paths, RigFormat f = RigFormat::kAuto) {
-  try {
-    load_rig(paths, f);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "no error";
+  return test::error_of([&] { load_rig(paths, f); });
 }
 
 const char* kRigYaml = R"(flexvo_rig: 1
@@ -155,15 +150,10 @@ TEST(RigIo, KittiWriterRoundTrips) {
   EXPECT_EQ(back.cameras[1].width, 641);  // no images beside it: estimated as 2 cx + 1
   // Non-parallel cameras cannot be written as KITTI.
   rig.cameras[1].rig_from_cam.linear() = so3_exp(Eigen::Vector3d(0, 0.1, 0));
-  try {
-    save_kitti_calib(rig, dir / "bad.txt");
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_EQ(std::string(e.what()),
-              (dir / "bad.txt").string() +
-                  ": cameras[1].rig_from_cam: expected a camera parallel to camera 0 and displaced "
-                  "only along x (KITTI's rectified layout), found another pose");
-  }
+  FLEXVO_EXPECT_ERROR(save_kitti_calib(rig, dir / "bad.txt"),
+                      (dir / "bad.txt").string() +
+                          ": cameras[1].rig_from_cam: expected a camera parallel to camera 0 and "
+                          "displaced only along x (KITTI's rectified layout), found another pose");
 }
 
 TEST(RigIo, KalibrCamchainChainsTransforms) {
@@ -266,7 +256,7 @@ TEST_F(RigBadInput, RotationNotOrthonormal) {
       "(max|R^T R - I| <= 1e-06, det +1), found max|R^T R - I| = 0.001, det 1");
   // Within the stated tolerance it loads (and is re-orthonormalised).
   EXPECT_EQ(error_of(replaced(kRigYaml, "[1, 0, 0, 0,  0, 1, 0, 0", "[1, 4e-7, 0, 0,  0, 1, 0, 0")),
-            "message does not start with the path: no error");
+            "message does not start with the path: (no error)");
   EXPECT_EQ(error_of(replaced(kRigYaml, "[1, 0, 0, 0,", "[-1, 0, 0, 0,")),
             "rig.yaml: cameras[0].rig_from_cam: expected a rotation in the top-left 3x3 "
             "(max|R^T R - I| <= 1e-06, det +1), found max|R^T R - I| = 0, det -1");
@@ -311,14 +301,9 @@ TEST_F(RigBadInput, DuplicateCameraNames) {
             "the name of cameras[0]");
   Rig rig = load_rig(write(dir_, "ok.yaml", kRigYaml));
   rig.cameras[1].name = "cam0";
-  try {
-    rig.validate("built in code");
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_EQ(std::string(e.what()),
-              "built in code: cameras[1].name: expected a name no other camera has, found a "
-              "second 'cam0'");
-  }
+  FLEXVO_EXPECT_ERROR(rig.validate("built in code"),
+                      "built in code: cameras[1].name: expected a name no other camera has, found "
+                      "a second 'cam0'");
 }
 
 TEST_F(RigBadInput, YamlSyntaxAndUnknownFormat) {

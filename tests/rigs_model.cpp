@@ -8,6 +8,7 @@
 #include "rigs/rig_model.h"
 #include "rigs/se3.h"
 #include "runtime/error.h"
+#include "support/test_support.h"
 
 namespace flexvo {
 namespace {
@@ -147,15 +148,10 @@ TEST(RigModel, DxiDthetaMatchesCentralDifferences) {
         const Mat6X J = model->dxi_dtheta(c, theta);
         ASSERT_EQ(J.cols(), k);
         const Eigen::Isometry3d inv = model->cam_from_rig(c, theta).inverse();
-        for (int p = 0; p < k; ++p) {
-          Eigen::VectorXd d = Eigen::VectorXd::Zero(k);
-          d[p] = h;
-          const Vec6 num = (se3_log(model->cam_from_rig(c, theta + d) * inv) -
-                            se3_log(model->cam_from_rig(c, theta - d) * inv)) /
-                           (2 * h);
-          EXPECT_LT((J.col(p) - num).cwiseAbs().maxCoeff(), 1e-8)
-              << name << " cam " << c << " param " << p;
-        }
+        auto xi = [&](const Eigen::VectorXd& th) -> Eigen::VectorXd {
+          return se3_log(model->cam_from_rig(c, th) * inv);
+        };
+        EXPECT_TRUE(test::jacobian_matches(J, xi, theta, h, 1e-8)) << name << " cam " << c;
       }
     }
   }
@@ -183,19 +179,14 @@ TEST(RigModel, PairJacobianMatchesCentralDifferences) {
           const Mat6X A = pair_jacobian(*model, ci, theta_i, cj, theta_j, rigj_from_rigi);
           ASSERT_EQ(A.cols(), 6 + k);
           const Eigen::Isometry3d inv = pose(Vec6::Zero(), theta_j).inverse();
-          for (int p = 0; p < 6 + k; ++p) {
-            Vec6 dz = Vec6::Zero();
-            Eigen::VectorXd dt = Eigen::VectorXd::Zero(k);
-            if (p < 6)
-              dz[p] = h;
-            else
-              dt[p - 6] = h;
-            const Vec6 num =
-                (se3_log(pose(dz, theta_j + dt) * inv) - se3_log(pose(-dz, theta_j - dt) * inv)) /
-                (2 * h);
-            EXPECT_LT((A.col(p) - num).cwiseAbs().maxCoeff(), 1e-7)
-                << name << " pair " << ci << "->" << cj << " column " << p;
-          }
+          // Unknowns (zeta, theta_j) about (0, theta_j).
+          Eigen::VectorXd x = Eigen::VectorXd::Zero(6 + k);
+          x.tail(k) = theta_j;
+          auto xi = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd {
+            return se3_log(pose(v.head<6>(), v.tail(k)) * inv);
+          };
+          EXPECT_TRUE(test::jacobian_matches(A, xi, x, h, 1e-7))
+              << name << " pair " << ci << "->" << cj;
         }
       }
     }
@@ -227,12 +218,7 @@ TEST(RigModel, Stereo3PanCorrectionFollowsEquations8To10) {
 
 TEST(RigModel, BadNamesAndRigsAreReported) {
   auto message = [](const std::string& name, const Rig& rig, RigModelOptions o = {}) {
-    try {
-      make_rig_model(name, rig, o);
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+    return test::error_of([&] { make_rig_model(name, rig, o); });
   };
   EXPECT_EQ(message("bendy", kitti_like_rig()),
             "rig model: expected one of rigid, stereo5, stereo3, free_rotation, found 'bendy'");

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "rigs/se3.h"
+#include "support/test_support.h"
 
 namespace flexvo {
 namespace {
@@ -75,29 +76,19 @@ TEST(Se3, AdjointConjugates) {
   }
 }
 
-// Central differences of d/dd log(exp(x + d) exp(x)^-1) at d = 0, i.e. the left Jacobian.
-Eigen::Matrix3d numeric_so3_jl(const Eigen::Vector3d& w) {
-  const double h = 1e-6;
-  Eigen::Matrix3d J;
-  for (int k = 0; k < 3; ++k) {
-    Eigen::Vector3d d = Eigen::Vector3d::Zero();
-    d[k] = h;
-    const Eigen::Matrix3d Ri = so3_exp(w).transpose();
-    J.col(k) = (so3_log(so3_exp(w + d) * Ri) - so3_log(so3_exp(w - d) * Ri)) / (2 * h);
-  }
-  return J;
+// The left Jacobian is d/dd log(exp(x + d) exp(x)^-1) at d = 0: these are that map's values
+// about x, for central differences.
+test::VectorFunction so3_left_map(const Eigen::Vector3d& w) {
+  const Eigen::Matrix3d Ri = so3_exp(w).transpose();
+  return [Ri](const Eigen::VectorXd& v) -> Eigen::VectorXd {
+    return so3_log(so3_exp(Eigen::Vector3d(v)) * Ri);
+  };
 }
 
-Mat6 numeric_se3_jl(const Vec6& xi) {
-  const double h = 1e-6;
-  Mat6 J;
+test::VectorFunction se3_left_map(const Vec6& xi) {
   const Eigen::Isometry3d Ti = se3_exp(xi).inverse();
-  for (int k = 0; k < 6; ++k) {
-    Vec6 d = Vec6::Zero();
-    d[k] = h;
-    J.col(k) = (se3_log(se3_exp(xi + d) * Ti) - se3_log(se3_exp(xi - d) * Ti)) / (2 * h);
-  }
-  return J;
+  return
+      [Ti](const Eigen::VectorXd& v) -> Eigen::VectorXd { return se3_log(se3_exp(Vec6(v)) * Ti); };
 }
 
 TEST(Se3, So3LeftJacobianMatchesNumeric) {
@@ -107,7 +98,7 @@ TEST(Se3, So3LeftJacobianMatchesNumeric) {
     for (int k = 0; k < 5; ++k) {
       const Eigen::Vector3d w = axis_angle(rng, a);
       const Eigen::Matrix3d J = so3_left_jacobian(w);
-      EXPECT_LT((J - numeric_so3_jl(w)).cwiseAbs().maxCoeff(), 1e-6) << "angle " << a;
+      EXPECT_TRUE(test::jacobian_matches(J, so3_left_map(w), w, 1e-6, 1e-6)) << "angle " << a;
       EXPECT_LT((so3_left_jacobian_inv(w) * J - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(),
                 1e-10)
           << "angle " << a;
@@ -122,7 +113,7 @@ TEST(Se3, Se3LeftJacobianMatchesNumeric) {
     for (int k = 0; k < 5; ++k) {
       const Vec6 xi = random_xi(rng, a);
       const Mat6 J = se3_left_jacobian(xi);
-      EXPECT_LT((J - numeric_se3_jl(xi)).cwiseAbs().maxCoeff(), 2e-6) << "angle " << a;
+      EXPECT_TRUE(test::jacobian_matches(J, se3_left_map(xi), xi, 1e-6, 2e-6)) << "angle " << a;
       EXPECT_LT((se3_left_jacobian_inv(xi) * J - Mat6::Identity()).cwiseAbs().maxCoeff(), 1e-10)
           << "angle " << a;
     }

@@ -33,14 +33,9 @@ TEST(Runtime, ListDevicesFindsTheContextDevice) {
 TEST(Runtime, UnknownDeviceNameIsAClearError) {
   vk::ContextOptions o;
   o.device = "no-such-gpu-xyz";
-  try {
-    vk::Context ctx(o);
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("FLEXVO_DEVICE=no-such-gpu-xyz matches no usable Vulkan device"),
-              std::string::npos)
-        << e.what();
-  }
+  EXPECT_TRUE(
+      test::error_contains([&] { vk::Context ctx(o); },
+                           {"FLEXVO_DEVICE=no-such-gpu-xyz matches no usable Vulkan device"}));
 }
 
 TEST(Runtime, DeviceByIndexAndSubstring) {
@@ -78,12 +73,7 @@ TEST(Runtime, EveryEmbeddedShaderIsValidSpirv) {
     ASSERT_GT(words.size(), 5u) << n;
     EXPECT_EQ(words[0], 0x07230203u) << n;  // SPIR-V magic
   }
-  try {
-    shaders::spirv("nope");
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "no embedded shader named 'nope'");
-  }
+  FLEXVO_EXPECT_ERROR(shaders::spirv("nope"), "no embedded shader named 'nope'");
 }
 
 TEST(Runtime, StageTimesAreReported) {

@@ -203,8 +203,8 @@ size_t expect_search_parity(const Mapper& mapper, bool static_stereo) {
     const auto& r = ref[i];
     const auto& g = obs[i];
     if (r.best >= 0) ++searched;
-    if (std::getenv("FLEXVO_DEPTH_DEBUG") && i % 5000 == 0)
-      std::printf("  obs %zu: ref status %d best %d ssd %.3f runner %.3f steps %d | gpu %d %d\n", i,
+    if (i % 5000 == 0)
+      test::diagf("  obs %zu: ref status %d best %d ssd %.3f runner %.3f steps %d | gpu %d %d\n", i,
                   r.status, r.best, r.best_ssd, r.runner_up, r.steps, g.status, g.best);
     // A near tie of two SSDs (float vs double) may pick either sample: not a disagreement.
     // Float error of one SSD: sample positions ~600 px carry ~4e-5 px of rounding, times
@@ -219,18 +219,17 @@ size_t expect_search_parity(const Mapper& mapper, bool static_stereo) {
     if (tie) ++ties;
     if (r.status != g.status) {
       if (!tie) ++status_diff;
-      if (!tie && std::getenv("FLEXVO_DEPTH_DEBUG") && status_diff < 10)
-        std::printf("  status diff at %zu: ref %d best %d ssd %.3f steps %d | gpu %d best %d\n", i,
+      if (!tie && status_diff < 10)
+        test::diagf("  status diff at %zu: ref %d best %d ssd %.3f steps %d | gpu %d best %d\n", i,
                     r.status, r.best, r.best_ssd, r.steps, g.status, g.best);
       continue;
     }
     if (r.best >= 0 && r.best != g.best && !tie) {
       ++best_diff;
-      if (std::getenv("FLEXVO_DEPTH_DEBUG"))
-        std::printf("  argmin diff at %zu: status %d ref best %d ssd %.4f runner %.4f steps %d, gpu "
-                    "best %d pos %.4f ref pos %.4f\n",
-                    i, r.status, r.best, r.best_ssd, r.runner_up, r.steps, g.best, g.position_px,
-                    r.position);
+      test::diagf(
+          "  argmin diff at %zu: status %d ref best %d ssd %.4f runner %.4f steps %d, gpu "
+          "best %d pos %.4f ref pos %.4f\n",
+          i, r.status, r.best, r.best_ssd, r.runner_up, r.steps, g.best, g.position_px, r.position);
     }
     if (r.status != FLEXVO_OBS_OK || r.best != g.best) continue;
     ++ok;
@@ -241,9 +240,10 @@ size_t expect_search_parity(const Mapper& mapper, bool static_stereo) {
     max_rel_d = std::max(max_rel_d, std::abs(g.idepth - r.idepth) / std::max(r.idepth, 1e-2));
     max_rel_v = std::max(max_rel_v, std::abs(g.var - r.var) / r.var);
   }
-  std::printf("search parity: %zu searched, %zu ok, status diffs %zu, argmin diffs %zu, ties %zu, "
-              "subpixel max %.2e px (%zu > 1e-3), idepth rel %.2e, var rel %.2e\n",
-              searched, ok, status_diff, best_diff, ties, max_pos, pos_bad, max_rel_d, max_rel_v);
+  test::diagf(
+      "search parity: %zu searched, %zu ok, status diffs %zu, argmin diffs %zu, ties %zu, "
+      "subpixel max %.2e px (%zu > 1e-3), idepth rel %.2e, var rel %.2e\n",
+      searched, ok, status_diff, best_diff, ties, max_pos, pos_bad, max_rel_d, max_rel_v);
   EXPECT_GT(ok, 100u);
   // Decisions at a threshold (gradient, clipping, ambiguity ratio) may flip between float
   // and double for a handful of pixels; argmin and subpixel must agree everywhere else.
@@ -274,9 +274,10 @@ void expect_states_near(const std::vector<gpu::DepthState>& gpu_state,
     max_v = std::max(max_v, dv);
     if (dd > rel || dv > rel) ++bad;
   }
-  std::printf("%s parity: %zu valid, %zu validity/blacklist diffs, mean rel max %.2e, var rel max "
-              "%.2e\n",
-              what, valid, validity_diff, max_d, max_v);
+  test::diagf(
+      "%s parity: %zu valid, %zu validity/blacklist diffs, mean rel max %.2e, var rel max "
+      "%.2e\n",
+      what, valid, validity_diff, max_d, max_v);
   EXPECT_GT(valid, 0u);
   EXPECT_EQ(validity_diff, 0u);
   EXPECT_EQ(bad, 0u);
@@ -405,8 +406,10 @@ TEST(DepthKernels, SearchFusionRegularisationMatchReference) {
           good += std::abs(gt.at<float>(y, x) / ob.idepth - 1) < 0.03;
           sig2 += std::abs(gt.at<float>(y, x) - ob.idepth) < 2 * std::sqrt(ob.var);
         }
-      std::printf("  pair %u-%u: %zu ok, %.3f within 3%%, %.3f within 2 sigma, %zu ambiguous, %zu "
-                  "bad\n", pr.key_cam, pr.frame_cam, n, double(good) / n, double(sig2) / n, amb, bad);
+      test::diagf(
+          "  pair %u-%u: %zu ok, %.3f within 3%%, %.3f within 2 sigma, %zu ambiguous, %zu "
+          "bad\n",
+          pr.key_cam, pr.frame_cam, n, double(good) / n, double(sig2) / n, amb, bad);
       EXPECT_GE(double(sig2) / n, 0.9);
     }
   }
@@ -440,9 +443,10 @@ TEST(DepthKernels, SearchFusionRegularisationMatchReference) {
   // The estimates themselves are right: accuracy on this clean scene.
   for (int c = 0; c < 2; ++c) {
     const auto e = evaluate_depth(mapper.inverse_depth(c), key.idepth[c], key.images[c]);
-    std::printf("synthetic cam%d after 2 frames: accuracy@3/5%% %.3f/%.3f, coverage %.3f, "
-                "recall@3%% %.3f\n",
-                c, e.accuracy[2], e.accuracy[4], e.coverage, e.recall[2]);
+    test::diagf(
+        "synthetic cam%d after 2 frames: accuracy@3/5%% %.3f/%.3f, coverage %.3f, "
+        "recall@3%% %.3f\n",
+        c, e.accuracy[2], e.accuracy[4], e.coverage, e.recall[2]);
     EXPECT_GT(e.accuracy[4], 0.85);  // 157 px wide, 5-19 cm baselines: ~2-8 px disparity
   }
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
@@ -525,10 +529,12 @@ TEST(DepthStaticStereo, MiddleburyMotorcycleAccuracy) {
   Mapper mapper(gpu.ctx, rig, opt);
   mapper.initialise(*frame, rest_poses(rig));
   const auto e = evaluate_depth(mapper.inverse_depth(0), truth, images[0]);
-  std::printf("Middlebury motorcycle static stereo: accuracy@1/3/5%% %.3f/%.3f/%.3f, coverage %.3f, "
-              "recall@3%% %.3f (%zu estimates)\n",
-              e.accuracy[0], e.accuracy[2], e.accuracy[4], e.coverage, e.recall[2], e.estimates);
-  for (const auto& t : mapper.stage_times()) std::printf("  %s %.1f ms\n", t.name.c_str(), t.gpu_ms);
+  test::diagf(
+      "Middlebury motorcycle static stereo: accuracy@1/3/5%% %.3f/%.3f/%.3f, coverage %.3f, "
+      "recall@3%% %.3f (%zu estimates)\n",
+      e.accuracy[0], e.accuracy[2], e.accuracy[4], e.coverage, e.recall[2], e.estimates);
+  for (const auto& t : mapper.stage_times())
+    test::diagf("  %s %.1f ms\n", t.name.c_str(), t.gpu_ms);
   EXPECT_GE(e.accuracy[2], 0.85);
   EXPECT_GT(e.coverage, 0.2);
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
@@ -566,8 +572,10 @@ TEST(DepthPropagation, TrueDepthOverFiveFrames) {
         if (std::abs(g / d - 1.0) <= 0.01) ++good;
         if (std::abs(g / d - 1.0) > 0.1) ++far_off;  // a surviving occluded point
       }
-    std::printf("propagation cam%d: %zu propagated (%.2f of the image), %.4f within 1%%, %zu off "
-                "by > 10%%\n", c, n, double(n) / truth_known, double(good) / n, far_off);
+    test::diagf(
+        "propagation cam%d: %zu propagated (%.2f of the image), %.4f within 1%%, %zu off "
+        "by > 10%%\n",
+        c, n, double(n) / truth_known, double(good) / n, far_off);
     EXPECT_LE(far_off, n / 500);
     EXPECT_GT(n, truth_known / 2);
     EXPECT_GE(double(good) / n, 0.95);
@@ -622,18 +630,19 @@ TEST(DepthSynthetic, Paper720pTrueRigBeatsRigAtRest) {
   const auto data = open_dataset(dir);
   ASSERT_TRUE(data->has_gt_depth() && data->has_gt_cam_from_rig() && data->has_gt_poses());
   ASSERT_EQ(data->rig().cameras[0].width, 1280);
-  if (std::getenv("FLEXVO_DEPTH_DEBUG"))
+  if (test::diagnostics_enabled())
     for (int n = 1; n <= 7; ++n) {
       const auto e = run_synth_keyframe(*data, true, n);
-      std::printf("  %d frames: recall@3%% %.3f accuracy@3%% %.3f coverage %.3f\n", n, e.recall[2],
+      test::diagf("  %d frames: recall@3%% %.3f accuracy@3%% %.3f coverage %.3f\n", n, e.recall[2],
                   e.accuracy[2], e.coverage);
     }
   const DepthEval flex = run_synth_keyframe(*data, true, 7);
   const DepthEval rest = run_synth_keyframe(*data, false, 7);
-  std::printf("paper-720p at 1280x720, 7 frames: recall@3%% true rig %.3f (accuracy@3%% %.3f, "
-              "coverage %.3f), rig at rest %.3f (accuracy@3%% %.3f, coverage %.3f)\n",
-              flex.recall[2], flex.accuracy[2], flex.coverage, rest.recall[2], rest.accuracy[2],
-              rest.coverage);
+  test::diagf(
+      "paper-720p at 1280x720, 7 frames: recall@3%% true rig %.3f (accuracy@3%% %.3f, "
+      "coverage %.3f), rig at rest %.3f (accuracy@3%% %.3f, coverage %.3f)\n",
+      flex.recall[2], flex.accuracy[2], flex.coverage, rest.recall[2], rest.accuracy[2],
+      rest.coverage);
   // The paper: 85.9% with the flexible model against 49.4% rigid (Fig. 1).
   EXPECT_GE(flex.recall[2], 0.85);
   EXPECT_GT(flex.recall[2], rest.recall[2] + 0.4);
@@ -646,16 +655,9 @@ namespace flexvo {
 namespace {
 
 TEST(DepthMapper, OptionsValidateNamesTheField) {
-  auto message = [](const MapperOptions& o) {
-    try {
-      o.validate();
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
+  auto message = [](const MapperOptions& o) { return test::error_of([&] { o.validate(); }); };
   MapperOptions opt;
-  EXPECT_EQ(message(opt), "no error");
+  EXPECT_EQ(message(opt), "(no error)");
   opt.max_idepth = -1;
   EXPECT_NE(message(opt).find("max_idepth"), std::string::npos) << message(opt);
   opt = MapperOptions{};
@@ -679,12 +681,9 @@ TEST(DepthMapper, RefusesFramesWithoutLevelOne) {
   Mapper mapper(gpu.ctx, rig, MapperOptions{});
   const Frames f = render_rig(test_scene(), rig, Eigen::Isometry3d::Identity());
   auto one_level = gpu.frame(rig, f.images, 1);
-  try {
-    mapper.initialise(*one_level, rest_poses(rig));
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "mapper: frame pyramids need at least 2 levels (the coarse search reads level 1)");
-  }
+  FLEXVO_EXPECT_ERROR(
+      mapper.initialise(*one_level, rest_poses(rig)),
+      "mapper: frame pyramids need at least 2 levels (the coarse search reads level 1)");
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
 }
 
@@ -704,10 +703,12 @@ TEST(DepthMapper, InitialisePropagateToNewKeyframe) {
   auto f1 = gpu.frame(rig, next.images);
   mapper.propagate_to(*f1, world_from_rig.inverse(), rest_poses(rig));
   const auto e1 = evaluate_depth(mapper.inverse_depth(0), next.idepth[0], next.images[0]);
-  std::printf("initialise: accuracy@5%% %.3f coverage %.3f; new keyframe (propagated + static "
-              "stereo): accuracy@5%% %.3f coverage %.3f\n",
-              e0.accuracy[4], e0.coverage, e1.accuracy[4], e1.coverage);
-  for (const auto& t : mapper.stage_times()) std::printf("  %s %.2f ms\n", t.name.c_str(), t.gpu_ms);
+  test::diagf(
+      "initialise: accuracy@5%% %.3f coverage %.3f; new keyframe (propagated + static "
+      "stereo): accuracy@5%% %.3f coverage %.3f\n",
+      e0.accuracy[4], e0.coverage, e1.accuracy[4], e1.coverage);
+  for (const auto& t : mapper.stage_times())
+    test::diagf("  %s %.2f ms\n", t.name.c_str(), t.gpu_ms);
   EXPECT_GT(e0.accuracy[4], 0.8);
   EXPECT_GT(e1.accuracy[4], 0.8);
   EXPECT_GE(e1.coverage, 0.9 * e0.coverage);  // propagation keeps what static stereo found

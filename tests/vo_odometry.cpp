@@ -60,9 +60,9 @@ TEST(Odometry, KittiLikeRigidStereoL2LS) {
   const auto run = run_all(*ds, o);
   const auto ev = evaluate_trajectory(run.poses);
   const double ate_percent = 100 * ev.ate_m.rmse / ev.path_length_m;
-  std::cout << "kitti-like 620x188, 24 frames: path " << ev.path_length_m << " m, ATE "
-            << ev.ate_m.rmse << " m (" << ate_percent << "% of path), drift " << ev.drift_percent
-            << "%\n";
+  test::diag() << "kitti-like 620x188, 24 frames: path " << ev.path_length_m << " m, ATE "
+               << ev.ate_m.rmse << " m (" << ate_percent << "% of path), drift " << ev.drift_percent
+               << "%\n";
   EXPECT_GT(ev.path_length_m, 5.0);
   EXPECT_LE(ate_percent, 0.5);
   for (const auto& r : run.results) {
@@ -95,12 +95,8 @@ TEST(Odometry, RefusesImagesBeyondTheDeviceLimits) {
     cam.width = cam.height = 30000;
     cam.cx = cam.cy = 14999.5;
   }
-  std::string message;
-  try {
-    Odometry odo(test::context(), big, OdometryOptions{});
-  } catch (const Error& e) {
-    message = e.what();
-  }
+  const std::string message =
+      test::error_of([&] { Odometry odo(test::context(), big, OdometryOptions{}); });
   EXPECT_EQ(message.rfind("rig: cameras", 0), 0u) << message;
   EXPECT_NE(message.find("beyond the device's max"), std::string::npos) << message;
   EXPECT_EQ(test::context().validation_message_count(), 0u);
@@ -131,9 +127,10 @@ TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
                             std::abs(run_keep.results[i].rig_params[1] - ds->gt_rig_params(i)[1]));
   const double ate = 100 * ev.ate_m.rmse / ev.path_length_m;
   const double ate_keep = 100 * ev_keep.ate_m.rmse / ev_keep.path_length_m;
-  std::printf("[ odometry ] paper-720p seed 2 320x180 40 frames: ATE %.3f%% of path, max pan error "
-              "%.3f deg (pan kept at rest: %.3f%%, %.3f deg)\n",
-              ate, pan_err * 180 / M_PI, ate_keep, pan_err_keep * 180 / M_PI);
+  test::diagf(
+      "[ odometry ] paper-720p seed 2 320x180 40 frames: ATE %.3f%% of path, max pan error "
+      "%.3f deg (pan kept at rest: %.3f%%, %.3f deg)\n",
+      ate, pan_err * 180 / M_PI, ate_keep, pan_err_keep * 180 / M_PI);
   // At this size (a quarter of the demo's pixels) the settled pan is ~0.14 deg off; at 640x360
   // 100 frames it is 0.01 deg off (docs/decisions.md, "Initial pan"). Both at most half.
   EXPECT_LE(pan_err, 0.5 * pan_err_keep);
@@ -164,8 +161,10 @@ TEST(Odometry, StartsInATurnAtDrivingSpeed) {
     const Eigen::Isometry3d e = run.poses.est[i - 1].inverse() * run.poses.est[i];
     worst = std::max(worst, (g.inverse() * e).translation().norm());
   }
-  std::printf("[ odometry ] city-turn 1241x376 60 frames: ATE %.3f%% of path, worst step error "
-              "%.3f m\n", ate, worst);
+  test::diagf(
+      "[ odometry ] city-turn 1241x376 60 frames: ATE %.3f%% of path, worst step error "
+      "%.3f m\n",
+      ate, worst);
   EXPECT_GT(ev.path_length_m, 55.0);
   EXPECT_LE(ate, 0.3);
   EXPECT_LT(worst, 0.1);
@@ -193,8 +192,8 @@ TEST(Odometry, EurocStaticStaysStill) {
     max_r = std::max(max_r, Eigen::AngleAxisd(d.rotation()).angle() * 180 / M_PI);
     EXPECT_NE(r.status, OdometryStatus::kReinitialised) << "frame " << i;
   }
-  std::cout << "EuRoC static: max translation " << max_t * 1000 << " mm, max rotation " << max_r
-            << " deg\n";
+  test::diag() << "EuRoC static: max translation " << max_t * 1000 << " mm, max rotation " << max_r
+               << " deg\n";
   EXPECT_LT(max_t, 0.01);
   EXPECT_LT(max_r, 0.2);
 }
@@ -221,8 +220,8 @@ TEST(Odometry, FirstFrameRigParametersFromStaticStereo) {
   ASSERT_EQ(r.rig_params.size(), gt.size());
   for (int i = 0; i < gt.size(); ++i) {
     const double err = std::abs(r.rig_params[i] - gt[i]) * 180 / M_PI;
-    std::cout << names[i] << ": estimated " << r.rig_params[i] * 180 / M_PI << " deg, true "
-              << gt[i] * 180 / M_PI << " deg\n";
+    test::diag() << names[i] << ": estimated " << r.rig_params[i] * 180 / M_PI << " deg, true "
+                 << gt[i] * 180 / M_PI << " deg\n";
     if (names[i] == "pan") continue;  // kept at the calibration: static stereo cannot see it
     EXPECT_LT(err, 0.05) << names[i];
   }
@@ -236,13 +235,8 @@ TEST(Odometry, RejectsTimestampsOutOfOrder) {
   auto ds = open_dataset(render_kitti_like(3));
   Odometry odo(test::context(), ds->rig(), OdometryOptions{});
   odo.track(ds->frame(1));
-  try {
-    odo.track(ds->frame(0));
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("is not after the previous frame's"), std::string::npos)
-        << e.what();
-  }
+  EXPECT_TRUE(test::error_contains([&] { odo.track(ds->frame(0)); },
+                                   {"is not after the previous frame's"}));
 }
 
 TEST(Odometry, RejectsImagesThatDoNotMatchTheCalibration) {
@@ -250,47 +244,26 @@ TEST(Odometry, RejectsImagesThatDoNotMatchTheCalibration) {
   Odometry odo(test::context(), ds->rig(), OdometryOptions{});
   auto bundle = ds->frame(0);
   bundle.images[1] = cv::Mat(10, 10, CV_8UC1, cv::Scalar(0));
-  try {
-    odo.track(bundle);
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(),
-                 "camera 1: image is 10x10 (type 0), expected 8-bit grey 620x188 as in the calibration");
-  }
+  FLEXVO_EXPECT_ERROR(
+      odo.track(bundle),
+      "camera 1: image is 10x10 (type 0), expected 8-bit grey 620x188 as in the calibration");
   bundle.images.pop_back();
-  try {
-    odo.track(bundle);
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "frame 0: 1 image(s) for a rig of 2 camera(s)");
-  }
+  FLEXVO_EXPECT_ERROR(odo.track(bundle), "frame 0: 1 image(s) for a rig of 2 camera(s)");
 }
 
 TEST(Odometry, RejectsBadOptionsAndPairs) {
   auto ds = open_dataset(render_kitti_like(2));
   OdometryOptions o;
   o.pairs = "0-2";
-  try {
-    Odometry odo(test::context(), ds->rig(), o);
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "tracking_pairs: '0-2' names camera 2 but the rig has 2 camera(s) (0..1)");
-  }
+  FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o),
+                      "tracking_pairs: '0-2' names camera 2 but the rig has 2 camera(s) (0..1)");
   o = {};
   o.keyframe.min_valid_share = 1.5;
-  try {
-    Odometry odo(test::context(), ds->rig(), o);
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "options: keyframe.min_valid_share: expected a number in [0, 1], found 1.5");
-  }
+  FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o),
+                      "options: keyframe.min_valid_share: expected a number in [0, 1], found 1.5");
   o = {};
-  try {
-    o.set("tracker.huber_k", "abc", "--set");
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "--set: tracker.huber_k: expected a number, found 'abc'");
-  }
+  FLEXVO_EXPECT_ERROR(o.set("tracker.huber_k", "abc", "--set"),
+                      "--set: tracker.huber_k: expected a number, found 'abc'");
 }
 
 TEST(Odometry, OptionsYamlRoundTripAndUnknownKeys) {
@@ -308,26 +281,17 @@ TEST(Odometry, OptionsYamlRoundTripAndUnknownKeys) {
     std::ofstream f(dir / "bad.yaml");
     f << "keyframe:\n  distanse: 0.2\n";
   }
-  try {
-    OdometryOptions::from_yaml(dir / "bad.yaml");
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_EQ(std::string(e.what()),
-              (dir / "bad.yaml").string() +
-                  ": unknown option 'keyframe.distanse' (known in keyframe.: distance, angle_deg, "
-                  "min_valid_share, max_frames)");
-  }
+  FLEXVO_EXPECT_ERROR(OdometryOptions::from_yaml(dir / "bad.yaml"),
+                      (dir / "bad.yaml").string() +
+                          ": unknown option 'keyframe.distanse' (known in keyframe.: distance, "
+                          "angle_deg, min_valid_share, max_frames)");
   {
     std::ofstream f(dir / "range.yaml");
     f << "pyramid_levels: 12\n";
   }
-  try {
-    OdometryOptions::from_yaml(dir / "range.yaml");
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_EQ(std::string(e.what()), (dir / "range.yaml").string() +
-                                         ": pyramid_levels: expected an integer in [1, 8], found 12");
-  }
+  FLEXVO_EXPECT_ERROR(
+      OdometryOptions::from_yaml(dir / "range.yaml"),
+      (dir / "range.yaml").string() + ": pyramid_levels: expected an integer in [1, 8], found 12");
 }
 
 }  // namespace

@@ -110,12 +110,7 @@ TEST(Synth, PresetsListed) {
 TEST(Synth, BadOptions) {
   synth::SynthOptions o;
   o.preset = "nope";
-  try {
-    synth::make_plan(o);
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("unknown preset 'nope'"), std::string::npos) << e.what();
-  }
+  EXPECT_TRUE(test::error_contains([&] { synth::make_plan(o); }, {"unknown preset 'nope'"}));
   o.preset = "mono";
   o.flex_deg = 1.0;
   EXPECT_THROW(synth::make_plan(o), Error);
@@ -141,8 +136,8 @@ TEST(Synth, MotionPerFrameAndLoopClosure) {
       max_t = std::max(max_t, d.translation().norm());
       max_r = std::max(max_r, Eigen::AngleAxisd(d.linear()).angle() * 180 / M_PI);
     }
-    std::cout << "[" << preset << "] " << ds->size() << " frames, max per frame " << max_t << " m, "
-              << max_r << " deg\n";
+    test::diag() << "[" << preset << "] " << ds->size() << " frames, max per frame " << max_t
+                 << " m, " << max_r << " deg\n";
     EXPECT_LT(max_t, 0.3) << preset;
     EXPECT_LT(max_r, 1.5) << preset;
     EXPECT_GT(max_t, 0.01) << preset;
@@ -292,9 +287,9 @@ TEST(SynthGroundTruth, Paper720pStereoAndTemporal) {
   const WarpStats stereo = warp_error(*ds, 1, 0, 1, 1);
   const WarpStats temporal = warp_error(*ds, 1, 0, 2, 0);
   const WarpStats cross = warp_error(*ds, 0, 1, 2, 0);
-  std::cout << "[paper-720p 320x180] cam0->cam1: median " << stereo.median_abs_error << " on "
-            << stereo.pixels << " px; t->t+1: " << temporal.median_abs_error << " on "
-            << temporal.pixels << " px; cam1(t)->cam0(t+2): " << cross.median_abs_error << "\n";
+  test::diag() << "[paper-720p 320x180] cam0->cam1: median " << stereo.median_abs_error << " on "
+               << stereo.pixels << " px; t->t+1: " << temporal.median_abs_error << " on "
+               << temporal.pixels << " px; cam1(t)->cam0(t+2): " << cross.median_abs_error << "\n";
   EXPECT_GT(stereo.pixels, 320 * 180 / 3);
   EXPECT_LT(stereo.median_abs_error, 2.0);
   EXPECT_GT(temporal.pixels, 320 * 180 / 3);
@@ -308,9 +303,9 @@ TEST(SynthGroundTruth, Ladybug6NeighboursAndTemporal) {
   const WarpStats stereo = warp_error(*ds, 0, 0, 0, 1);
   const WarpStats temporal = warp_error(*ds, 0, 0, 1, 0);
   const WarpStats up = warp_error(*ds, 0, 5, 1, 5);
-  std::cout << "[ladybug6 192x256] cam0->cam1: median " << stereo.median_abs_error << " on "
-            << stereo.pixels << " px; t->t+1: " << temporal.median_abs_error << " on "
-            << temporal.pixels << " px; up camera t->t+1: " << up.median_abs_error << "\n";
+  test::diag() << "[ladybug6 192x256] cam0->cam1: median " << stereo.median_abs_error << " on "
+               << stereo.pixels << " px; t->t+1: " << temporal.median_abs_error << " on "
+               << temporal.pixels << " px; up camera t->t+1: " << up.median_abs_error << "\n";
   EXPECT_GT(stereo.pixels, 500);  // slight overlap only
   EXPECT_LT(stereo.median_abs_error, 2.0);
   EXPECT_GT(temporal.pixels, 192 * 256 / 2);
@@ -330,7 +325,8 @@ TEST(SynthGroundTruth, AsymmetricFlexIsFreeRotation) {
 }
 
 // By hand on a full-size render: FLEXVO_SYNTH_CHECK_DIR=<dir> flexvo_test_vo
-// --gtest_also_run_disabled_tests --gtest_filter='*FullSizeCheck*' (prints the figures).
+// --gtest_also_run_disabled_tests --gtest_filter='*FullSizeCheck*' (--flexvo_diagnostics prints
+// the figures).
 TEST(SynthGroundTruth, DISABLED_FullSizeCheck) {
   const char* env = std::getenv("FLEXVO_SYNTH_CHECK_DIR");
   if (!env) GTEST_SKIP() << "set FLEXVO_SYNTH_CHECK_DIR";
@@ -339,9 +335,9 @@ TEST(SynthGroundTruth, DISABLED_FullSizeCheck) {
   for (size_t i : {size_t(0), ds->size() / 2, ds->size() - 2}) {
     const WarpStats stereo = warp_error(*ds, i, 0, i, 1 % n);
     const WarpStats temporal = warp_error(*ds, i, 0, i + 1, 0);
-    std::cout << env << " frame " << i << ": cam0->cam1 median " << stereo.median_abs_error
-              << " on " << stereo.pixels << " px; t->t+1 median " << temporal.median_abs_error
-              << " on " << temporal.pixels << " px\n";
+    test::diag() << env << " frame " << i << ": cam0->cam1 median " << stereo.median_abs_error
+                 << " on " << stereo.pixels << " px; t->t+1 median " << temporal.median_abs_error
+                 << " on " << temporal.pixels << " px\n";
     EXPECT_LT(stereo.median_abs_error, 2.0);
     EXPECT_LT(temporal.median_abs_error, 2.0);
   }
@@ -350,12 +346,7 @@ TEST(SynthGroundTruth, DISABLED_FullSizeCheck) {
 TEST(SynthBadInput, InterruptedRenderIsNotADataset) {
   const fs::path dir = render("synth_interrupted", small("mono", 1, 32, 24));
   fs::remove(dir / "dataset.yaml");
-  try {
-    open_dataset(dir);
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("dataset.yaml is missing"), std::string::npos) << e.what();
-  }
+  EXPECT_TRUE(test::error_contains([&] { open_dataset(dir); }, {"dataset.yaml is missing"}));
 }
 
 TEST(SynthBadInput, MismatchedCameraCount) {
@@ -363,14 +354,8 @@ TEST(SynthBadInput, MismatchedCameraCount) {
   std::string yaml = slurp(dir / "dataset.yaml");
   yaml.replace(yaml.find("cameras: 1"), 10, "cameras: 2");
   std::ofstream(dir / "dataset.yaml") << yaml;
-  try {
-    open_dataset(dir);
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("mismatched camera counts"), std::string::npos)
-        << e.what();
-    EXPECT_NE(std::string(e.what()).find("rig.yaml"), std::string::npos) << e.what();
-  }
+  EXPECT_TRUE(
+      test::error_contains([&] { open_dataset(dir); }, {"mismatched camera counts", "rig.yaml"}));
 }
 
 }  // namespace

@@ -242,11 +242,12 @@ Errors run(const Sequence& seq, const RunSpec& r, int first = 1, int last = -1) 
 }
 
 void print(const char* what, const Errors& e) {
-  std::printf("[ track ] %-34s median rot %.4f deg trans %.3f mm | rms rot %.4f deg trans %.3f mm"
-              " | iters %d valid %.2f rms %.2f %s\n",
-              what, median(e.rot_deg), median(e.trans_mm), rms(e.rot_deg), rms(e.trans_mm),
-              e.results.back().iterations, e.results.back().valid_share,
-              e.results.back().residual_rms, track_status_name(e.results.back().status));
+  test::diagf(
+      "[ track ] %-34s median rot %.4f deg trans %.3f mm | rms rot %.4f deg trans %.3f mm"
+      " | iters %d valid %.2f rms %.2f %s\n",
+      what, median(e.rot_deg), median(e.trans_mm), rms(e.rot_deg), rms(e.trans_mm),
+      e.results.back().iterations, e.results.back().valid_share, e.results.back().residual_rms,
+      track_status_name(e.results.back().status));
 }
 
 TEST(TrackAccuracy, KittiLikeRigidStereo) {
@@ -280,13 +281,15 @@ TEST(TrackAccuracy, Paper720pFlexibleStereo3VsRigid) {
   }
   double flex_max = 0;
   for (const auto& t : seq.theta) flex_max = std::max(flex_max, t.cwiseAbs().maxCoeff() / kDeg);
-  std::printf("[ track ] paper-720p stereo3 rig parameter rms error: roll %.4f pan %.4f tilt %.4f "
-              "deg (true flex up to %.3f deg)\n", rms(roll), rms(pan), rms(tilt), flex_max);
+  test::diagf(
+      "[ track ] paper-720p stereo3 rig parameter rms error: roll %.4f pan %.4f tilt %.4f "
+      "deg (true flex up to %.3f deg)\n",
+      rms(roll), rms(pan), rms(tilt), flex_max);
   EXPECT_LE(rms(roll), 0.02);
   EXPECT_LE(rms(tilt), 0.02);
   EXPECT_LE(rms(pan), 0.05);
   // Rig pose error: rigid at least 3x worse (rotation and translation RMS).
-  std::printf("[ track ] paper-720p rigid / stereo3 pose error ratio: rot %.1fx trans %.1fx\n",
+  test::diagf("[ track ] paper-720p rigid / stereo3 pose error ratio: rot %.1fx trans %.1fx\n",
               rms(er.rot_deg) / rms(ef.rot_deg), rms(er.trans_mm) / rms(ef.trans_mm));
   EXPECT_GE(rms(er.rot_deg), 3.0 * rms(ef.rot_deg));
   EXPECT_GE(rms(er.trans_mm), 3.0 * rms(ef.trans_mm));
@@ -310,7 +313,7 @@ TEST(TrackAccuracy, RigParametersThePairsCannotSeeStayAtTheirPrior) {
   free.prior.reset();
   const Errors ef = run(seq, free, 1, 4);
   for (size_t i = 0; i < e.results.size(); ++i)
-    std::printf("[ track ] L2L frame %zu: |theta - prior mean| %.4f deg with prior, %.4f without\n",
+    test::diagf("[ track ] L2L frame %zu: |theta - prior mean| %.4f deg with prior, %.4f without\n",
                 i + 1, (e.results[i].theta_optimized - prior.mean).cwiseAbs().maxCoeff() / kDeg,
                 (ef.results[i].theta_optimized - prior.mean).cwiseAbs().maxCoeff() / kDeg);
   for (const auto& res : e.results) {
@@ -345,7 +348,7 @@ TEST(TrackAccuracy, AsymmetricFlexFreeRotationRecoversEachCamera) {
   std::vector<double> comp[3];
   for (const auto& t : ef.theta_err_deg)
     for (int i = 0; i < 3; ++i) comp[i].push_back(t(i));
-  std::printf("[ track ] free_rotation cam1 rotation rms error: rx %.4f ry %.4f rz %.4f deg\n",
+  test::diagf("[ track ] free_rotation cam1 rotation rms error: rx %.4f ry %.4f rz %.4f deg\n",
               rms(comp[0]), rms(comp[1]), rms(comp[2]));
   for (int i = 0; i < 3; ++i) EXPECT_LE(rms(comp[i]), 0.03) << "component " << i;
   EXPECT_LE(median(ef.rot_deg), 0.02);
@@ -387,7 +390,7 @@ TEST(TrackAccuracy, ExposureStepWithBrightnessEstimation) {
   EXPECT_GT(std::max(rms(e2.rot_deg) / r0, rms(e2.trans_mm) / t0), 2.0);
   // Recovered (a, b) of pair 0-0 is the step of camera 0 (keyframe unchanged).
   const Eigen::Vector2d ab = e1.results.back().brightness[0];
-  std::printf("[ track ] pair 0-0 brightness estimate a %.4f b %.3f (true 0.85, 12)\n", ab(0),
+  test::diagf("[ track ] pair 0-0 brightness estimate a %.4f b %.3f (true 0.85, 12)\n", ab(0),
               ab(1));
   // The gain comes out a few percent low: bilinear sampling at sub-pixel positions flattens the
   // high-gradient points' contrast in the frame (not in the keyframe); b compensates, so the

@@ -44,15 +44,6 @@ cv::Mat blurred_noise(int w, int h, uint64_t seed, double lo = 0, double hi = 25
   return f;
 }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
-
 TEST(TrackOptions, DefaultsValidAndBadFieldsNamed) {
   EXPECT_EQ(TrackerOptions{}.validate(), "");
   TrackerOptions o;
@@ -99,7 +90,7 @@ TEST(TrackPointSelect, AdaptiveThresholdKeepsWeakTexture) {
     EXPECT_LE(p.y, h - 2);
     EXPECT_FLOAT_EQ(p.intensity, img.at<float>(int(p.y), int(p.x)));
   }
-  std::printf("[ points ] strong half %d, weak half %d of %d pixels each\n", left, right,
+  test::diagf("[ points ] strong half %d, weak half %d of %d pixels each\n", left, right,
               w * h / 2);
   // The weak half's gradients (~2) are far below the strong half's median + offset, so a global
   // threshold would leave it empty; the per-block threshold still gives every weak block its
@@ -131,28 +122,31 @@ TEST(TrackerApi, BadInputNamesTheProblem) {
   auto model = make_rig_model("stereo3", rig);
   TrackerOptions o;
   o.tracking_pairs = "0-2";
-  EXPECT_NE(error_of([&] { Tracker t(ctx, rig, *model, o); }).find("tracking_pairs"),
+  EXPECT_NE(test::error_of([&] { Tracker t(ctx, rig, *model, o); }).find("tracking_pairs"),
             std::string::npos);
   o = {};
   o.max_iterations = 0;
-  EXPECT_NE(error_of([&] { Tracker t(ctx, rig, *model, o); }).find("max_iterations"),
+  EXPECT_NE(test::error_of([&] { Tracker t(ctx, rig, *model, o); }).find("max_iterations"),
             std::string::npos);
   Tracker tracker(ctx, rig, *model, {});
   vk::ImageOps ops(ctx);
   GpuFrame kf(ctx, ops, rig, 3);
-  EXPECT_NE(error_of([&] { tracker.track(kf, Eigen::Isometry3d::Identity(), model->rest_params()); })
-                .find("no keyframe"),
+  EXPECT_NE(test::error_of([&] {
+              tracker.track(kf, Eigen::Isometry3d::Identity(), model->rest_params());
+            }).find("no keyframe"),
             std::string::npos);
   const cv::Mat depth(72, 96, CV_32F, cv::Scalar(0.5f));
-  EXPECT_NE(error_of([&] { tracker.set_keyframe(kf, {depth}, model->rest_params()); })
-                .find("1 map(s) for a rig of 2"),
+  EXPECT_NE(test::error_of([&] {
+              tracker.set_keyframe(kf, {depth}, model->rest_params());
+            }).find("1 map(s) for a rig of 2"),
             std::string::npos);
-  EXPECT_NE(error_of([&] {
+  EXPECT_NE(test::error_of([&] {
               tracker.set_keyframe(kf, {depth, cv::Mat(10, 10, CV_32F)}, model->rest_params());
             }).find("camera 1"),
             std::string::npos);
-  EXPECT_NE(error_of([&] { tracker.set_keyframe(kf, {depth, depth}, Eigen::VectorXd(2)); })
-                .find("theta"),
+  EXPECT_NE(test::error_of([&] {
+              tracker.set_keyframe(kf, {depth, depth}, Eigen::VectorXd(2));
+            }).find("theta"),
             std::string::npos);
   EXPECT_EQ(ctx.validation_message_count(), 0u);
 }

@@ -176,9 +176,10 @@ TEST_P(TrackKernelParity, MatchesReference) {
   }
   EXPECT_LE(worst_r, 2e-3);  // intensity units (of 255)
   EXPECT_LE(worst_j, 1e-4);
-  std::printf("[ parity ] %s level %d brightness %d: max rel err H %.2e g %.2e; "
-              "per point |dr| %.2e, |dJ|/max|J| %.2e\n",
-              pc.reduction, pc.level, pc.brightness ? 1 : 0, worst_h, worst_g, worst_r, worst_j);
+  test::diagf(
+      "[ parity ] %s level %d brightness %d: max rel err H %.2e g %.2e; "
+      "per point |dr| %.2e, |dJ|/max|J| %.2e\n",
+      pc.reduction, pc.level, pc.brightness ? 1 : 0, worst_h, worst_g, worst_r, worst_j);
   EXPECT_EQ(ctx.validation_message_count(), 0u);
 }
 
@@ -258,16 +259,20 @@ TEST_P(TrackJacobian, FullSystemMatchesCentralDifferences) {
   const int n = static_cast<int>(g.size());
   ASSERT_EQ(n, 6 + k + (jc.brightness ? 2 * static_cast<int>(pb.pairs.size()) : 0));
 
+  // Steps of the central differences: 1e-7 for motion and rig parameters, 1e-5 for brightness.
+  Eigen::VectorXd steps(n);
+  for (int i = 0; i < n; ++i) steps(i) = i >= 6 + k ? 1e-5 : 1e-7;
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
   // g = dE/dx by central differences of the energy.
-  Eigen::VectorXd g_num(n);
-  for (int i = 0; i < n; ++i) {
-    const double h = i >= 6 + k ? 1e-5 : 1e-7;
-    Eigen::VectorXd d = Eigen::VectorXd::Zero(n);
-    d(i) = h;
-    g_num(i) = (reference::track_energy(pb, reference::track_state_plus(pb, st, d)) -
-                reference::track_energy(pb, reference::track_state_plus(pb, st, -d))) /
-               (2 * h);
-  }
+  const Eigen::VectorXd g_num =
+      test::numeric_jacobian(
+          [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+            return Eigen::VectorXd::Constant(
+                1, reference::track_energy(pb, reference::track_state_plus(pb, st, d)));
+          },
+          zero, steps)
+          .row(0)
+          .transpose();
   // H = J^T W J with J from central differences of every residual.
   std::vector<reference::TrackResidual> base;
   auto residuals = [&](const reference::TrackState& s) {
@@ -285,16 +290,16 @@ TEST_P(TrackJacobian, FullSystemMatchesCentralDifferences) {
     return out;
   };
   base = residuals(st);
-  Eigen::MatrixXd J(base.size(), n);
-  for (int i = 0; i < n; ++i) {
-    const double h = i >= 6 + k ? 1e-5 : 1e-7;
-    Eigen::VectorXd d = Eigen::VectorXd::Zero(n);
-    d(i) = h;
-    const auto plus = residuals(reference::track_state_plus(pb, st, d));
-    const auto minus = residuals(reference::track_state_plus(pb, st, -d));
-    for (size_t m = 0; m < base.size(); ++m)
-      J(m, i) = base[m].valid ? (plus[m].r - minus[m].r) / (2 * h) : 0.0;
-  }
+  Eigen::MatrixXd J = test::numeric_jacobian(
+      [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+        const auto res = residuals(reference::track_state_plus(pb, st, d));
+        Eigen::VectorXd r(res.size());
+        for (size_t m = 0; m < res.size(); ++m) r(m) = res[m].r;
+        return r;
+      },
+      zero, steps);
+  for (size_t m = 0; m < base.size(); ++m)
+    if (!base[m].valid) J.row(m).setZero();
   Eigen::VectorXd w(base.size());
   int valid = 0;
   for (size_t m = 0; m < base.size(); ++m) {
@@ -313,7 +318,7 @@ TEST_P(TrackJacobian, FullSystemMatchesCentralDifferences) {
     for (int j = 0; j < n; ++j)
       worst_h = std::max(worst_h, std::abs(H(i, j) - H_num(i, j)) / std::sqrt(H(i, i) * H(j, j)));
   }
-  std::printf("[ jacobian ] %s (%d cams, brightness %d): n=%d max rel err g %.2e H %.2e\n",
+  test::diagf("[ jacobian ] %s (%d cams, brightness %d): n=%d max rel err g %.2e H %.2e\n",
               jc.model, jc.cameras, jc.brightness ? 1 : 0, n, worst_g, worst_h);
   EXPECT_LE(worst_g, 1e-6);
   EXPECT_LE(worst_h, 1e-6);

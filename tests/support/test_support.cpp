@@ -1,10 +1,13 @@
 // Test main: turns validation on where installed and fails any test during which the
-// validation layer spoke.
+// validation layer spoke; the shared helpers of test_support.h.
 #include "support/test_support.h"
 
 #include <array>
+#include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <iostream>
 #include <memory>
 
@@ -20,6 +23,11 @@ bool validation_layer_installed() {
       return true;
   }
   return false;
+}
+
+bool& diagnostics_slot() {
+  static bool on = false;
+  return on;
 }
 
 std::unique_ptr<vk::Context>& context_slot() {
@@ -98,10 +106,80 @@ int run_command(const std::string& command, std::string* output) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
+::testing::AssertionResult error_contains(const std::function<void()>& f,
+                                          std::initializer_list<std::string> parts) {
+  std::string message;
+  try {
+    f();
+    return ::testing::AssertionFailure() << "expected a flexvo::Error, nothing was thrown";
+  } catch (const Error& e) {
+    message = e.what();
+  }
+  for (const auto& part : parts)
+    if (message.find(part) == std::string::npos)
+      return ::testing::AssertionFailure() << "error '" << message << "' lacks '" << part << "'";
+  return ::testing::AssertionSuccess();
+}
+
+Eigen::MatrixXd numeric_jacobian(const VectorFunction& f, const Eigen::VectorXd& x,
+                                 const Eigen::VectorXd& h) {
+  Eigen::MatrixXd J(x.size() ? 0 : f(x).size(), 0);
+  for (int k = 0; k < x.size(); ++k) {
+    Eigen::VectorXd d = Eigen::VectorXd::Zero(x.size());
+    d[k] = h[k];
+    const Eigen::VectorXd col = (f(x + d) - f(x - d)) / (2 * h[k]);
+    if (k == 0) J.resize(col.size(), x.size());
+    J.col(k) = col;
+  }
+  return J;
+}
+
+Eigen::MatrixXd numeric_jacobian(const VectorFunction& f, const Eigen::VectorXd& x, double h) {
+  return numeric_jacobian(f, x, Eigen::VectorXd::Constant(x.size(), h));
+}
+
+::testing::AssertionResult jacobian_matches(const Eigen::MatrixXd& analytic,
+                                            const VectorFunction& f, const Eigen::VectorXd& x,
+                                            double h, double tol) {
+  const Eigen::MatrixXd numeric = numeric_jacobian(f, x, h);
+  if (numeric.rows() != analytic.rows() || numeric.cols() != analytic.cols())
+    return ::testing::AssertionFailure()
+           << "analytic Jacobian is " << analytic.rows() << "x" << analytic.cols() << ", numeric "
+           << numeric.rows() << "x" << numeric.cols();
+  int worst_col = -1;
+  double worst = 0;
+  for (int k = 0; k < analytic.cols(); ++k) {
+    const double e = (analytic.col(k) - numeric.col(k)).cwiseAbs().maxCoeff();
+    if (!(e < tol) && (worst_col < 0 || !(e <= worst))) worst_col = k, worst = e;
+  }
+  if (worst_col < 0) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << "column " << worst_col << ": max |analytic - numeric| "
+                                       << worst << ", expected below " << tol << "\nanalytic\n"
+                                       << analytic << "\nnumeric\n"
+                                       << numeric;
+}
+
+bool diagnostics_enabled() { return diagnostics_slot(); }
+
+std::ostream& diag() {
+  static std::ostream nothing(nullptr);  // no buffer: every write is dropped
+  return diagnostics_enabled() ? std::cout : nothing;
+}
+
+void diagf(const char* format, ...) {
+  if (!diagnostics_enabled()) return;
+  va_list args;
+  va_start(args, format);
+  std::vprintf(format, args);
+  va_end(args);
+}
+
 }  // namespace flexvo::test
 
 int main(int argc, char** argv) {
   ::testing::InitGoogleTest(&argc, argv);
+  for (int i = 1; i < argc; ++i)
+    if (std::strcmp(argv[i], "--flexvo_diagnostics") == 0) flexvo::test::diagnostics_slot() = true;
   auto* listener = new flexvo::test::ValidationListener;
   ::testing::UnitTest::GetInstance()->listeners().Append(listener);
   int rc = RUN_ALL_TESTS();
