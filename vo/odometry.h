@@ -31,8 +31,6 @@
 
 namespace flexvo {
 
-class Undistorter;
-
 struct KeyframeOptions {
   // New keyframe when |translation since the keyframe| * mean keyframe inverse depth exceeds
   // `distance` (LSD-SLAM's scale-free distance), when the rotation exceeds `angle_deg`, when
@@ -186,38 +184,15 @@ class Odometry {
   // Hands the current keyframe to the observer.
   void finish();
 
-  const RigModel& rig_model() const { return *model_; }
+  const RigModel& rig_model() const;
   // The rig as the pipeline sees it: distorted cameras replaced by their pinhole targets.
-  const Rig& pinhole_rig() const { return pinhole_rig_; }
-  const OdometryOptions& options() const { return options_; }
-  int keyframe_count() const { return keyframe_count_; }
+  const Rig& pinhole_rig() const;
+  const OdometryOptions& options() const;
+  int keyframe_count() const;
 
  private:
-  // One frame's motion estimate (tracked or from the oracle).
-  struct Motion {
-    Eigen::Isometry3d world_from_rig = Eigen::Isometry3d::Identity();
-    Eigen::Isometry3d rigf_from_rigk = Eigen::Isometry3d::Identity();
-    Eigen::VectorXd theta;
-    bool lost = false;
-    bool suspect = false;  // residual far above the recent frames' (suspect_rms_ratio)
-  };
-  // The steps of track(), in order.
-  std::vector<cv::Mat> prepare_frame(const FrameBundle& bundle, OdometryResult& r);
-  void initialise(const FrameBundle& bundle, const std::vector<cv::Mat>& images,
-                  const FrameOracle* oracle, OdometryResult& r);
-  Motion estimate_motion(const FrameBundle& bundle, const FrameOracle* oracle, OdometryResult& r);
-  void update_map(const FrameBundle& bundle, const std::vector<cv::Mat>& images, const Motion& m,
-                  const FrameOracle* oracle, OdometryResult& r);
-  // The first keyframe's pan from temporal consistency (see initial_pan_range_deg); updates m.
-  void settle_initial_pan(Motion& m, OdometryResult& r);
-
-  struct Impl;
+  struct Impl;  // all of the odometry's state, and the steps of track()
   std::unique_ptr<Impl> impl_;
-  OdometryOptions options_;
-  std::unique_ptr<RigModel> model_;
-  Rig pinhole_rig_;
-  std::vector<std::unique_ptr<Undistorter>> undistorters_;
-  int keyframe_count_ = 0;
 };
 
 }  // namespace flexvo

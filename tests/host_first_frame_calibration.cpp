@@ -1,0 +1,95 @@
+// First-frame calibration's fit (vo/first_frame_calibration.h) on exact synthetic matches: it
+// recovers a known stereo3 roll and tilt, keeps pan at its start, and leaves theta0 when there
+// are too few matches or no parameters.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "rigs/rig_model.h"
+#include "vo/first_frame_calibration.h"
+
+namespace flexvo {
+namespace {
+
+Rig stereo_rig() {
+  Rig rig;
+  for (int c = 0; c < 2; ++c) {
+    CameraCalibration cam;
+    cam.name = "cam" + std::to_string(c);
+    cam.width = 640;
+    cam.height = 360;
+    cam.fx = cam.fy = 500;
+    cam.cx = 319.5;
+    cam.cy = 179.5;
+    cam.rig_from_cam.translation() = Eigen::Vector3d(0.3 * c, 0, 0);
+    rig.cameras.push_back(cam);
+  }
+  return rig;
+}
+
+// Points 2-40 m in front of camera i, seen by camera j of the rig bent to theta_true: the
+// matches a perfect matcher would return (normalised coordinates in both cameras).
+std::vector<StereoMatch> exact_matches(const RigModel& model, const Eigen::VectorXd& theta_true,
+                                       int count) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-0.5, 0.5), inv_depth(1.0 / 40, 1.0 / 2);
+  std::vector<StereoMatch> out;
+  for (int n = 0; n < count; ++n) {
+    const int i = n % 2, j = 1 - i;
+    const Eigen::Isometry3d camj_from_cami =
+        model.cam_from_rig(j, theta_true) * model.cam_from_rig(i, theta_true).inverse();
+    const Eigen::Vector3d xi(1.2 * u(rng), 0.7 * u(rng), 1.0);
+    const Eigen::Vector3d Xj = camj_from_cami * Eigen::Vector3d(xi / inv_depth(rng));
+    out.push_back({i, j, xi, Xj / Xj.z()});
+  }
+  return out;
+}
+
+const double kDeg = M_PI / 180.0;
+
+TEST(FirstFrameCalibration, FitRecoversKnownRollAndTiltAndKeepsPan) {
+  const Rig rig = stereo_rig();
+  const auto model = make_rig_model("stereo3", rig);
+  ASSERT_EQ(model->param_names(), (std::vector<std::string>{"roll", "pan", "tilt"}));
+  Eigen::VectorXd theta_true(3);
+  theta_true << -0.42 * kDeg, 0.0, 0.53 * kDeg;  // paper-720p's bend at frame 0, pan at rest
+  const auto matches = exact_matches(*model, theta_true, 400);
+  const Eigen::VectorXd theta0 = Eigen::VectorXd::Zero(3);
+  const Eigen::VectorXd fit = fit_static_params(matches, *model, {500.0, 500.0}, theta0);
+  // The weak prior towards theta0 biases the optimum by ~1e-5 deg on 400 exact matches.
+  EXPECT_NEAR(fit[0], theta_true[0], 1e-3 * kDeg);
+  EXPECT_NEAR(fit[2], theta_true[2], 1e-3 * kDeg);
+  EXPECT_EQ(fit[1], theta0[1]);
+
+  // A pan bend is not fitted: pan stays where it started, whatever the matches say.
+  Eigen::VectorXd theta_pan = theta_true;
+  theta_pan[1] = 0.3 * kDeg;
+  Eigen::VectorXd start = theta0;
+  start[1] = -0.1 * kDeg;
+  const Eigen::VectorXd fit_pan =
+      fit_static_params(exact_matches(*model, theta_pan, 400), *model, {500.0, 500.0}, start);
+  EXPECT_EQ(fit_pan[1], start[1]);
+}
+
+TEST(FirstFrameCalibration, TooFewMatchesOrNoParametersLeaveTheta0) {
+  const Rig rig = stereo_rig();
+  const auto model = make_rig_model("stereo3", rig);
+  Eigen::VectorXd theta_true(3);
+  theta_true << 0.5 * kDeg, 0.0, -0.5 * kDeg;
+  Eigen::VectorXd theta0(3);
+  theta0 << 0.01, 0.02, 0.03;
+  EXPECT_EQ(
+      fit_static_params(exact_matches(*model, theta_true, 29), *model, {500.0, 500.0}, theta0),
+      theta0);
+  EXPECT_NE(
+      fit_static_params(exact_matches(*model, theta_true, 30), *model, {500.0, 500.0}, theta0),
+      theta0);
+  const auto rigid = make_rig_model("rigid", rig);
+  const Eigen::VectorXd none;
+  EXPECT_EQ(
+      fit_static_params(exact_matches(*rigid, none, 100), *rigid, {500.0, 500.0}, none).size(), 0);
+}
+
+}  // namespace
+}  // namespace flexvo

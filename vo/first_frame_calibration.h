@@ -1,0 +1,44 @@
+// First-frame calibration (calibrate_first_frame): the rig parameters of the first frame from
+// its static pairs' epipolar geometry, before the first static stereo (docs/DESIGN.md, "Data
+// flow of one frame", step 5).
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "rigs/rig_model.h"
+#include "vo/camera_pairs.h"
+#include "vo/frame.h"
+
+namespace flexvo {
+
+// One textured patch of camera i matched in camera j.
+struct StereoMatch {
+  int i = 0, j = 0;
+  Eigen::Vector3d xi, xj;  // normalised image coordinates (z = 1)
+};
+
+// Rig parameters of the first frame from its own stereo geometry. The keyframe's static stereo
+// searches along epipolar lines of the current rig estimate; at the first frame that estimate
+// is the calibration at rest, but a flexible rig may already be bent there (docs/decisions.md,
+// "First-frame calibration"). So: match textured patches of each static pair by ZNCC in a band
+// around the rest epipolar line, then fit theta to the matches' epipolar distance
+// (Gauss-Newton, Huber, weak prior towards theta0; pan kept at theta0, static stereo cannot
+// see it). No parameters, or fewer than 30 matches: theta0.
+Eigen::VectorXd calibrate_static_params(const GpuFrame& frame, const RigModel& model,
+                                        const std::vector<CameraPair>& pairs,
+                                        const Eigen::VectorXd& theta0);
+
+// Its two halves. The matcher: per 16 px cell of camera i the most textured pixel, its 7x7
+// patch searched by ZNCC in camera j in a band of +-12 px around the epipolar line of theta0;
+// kept when distinct (best >= 0.9, the runner-up 0.02 below), sub-pixel by parabolas.
+std::vector<StereoMatch> match_static_pairs(const GpuFrame& frame, const RigModel& model,
+                                            const std::vector<CameraPair>& pairs,
+                                            const Eigen::VectorXd& theta0);
+// The fit: theta minimising the matches' epipolar distance in pixels (fx[c]: camera c's focal
+// length), Huber-weighted, with a weak prior towards theta0 and every pan parameter kept at
+// theta0. Fewer than 30 matches, no parameters, or a fit that is not finite: theta0.
+Eigen::VectorXd fit_static_params(const std::vector<StereoMatch>& matches, const RigModel& model,
+                                  const std::vector<double>& fx, const Eigen::VectorXd& theta0);
+
+}  // namespace flexvo
