@@ -17,7 +17,9 @@ using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Mat6X = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 
 struct RigModelOptions {
-  double pan_lambda = 0.1;  // stereo3 low-pass pan correction, eqs. 8-10
+  // stereo3's low-pass pan correction, eqs. 8-10 (the paper uses 0.1). Off: it pulls a real
+  // slow pan flex back to the calibration (docs/decisions.md, "Pan correction off").
+  double pan_lambda = 0.0;
 };
 
 class RigModel {

@@ -208,8 +208,10 @@ TEST(RigModel, Stereo3PanCorrectionFollowsEquations8To10) {
     EXPECT_EQ(theta[0], 0.1);
     EXPECT_EQ(theta[2], -0.2);
   }
-  // Default lambda is the paper's 0.1.
-  const auto def = make_rig_model("stereo3", kitti_like_rig());
+  // The paper's lambda, 0.1 (the default is 0: off, docs/decisions.md "Pan correction off").
+  RigModelOptions paper;
+  paper.pan_lambda = 0.1;
+  const auto def = make_rig_model("stereo3", kitti_like_rig(), paper);
   Eigen::VectorXd theta(3);
   theta << 0, 0.1, 0;
   def->post_step(theta);

@@ -198,7 +198,9 @@ Errors run(const Sequence& seq, const RunSpec& r, int first = 1, int last = -1) 
   auto& ctx = test::context();
   vk::ImageOps ops(ctx);
   vk::Stream stream(ctx);
-  auto model = make_rig_model(r.model, seq.rig);
+  RigModelOptions paper;  // the paper's pan correction (eqs. 8-10), as these were measured
+  paper.pan_lambda = 0.1;
+  auto model = make_rig_model(r.model, seq.rig, paper);
   TrackerOptions opt;
   opt.tracking_pairs = r.pairs;
   opt.estimate_brightness = r.brightness;

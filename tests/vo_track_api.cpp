@@ -45,22 +45,25 @@ cv::Mat blurred_noise(int w, int h, uint64_t seed, double lo = 0, double hi = 25
 }
 
 TEST(TrackOptions, DefaultsValidAndBadFieldsNamed) {
-  EXPECT_EQ(TrackerOptions{}.validate(), "");
+  EXPECT_EQ(test::error_of([] { TrackerOptions{}.validate("tracker."); }), "(no error)");
   TrackerOptions o;
   o.finest_level = 7;
-  EXPECT_NE(o.validate().find("finest_level"), std::string::npos);
+  EXPECT_NE(test::error_of([&] { o.validate("tracker."); }).find("finest_level"),
+            std::string::npos);
   o = {};
   o.workgroup_size = 96;
-  EXPECT_NE(o.validate().find("workgroup_size"), std::string::npos);
+  EXPECT_NE(test::error_of([&] { o.validate("tracker."); }).find("workgroup_size"),
+            std::string::npos);
   o = {};
   o.noise_sigma = 0;
-  EXPECT_NE(o.validate().find("noise_sigma"), std::string::npos);
+  EXPECT_NE(test::error_of([&] { o.validate("tracker."); }).find("noise_sigma"), std::string::npos);
   o = {};
   o.points.block_size = 1;
-  EXPECT_NE(o.validate().find("points.block_size"), std::string::npos);
+  EXPECT_NE(test::error_of([&] { o.validate("tracker."); }).find("points.block_size"),
+            std::string::npos);
   o = {};
   o.weak_valid_share = 0.9;
-  EXPECT_NE(o.validate().find("valid_share"), std::string::npos);
+  EXPECT_NE(test::error_of([&] { o.validate("tracker."); }).find("valid_share"), std::string::npos);
 }
 
 TEST(TrackPointSelect, AdaptiveThresholdKeepsWeakTexture) {

@@ -11,6 +11,7 @@
 
 #include "runtime/error.h"
 #include "runtime/image_ops.h"
+#include "vo/option_check.h"
 
 namespace flexvo {
 
@@ -28,10 +29,6 @@ namespace {
 constexpr std::array<uint32_t, 3> kLocal2d = {16, 16, 1};
 constexpr int kMaxPairsPerCamera = 16;  // depth_fuse.comp keeps this many products
 
-void require(bool ok, const std::string& field, const std::string& what) {
-  if (!ok) throw Error("mapper option " + field + ": " + what);
-}
-
 void fill_transform(const Eigen::Isometry3d& T, float* r, float* t) {
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) r[3 * i + j] = static_cast<float>(T.linear()(i, j));
@@ -41,7 +38,10 @@ void fill_transform(const Eigen::Isometry3d& T, float* r, float* t) {
 
 }  // namespace
 
-void MapperOptions::validate() const {
+void MapperOptions::validate(const std::string& prefix) const {
+  auto require = [&](bool ok, const std::string& field, const std::string& what) {
+    check_option(ok, prefix + field, what);
+  };
   require(min_idepth >= 0 && max_idepth > min_idepth, "min_idepth/max_idepth",
           "need 0 <= min_idepth < max_idepth, got " + std::to_string(min_idepth) + ", " +
               std::to_string(max_idepth));

@@ -33,17 +33,16 @@ struct MapperOptions {
   int max_search_steps = 2048;
   // Searches run from the far end of the range (the smallest inverse depth) for at most this
   // share of the image width: the largest disparity (temporal or static) searched. Longer lines
-  // mostly add wrong minima: real KITTI 06 (1226 px) L2L+S with 192 px instead of the whole
-  // line: ATE 0.26% -> 0.08% of path, 30% less search work. A scene nearer than
+  // mostly add wrong minima (docs/decisions.md, "Search length"). A scene nearer than
   // fx * baseline / (fraction * width) is not matched at once (it is reached by propagation
   // and temporal pairs as the rig approaches, or raise this).
   double max_search_fraction = 0.16;
   // ... but never less than this many px: small images of near scenes keep their disparities
-  // (ladybug6 at 192x256: loop gap 0.76% with the whole line, 0.78% at 31 px, 0.77% at 64 px).
+  // (docs/decisions.md, "Search length").
   int min_search_reach_px = 64;
   // |grad . line direction| in intensity/px to search. Low on purpose: the observation's
   // variance already grows as 1 / (grad . line)^2, so weak pixels get weak weights instead of
-  // none (paper-720p at 640x360, 7 frames with true poses: recall@3% 0.56 at 5, 0.72 at 1).
+  // none (docs/decisions.md, "Epipolar gradient threshold").
   double min_epl_gradient = 1.0;
   double image_noise_sigma = 1.0;  // per image, intensity units
   double pose_sigma_px = 0.1;      // geometric error of the line position, px
@@ -59,9 +58,8 @@ struct MapperOptions {
   int init_half_window = 6;
   // Lines of a pixel without estimate at least this many px long are searched coarse to fine
   // (pyramid level 1 with init_half_window + 1 samples, then level 0 around the two best;
-  // docs/decisions.md, "Coarse-to-fine search"); 0: always the whole line at level 0. Speed
-  // against accuracy, measured: KITTI 06 run 2x faster with 16; street-drive 640x360 ATE
-  // 1.08% (0) -> 1.28% (16), KITTI 06 ATE 0.096 -> 0.052 m, Middlebury accuracy@3% 0.920 -> 0.917.
+  // docs/decisions.md, "Coarse-to-fine search"); 0: always the whole line at level 0. 16 for
+  // twice the speed; the accuracy it trades is measured there.
   int coarse_min_px = 16;
   // Fusion.
   double outlier_sigmas = 2.0;     // farther than this from the prior (combined sigma): outlier
@@ -76,18 +74,14 @@ struct MapperOptions {
   int fill_min = 6;           // holes with this many agreeing neighbours are filled (0: off)
   bool smoothing = true;
   // Propagation.
-  // Prediction noise, relative to the inverse depth. Larger values let the next updates correct
-  // propagated depth, which is more confident than it is right after many fusions:
-  // paper-720p 640x360, 30 frames, true poses: recall@3% 0.857 at 0.005, 0.872 at 0.02, 0.877
-  // at 0.04. In the 100-frame demo 0.02 once let the tracker converge to a wrong pose (ATE
-  // 6.5%); with the suspect check it no longer does, but pose accuracy drops (ATE 0.076% ->
-  // 0.106% at 0.02, 0.101% at 0.04) while recall@3% rises only from 0.816 to 0.836 / 0.846
-  // and still decays over the keyframes, so the default stays small.
+  // Prediction noise, relative to the inverse depth. Small: larger values gain little depth
+  // recall and cost pose accuracy (docs/decisions.md, "Propagation noise").
   double propagation_rel_sigma = 0.005;
   double occlusion_margin = 0.1;         // a 3x3 neighbour this much nearer occludes
 
-  // Throws flexvo::Error naming the first bad field.
-  void validate() const;
+  // Throws flexvo::Error naming the first bad field after `prefix` (vo/option_check.h; the
+  // Mapper's prefix is "mapper option ", the odometry's "<source>: mapper.").
+  void validate(const std::string& prefix = "mapper option ") const;
 };
 
 // Per pair: which cameras and where the pair's camj_from_cami came from.

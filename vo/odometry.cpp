@@ -108,8 +108,7 @@ struct Odometry::Impl {
     return n > 1 ? "all+S" : "L2L";
   }
   // Pyramid levels whose coarsest image is still >= 10 px in its smaller dimension for every
-  // camera: 6 levels track real KITTI (1241x376 -> 39x12) from a zero-motion guess, but
-  // kitti-like 620x188 at its 6th level (19x6) diverged (ATE 11000% of path); 5 there.
+  // camera (docs/decisions.md, "Pyramid levels").
   static int usable_levels(const Rig& rig, int max_levels) {
     int levels = max_levels;
     for (const auto& cam : rig.cameras)

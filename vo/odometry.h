@@ -35,7 +35,7 @@ struct KeyframeOptions {
   // New keyframe when |translation since the keyframe| * mean keyframe inverse depth exceeds
   // `distance` (LSD-SLAM's scale-free distance), when the rotation exceeds `angle_deg`, when
   // the share of valid tracked points falls below `min_valid_share`, or after `max_frames`.
-  double distance = 0.12;  // docs/decisions.md, "Keyframe distance" (0.2 measured, not taken)
+  double distance = 0.12;  // docs/decisions.md, "Keyframe distance"
   double angle_deg = 8.0;
   double min_valid_share = 0.5;
   int max_frames = 30;
@@ -46,23 +46,18 @@ struct OdometryOptions {
   // cameras, rigid otherwise.
   std::string rig_model = "auto";
   // stereo3's pan low-pass (eqs. 8-10; the paper uses 0.1). 0 turns the correction off: it
-  // pulls pan towards the calibration, which removes a real slow pan flex (paper-720p swings
-  // +-0.5 deg over seconds; a 0.33 s time constant kept ~0.4 deg pan error, and that pan error
-  // is a depth-scale error). paper-720p 30 frames stereo3 all+S: ATE 1.2% -> 0.07% of path,
-  // pan RMSE 0.08 -> 0.001 deg, depth recall@3% 0.15 -> 0.72 (with calibrate_first_frame).
-  double pan_lambda = 0.0;
+  // pulls pan towards the calibration, which removes a real slow pan flex (docs/decisions.md,
+  // "Pan correction off"). The one default is RigModelOptions'.
+  double pan_lambda = RigModelOptions{}.pan_lambda;
   // Camera pairs (docs/DESIGN.md presets or lists). `pairs` sets tracking and mapping at once
   // ("all+S": track and map all pairs, static stereo at keyframes); tracking_pairs /
   // mapping_pairs override it when not empty.
   std::string pairs = "auto";  // auto: all+S for several cameras, L2L for one
   std::string tracking_pairs;
   std::string mapping_pairs;
-  // 6 (was 5): real KITTI 06 (1241x376) tracked from a 39x12 level converges on the first
-  // frames, where there is no velocity for the guess (1.2 m/frame from a zero-motion guess):
-  // with 5 levels frames 1-3 stopped at residual_rms 21.6, were "lost", re-initialised at the
-  // guess, and the lost 3.6 m made the end-point drift 5.1%; with 6: drift 1.2%, ATE 0.96% ->
-  // 0.30% of path, no re-initialisation over 51 frames. Capped per rig so the coarsest level
-  // keeps >= 10 px in its smaller dimension (kitti-like 620x188: 5 levels).
+  // 6: real KITTI 06 is tracked from a 39x12 level, which converges on the first frames from a
+  // zero-motion guess (docs/decisions.md, "Pyramid levels"). Capped per rig so the coarsest
+  // level keeps >= 10 px in its smaller dimension (kitti-like 620x188: 5 levels).
   int pyramid_levels = 6;
   KeyframeOptions keyframe;
   // Prior on the rig parameters inside tracking (vo/rig_prior.h).
@@ -96,9 +91,9 @@ struct OdometryOptions {
   TrackerOptions tracker;
   MapperOptions mapper;
   // Estimate the first frame's rig parameters from its static pairs' epipolar geometry before
-  // the first static stereo (instead of starting from the calibration at rest). paper-720p,
-  // 30 frames, stereo3 all+S: ATE 2.9% -> 1.7% of path, depth within 3% at keyframe 0 23% ->
-  // 66%. No effect for rigid rigs (no parameters).
+  // the first static stereo (instead of starting from the calibration at rest): a flexible rig
+  // is already bent there (docs/decisions.md, "First-frame calibration"). No effect for rigid
+  // rigs (no parameters).
   bool calibrate_first_frame = true;
   // Seed of the random initial depth of one-camera rigs.
   uint32_t seed = 1;

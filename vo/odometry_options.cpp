@@ -1,5 +1,6 @@
 // OdometryOptions: one table of every option (key, field, check), used to load YAML, apply
-// overrides, validate and print, so the four can never disagree.
+// overrides, validate and print, so the four can never disagree. Validation goes through
+// check_option (vo/option_check.h) like that of the nested options.
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -13,6 +14,7 @@
 #include "runtime/error.h"
 #include "runtime/excerpt.h"
 #include "vo/odometry.h"
+#include "vo/option_check.h"
 
 namespace flexvo {
 namespace {
@@ -32,6 +34,9 @@ struct Field {
 std::string positive(double v) { return v > 0 && std::isfinite(v) ? "" : "expected a positive number"; }
 std::string share(double v) { return v >= 0 && v <= 1 ? "" : "expected a number in [0, 1]"; }
 
+// Every field of OdometryOptions and its nested options, except tracker.tracking_pairs and
+// mapper.pairs, which the odometry sets from pairs / tracking_pairs / mapping_pairs. Fields of
+// the nested structs are checked by their own validate().
 std::vector<Field> fields(OdometryOptions& o) {
   auto& t = o.tracker;
   auto& m = o.mapper;
@@ -226,15 +231,11 @@ void OdometryOptions::validate(const std::string& source) const {
   for (const auto& f : fields(copy))
     if (f.check) {
       const std::string e = f.check(*this);
-      if (!e.empty()) throw Error(source + ": " + f.key + ": " + e + ", found " + to_text(f.ptr));
+      check_option(e.empty(), source + ": " + f.key, e + ", found " + to_text(f.ptr));
     }
-  if (auto e = tracker.validate(); !e.empty()) throw Error(source + ": tracker." + e);
+  tracker.validate(source + ": tracker.");
   rig_prior.sigmas_rad(-1, source + ": rig_prior.sigma_deg");  // syntax; the count is checked per model
-  try {
-    mapper.validate();
-  } catch (const Error& e) {
-    throw Error(source + ": " + e.what());
-  }
+  mapper.validate(source + ": mapper.");
 }
 
 OdometryOptions OdometryOptions::from_yaml(const std::filesystem::path& path) {

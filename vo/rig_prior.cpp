@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "runtime/error.h"
+#include "vo/option_check.h"
 
 namespace flexvo {
 
@@ -17,18 +18,18 @@ Eigen::VectorXd RigPriorOptions::sigmas_rad(int k, const std::string& field) con
     std::istringstream num(item);
     double d = 0;
     num >> d;
-    if (!num || !(num >> std::ws).eof() || !std::isfinite(d) || d < 0)
-      throw Error(field + ": expected non-negative degrees, one value or one per rig parameter, "
-                  "found '" + sigma_deg + "'");
+    check_option(!(!num || !(num >> std::ws).eof() || !std::isfinite(d) || d < 0), field,
+                 "expected non-negative degrees, one value or one per rig parameter, found '" +
+                     sigma_deg + "'");
     v.push_back(d);
   }
-  if (v.empty())
-    throw Error(field + ": expected non-negative degrees, one value or one per rig parameter, "
-                "found '" + sigma_deg + "'");
+  check_option(!v.empty(), field,
+               "expected non-negative degrees, one value or one per rig parameter, found '" +
+                   sigma_deg + "'");
   if (k < 0) k = int(v.size());  // syntax check only
-  if (v.size() != 1 && int(v.size()) != k)
-    throw Error(field + ": " + std::to_string(v.size()) + " values for a rig model of " +
-                std::to_string(k) + " parameter(s) (give one value or " + std::to_string(k) + ")");
+  check_option(v.size() == 1 || int(v.size()) == k, field,
+               std::to_string(v.size()) + " values for a rig model of " + std::to_string(k) +
+                   " parameter(s) (give one value or " + std::to_string(k) + ")");
   Eigen::VectorXd out(k);
   for (int i = 0; i < k; ++i) out[i] = (v.size() == 1 ? v[0] : v[i]) * M_PI / 180.0;
   return out;

@@ -1,8 +1,10 @@
 // Options of semi-dense point selection and of the tracker (§3.2), every field with its
-// documented default; validate() names the first bad field.
+// documented default; validate(prefix) names the first bad field (vo/option_check.h).
 #pragma once
 
 #include <string>
+
+#include "vo/option_check.h"
 
 namespace flexvo {
 
@@ -21,13 +23,13 @@ struct PointSelectOptions {
   // depths differ by more than this fraction of the largest are a depth edge and give NaN.
   double max_depth_spread = 0.1;
 
-  // Empty when fine, otherwise "field: what is wrong".
-  std::string validate() const {
-    if (block_size < 2) return "points.block_size: must be >= 2, got " + std::to_string(block_size);
-    if (!(min_gradient >= 0)) return "points.min_gradient: must be >= 0";
-    if (!(gradient_offset >= 0)) return "points.gradient_offset: must be >= 0";
-    if (!(max_depth_spread > 0)) return "points.max_depth_spread: must be > 0";
-    return {};
+  // Throws flexvo::Error "<prefix><field>: what is wrong" for the first bad field.
+  void validate(const std::string& prefix) const {
+    check_option(!(block_size < 2), prefix + "block_size",
+                 "must be >= 2, got " + std::to_string(block_size));
+    check_option(min_gradient >= 0, prefix + "min_gradient", "must be >= 0");
+    check_option(gradient_offset >= 0, prefix + "gradient_offset", "must be >= 0");
+    check_option(max_depth_spread > 0, prefix + "max_depth_spread", "must be > 0");
   }
 };
 
@@ -37,9 +39,8 @@ struct TrackerOptions {
   // vo/camera_pairs.h (L2L, intra, all, each optionally +S) or a list like "0-0,0-1".
   std::string tracking_pairs = "all";
   // Pyramid levels used, coarse to fine: from min(levels, frame levels) - 1 down to
-  // finest_level. 6 levels: a 1241x376 image is tracked from 39x12 up (5 levels, from 77x23,
-  // did not converge on real KITTI 06 from a zero-motion guess at 1.2 m/frame; see
-  // OdometryOptions::pyramid_levels for the numbers).
+  // finest_level. 6 levels: a 1241x376 image is tracked from 39x12 up, which converges from a
+  // zero-motion guess at 1.2 m/frame (docs/decisions.md, "Pyramid levels").
   int levels = 6;
   int finest_level = 0;
   // LM iterations per level (coarse levels are cheap; the fine ones matter for accuracy).
@@ -65,9 +66,8 @@ struct TrackerOptions {
   bool apply_post_step = true;
   // Quality: status ok when valid_share >= ok_valid_share and residual_rms <= ok_rms, weak
   // when valid_share >= weak_valid_share (and residual_rms <= weak_rms), lost otherwise.
-  // ok_valid_share 0.3 (was 0.5, the keyframe's min_valid_share): the share measures overlap
-  // with the keyframe, which the keyframe decision acts on at 0.5; a sound track at 0.49 was
-  // called weak (KITTI 06 every 2nd frame: 2 such frames, both then keyframes).
+  // ok_valid_share 0.3, below the keyframe's min_valid_share: the share measures overlap with
+  // the keyframe, which the keyframe decision acts on (docs/decisions.md, "Wrong basins").
   double ok_valid_share = 0.3;
   double weak_valid_share = 0.2;
   // ok_rms = weak_rms: an absolute residual threshold is a property of the sensor (real KITTI
@@ -83,28 +83,33 @@ struct TrackerOptions {
   // workgroup has <= 256 invocations, else shared memory), "subgroup", "shared".
   std::string reduction = "auto";
 
-  std::string validate() const {
-    if (auto e = points.validate(); !e.empty()) return e;
-    if (tracking_pairs.empty()) return "tracking_pairs: must not be empty";
-    if (levels < 1) return "levels: must be >= 1, got " + std::to_string(levels);
-    if (finest_level < 0 || finest_level >= levels)
-      return "finest_level: must be in [0, levels), got " + std::to_string(finest_level);
-    if (max_iterations < 1) return "max_iterations: must be >= 1";
-    if (!(convergence_eps >= 0) || !(min_step >= 0))
-      return "convergence_eps/min_step: must be >= 0";
-    if (!(initial_lambda >= 0)) return "initial_lambda: must be >= 0";
-    if (!(lambda_down > 1) || !(lambda_up > 1)) return "lambda_down/lambda_up: must be > 1";
-    if (!(max_lambda > initial_lambda)) return "max_lambda: must be > initial_lambda";
-    if (!(noise_sigma > 0) || !(huber_k > 0)) return "noise_sigma/huber_k: must be > 0";
-    if (!(weak_valid_share <= ok_valid_share) || weak_valid_share < 0 || ok_valid_share > 1)
-      return "ok_valid_share/weak_valid_share: need 0 <= weak <= ok <= 1";
-    if (!(ok_rms > 0) || !(weak_rms >= ok_rms)) return "ok_rms/weak_rms: need 0 < ok <= weak";
-    if (workgroup_size < 8 || (workgroup_size & (workgroup_size - 1)) != 0)
-      return "workgroup_size: must be a power of two >= 8, got " + std::to_string(workgroup_size);
-    if (points_per_invocation < 1) return "points_per_invocation: must be >= 1";
-    if (reduction != "auto" && reduction != "subgroup" && reduction != "shared")
-      return "reduction: expected auto, subgroup or shared, got '" + reduction + "'";
-    return {};
+  // Throws flexvo::Error "<prefix><field>: what is wrong" for the first bad field (the
+  // Tracker's prefix is "tracker options: ", the odometry's "<source>: tracker.").
+  void validate(const std::string& prefix) const {
+    points.validate(prefix + "points.");
+    check_option(!tracking_pairs.empty(), prefix + "tracking_pairs", "must not be empty");
+    check_option(!(levels < 1), prefix + "levels", "must be >= 1, got " + std::to_string(levels));
+    check_option(!(finest_level < 0 || finest_level >= levels), prefix + "finest_level",
+                 "must be in [0, levels), got " + std::to_string(finest_level));
+    check_option(!(max_iterations < 1), prefix + "max_iterations", "must be >= 1");
+    check_option(convergence_eps >= 0 && min_step >= 0, prefix + "convergence_eps/min_step",
+                 "must be >= 0");
+    check_option(initial_lambda >= 0, prefix + "initial_lambda", "must be >= 0");
+    check_option(lambda_down > 1 && lambda_up > 1, prefix + "lambda_down/lambda_up", "must be > 1");
+    check_option(max_lambda > initial_lambda, prefix + "max_lambda", "must be > initial_lambda");
+    check_option(noise_sigma > 0 && huber_k > 0, prefix + "noise_sigma/huber_k", "must be > 0");
+    check_option(
+        weak_valid_share <= ok_valid_share && !(weak_valid_share < 0) && !(ok_valid_share > 1),
+        prefix + "ok_valid_share/weak_valid_share", "need 0 <= weak <= ok <= 1");
+    check_option(ok_rms > 0 && weak_rms >= ok_rms, prefix + "ok_rms/weak_rms",
+                 "need 0 < ok <= weak");
+    check_option(!(workgroup_size < 8 || (workgroup_size & (workgroup_size - 1)) != 0),
+                 prefix + "workgroup_size",
+                 "must be a power of two >= 8, got " + std::to_string(workgroup_size));
+    check_option(!(points_per_invocation < 1), prefix + "points_per_invocation", "must be >= 1");
+    check_option(reduction == "auto" || reduction == "subgroup" || reduction == "shared",
+                 prefix + "reduction",
+                 "expected auto, subgroup or shared, got '" + reduction + "'");
   }
 };
 

@@ -34,7 +34,7 @@ Eigen::Isometry3d constant_velocity_guess(const Eigen::Isometry3d& world_from_ri
 
 namespace {
 TrackerOptions checked(const TrackerOptions& options) {
-  if (auto e = options.validate(); !e.empty()) throw Error("tracker options: " + e);
+  options.validate("tracker options: ");
   return options;
 }
 }  // namespace
