@@ -1,29 +1,7 @@
 // The project's own rig calibration format: its loader and the writer save_rig.
 //
-// The project's own rig format (YAML; rigs/README_rig_format.md has the user-facing copy):
-//
-//   flexvo_rig: 1                 # format version; marks the file for auto-detection
-//   rig_frame: cam0               # optional, default: the first camera's name
-//   cameras:                      # one entry per camera, in camera order
-//     - name: cam0                # unique, non-empty
-//       model: pinhole            # pinhole | radtan | equidistant
-//       width: 1226               # pixels, > 0
-//       height: 370
-//       fx: 707.0912              # pixels, > 0
-//       fy: 707.0912
-//       cx: 601.8873              # pixels; (0, 0) is the centre of the top-left pixel
-//       cy: 183.1104
-//       distortion: []            # pinhole: []  (the key may be omitted)
-//                                 # radtan: [k1, k2, p1, p2] or [k1, k2, p1, p2, k3] (OpenCV)
-//                                 # equidistant: [k1, k2, k3, k4] (OpenCV fisheye, Kalibr)
-//       rig_from_cam: [1, 0, 0, 0,  0, 1, 0, 0,  0, 0, 1, 0,  0, 0, 0, 1]
-//                                 # 4x4 row-major, flat (16 numbers) or nested (4 rows of 4);
-//                                 # maps camera coordinates to rig coordinates; metres
-//     - name: cam1
-//       ...
-//       rig_from_cam:             # alternative form
-//         translation: [0.537, 0, 0]      # metres: the camera centre in the rig frame
-//         quaternion: [1, 0, 0, 0]        # [w, x, y, z], Hamilton, unit norm
+// The format (YAML: cameras with model, size, intrinsics, distortion, rig_from_cam) is described
+// once, in rigs/README_rig_format.md.
 //
 // Tolerances: a rotation is accepted when max|R^T R - I| <= kRotationTolerance (1e-6) and det R
 // > 0, a quaternion when |norm - 1| <= 1e-6; the last row of a 4x4 must be 0 0 0 1 within 1e-9.
