@@ -317,8 +317,10 @@ TEST(RunFrames, RangesAndSteps) {
       {"9:3", "--frames: range '9:3' selects no frame of the 10 in the dataset"},
       {"10:", "--frames: range '10:' selects no frame of the 10 in the dataset"},
   };
-  for (const auto& [spec, message] : bad)
-    EXPECT_EQ(error_of([&] { parse_frames(spec, 10); }), message) << spec;
+  for (const auto& [spec, message] : bad) {
+    const std::string& s = spec;  // clang 14 lambdas cannot capture structured bindings
+    EXPECT_EQ(error_of([&] { parse_frames(s, 10); }), message) << spec;
+  }
 }
 
 }  // namespace
