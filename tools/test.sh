@@ -26,11 +26,15 @@ cmake --build "$here/build-fuzz" -j"$jobs" --target flexvo_test_runtime flexvo_t
   flexvo_test_host fuzz_all
 echo "== Sanitizer tests: runtime, kernels, rigs, host at $(( $(date +%s) - start )) s"
 # The CPU Vulkan driver (LLVM JIT) keeps allocations alive until exit; leaks inside it are not
-# ours, so leak checking uses a suppression file for the driver and loader only.
+# ours, so leak checking uses a suppression file for the driver and loader only. The loader
+# unloads the driver and the layer when an instance is destroyed, which leaves their frames
+# nameless in a leak report; preloading both keeps them mapped, so the suppressions match.
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0"
 export LSAN_OPTIONS="suppressions=$here/tests/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-ctest --test-dir "$here/build-fuzz" --output-on-failure -j"$jobs" -L 'runtime|kernels|rigs|host'
+keep_loaded=$(ls /usr/lib/*/libvulkan_lvp.so /usr/lib/*/libVkLayer_khronos_validation.so | tr '\n' ' ')
+LD_PRELOAD="$keep_loaded" ctest --test-dir "$here/build-fuzz" --output-on-failure -j"$jobs" \
+  -L 'runtime|kernels|rigs|host'
 # Each fuzzer for FLEXVO_FUZZ_SECONDS (10) from the seed corpus (tests/fuzz/corpus/<target>);
 # new inputs go to a scratch copy of it, findings to build-fuzz/findings/.
 seconds=${FLEXVO_FUZZ_SECONDS:-10}
