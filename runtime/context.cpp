@@ -55,11 +55,12 @@ bool has_layer(const char* name) {
   return false;
 }
 
-bool has_instance_extension(const char* name) {
+// An instance extension of the loader and drivers (layer null) or of one layer.
+bool has_instance_extension(const char* name, const char* layer = nullptr) {
   uint32_t n = 0;
-  vkEnumerateInstanceExtensionProperties(nullptr, &n, nullptr);
+  vkEnumerateInstanceExtensionProperties(layer, &n, nullptr);
   std::vector<VkExtensionProperties> ext(n);
-  vkEnumerateInstanceExtensionProperties(nullptr, &n, ext.data());
+  vkEnumerateInstanceExtensionProperties(layer, &n, ext.data());
   for (const auto& e : ext)
     if (std::strcmp(e.extensionName, name) == 0) return true;
   return false;
@@ -74,16 +75,6 @@ VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBit
     ctx->report_validation_message(data && data->pMessage ? data->pMessage : "(no message)");
   }
   return VK_FALSE;
-}
-
-bool has_layer_extension(const char* layer, const char* name) {
-  uint32_t n = 0;
-  vkEnumerateInstanceExtensionProperties(layer, &n, nullptr);
-  std::vector<VkExtensionProperties> ext(n);
-  vkEnumerateInstanceExtensionProperties(layer, &n, ext.data());
-  for (const auto& e : ext)
-    if (std::strcmp(e.extensionName, name) == 0) return true;
-  return false;
 }
 
 VkInstance create_instance(bool validation, bool gpu_assisted, bool& debug_utils) {
@@ -104,7 +95,7 @@ VkInstance create_instance(bool validation, bool gpu_assisted, bool& debug_utils
       extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
       debug_utils = true;
     }
-    if (!has_layer_extension(kValidationLayer, VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME))
+    if (!has_instance_extension(VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME, kValidationLayer))
       throw Error(
           "FLEXVO_VALIDATION: layer VK_LAYER_KHRONOS_validation lacks "
           "VK_EXT_validation_features (synchronisation validation needs it)");
