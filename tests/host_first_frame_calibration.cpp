@@ -7,26 +7,13 @@
 #include <random>
 
 #include "rigs/rig_model.h"
+#include "support/test_support.h"
 #include "vo/first_frame_calibration.h"
 
 namespace flexvo {
 namespace {
 
-Rig stereo_rig() {
-  Rig rig;
-  for (int c = 0; c < 2; ++c) {
-    CameraCalibration cam;
-    cam.name = "cam" + std::to_string(c);
-    cam.width = 640;
-    cam.height = 360;
-    cam.fx = cam.fy = 500;
-    cam.cx = 319.5;
-    cam.cy = 179.5;
-    cam.rig_from_cam.translation() = Eigen::Vector3d(0.3 * c, 0, 0);
-    rig.cameras.push_back(cam);
-  }
-  return rig;
-}
+Rig stereo_rig() { return test::parallel_stereo_rig(640, 360, 500, 0.3); }
 
 // Points 2-40 m in front of camera i, seen by camera j of the rig bent to theta_true: the
 // matches a perfect matcher would return (normalised coordinates in both cameras).

@@ -37,21 +37,7 @@ std::vector<std::string> lines_of(const fs::path& path) {
   return lines;
 }
 
-Rig two_cameras() {
-  Rig rig;
-  for (int c = 0; c < 2; ++c) {
-    CameraCalibration cam;
-    cam.name = "cam" + std::to_string(c);
-    cam.width = 4;
-    cam.height = 3;
-    cam.fx = cam.fy = 4;
-    cam.cx = 1.5;
-    cam.cy = 1;
-    cam.rig_from_cam.translation() = Eigen::Vector3d(0.1 * c, 0, 0);
-    rig.cameras.push_back(cam);
-  }
-  return rig;
-}
+Rig two_cameras() { return test::parallel_stereo_rig(4, 3, 4, 0.1); }
 
 OdometryResult frame_result(int i, bool sigma = true) {
   OdometryResult r;

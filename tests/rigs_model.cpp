@@ -13,21 +13,7 @@
 namespace flexvo {
 namespace {
 
-Rig kitti_like_rig() {
-  Rig rig;
-  for (int c = 0; c < 2; ++c) {
-    CameraCalibration cam;
-    cam.name = "cam" + std::to_string(c);
-    cam.width = 640;
-    cam.height = 480;
-    cam.fx = cam.fy = 500;
-    cam.cx = 319.5;
-    cam.cy = 239.5;
-    cam.rig_from_cam.translation() = Eigen::Vector3d(0.54 * c, 0, 0);
-    rig.cameras.push_back(cam);
-  }
-  return rig;
-}
+Rig kitti_like_rig() { return test::parallel_stereo_rig(640, 480, 500, 0.54); }
 
 // Three cameras with rotated, displaced mounts, so no convention hides behind an identity.
 Rig general_rig(int n) {

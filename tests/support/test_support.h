@@ -14,8 +14,27 @@
 
 #include "runtime/context.h"
 #include "runtime/error.h"
+#include "rigs/rig.h"
 
 namespace flexvo::test {
+
+// Two parallel pinhole cameras, width x height, fx = fy = f, principal point at the centre
+// ((w-1)/2, (h-1)/2), camera 1 `baseline` metres along the rig's x axis.
+inline Rig parallel_stereo_rig(int width, int height, double f, double baseline) {
+  Rig rig;
+  for (int c = 0; c < 2; ++c) {
+    CameraCalibration cam;
+    cam.name = "cam" + std::to_string(c);
+    cam.width = width;
+    cam.height = height;
+    cam.fx = cam.fy = f;
+    cam.cx = 0.5 * (width - 1);
+    cam.cy = 0.5 * (height - 1);
+    cam.rig_from_cam.translation() = Eigen::Vector3d(baseline * c, 0, 0);
+    rig.cameras.push_back(cam);
+  }
+  return rig;
+}
 
 // The test binary's context. Created on first use with validation enabled when
 // VK_LAYER_KHRONOS_validation is installed (FLEXVO_VALIDATION=0 turns it off).
