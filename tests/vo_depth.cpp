@@ -126,18 +126,12 @@ void render(const Scene& scene, const CameraCalibration& cam, const Eigen::Isome
     }
 }
 
+// Principal points off the centre, so that no kernel can rely on a centred one.
 Rig stereo_rig(int width, int height, double f, double baseline) {
-  Rig rig;
-  for (int c = 0; c < 2; ++c) {
-    CameraCalibration cam;
-    cam.name = "cam" + std::to_string(c);
-    cam.width = width;
-    cam.height = height;
-    cam.fx = cam.fy = f;
-    cam.cx = 0.5 * (width - 1) + 0.3;
-    cam.cy = 0.5 * (height - 1) - 0.2;
-    cam.rig_from_cam.translation() = Eigen::Vector3d(c * baseline, 0, 0);
-    rig.cameras.push_back(cam);
+  Rig rig = test::parallel_stereo_rig(width, height, f, baseline);
+  for (auto& cam : rig.cameras) {
+    cam.cx += 0.3;
+    cam.cy -= 0.2;
   }
   return rig;
 }

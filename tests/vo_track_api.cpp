@@ -19,21 +19,7 @@
 namespace flexvo {
 namespace {
 
-Rig small_stereo(int w, int h) {
-  Rig rig;
-  for (int i = 0; i < 2; ++i) {
-    CameraCalibration c;
-    c.name = "cam" + std::to_string(i);
-    c.width = w;
-    c.height = h;
-    c.fx = c.fy = 0.8 * w;
-    c.cx = 0.5 * (w - 1);
-    c.cy = 0.5 * (h - 1);
-    c.rig_from_cam.translation() = Eigen::Vector3d(0.3 * i, 0, 0);
-    rig.cameras.push_back(c);
-  }
-  return rig;
-}
+Rig small_stereo(int w, int h) { return test::parallel_stereo_rig(w, h, 0.8 * w, 0.3); }
 
 cv::Mat blurred_noise(int w, int h, uint64_t seed, double lo = 0, double hi = 255) {
   cv::Mat f(h, w, CV_32F);
