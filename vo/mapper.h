@@ -24,12 +24,16 @@ namespace flexvo {
 struct MapperOptions {
   // Pairs (docs/DESIGN.md presets): dynamic pairs update the keyframe from tracked frames, the "+S"
   // static pairs run static stereo inside the keyframe (initialisation and new keyframes).
+  // "all+S", as the paper maps flexible rigs (LR2LR+S, §4.2); the odometry sets it from its pairs.
   std::string pairs = "all+S";
   // Search range for pixels without estimate (min 0 = the point at infinity).
   double min_idepth = 0.0;
-  double max_idepth = 10.0;   // 0.1 m
+  double max_idepth = 10.0;   // 0.1 m; untuned (LSD-SLAM's MIN_DEPTH is 0.05 m)
+  // prior_sigmas 2 is LSD-SLAM's STEREO_EPL_VAR_FAC (§3.1 writes D +- 3 V).
   double prior_sigmas = 2.0;  // prior range: D +- prior_sigmas * sigma
   double min_search_px = 5.0; // shorter prior ranges are widened so the parabola has room
+  // An untuned cap on one search's steps; with max_search_fraction 0.16 it binds only on
+  // images wider than 12800 px.
   int max_search_steps = 2048;
   // Searches run from the far end of the range (the smallest inverse depth) for at most this
   // share of the image width: the largest disparity (temporal or static) searched. Longer lines
@@ -44,13 +48,17 @@ struct MapperOptions {
   // variance already grows as 1 / (grad . line)^2, so weak pixels get weak weights instead of
   // none (docs/decisions.md, "Epipolar gradient threshold").
   double min_epl_gradient = 1.0;
+  // Both sigmas were set together with min_epl_gradient 1, measured as one change (commit 017ee4a).
   double image_noise_sigma = 1.0;  // per image, intensity units
   double pose_sigma_px = 0.1;      // geometric error of the line position, px
+  // max_ssd is untuned (LSD-SLAM's MAX_ERROR_STEREO is 1300); ambiguity is LSD-SLAM's
+  // MIN_DISTANCE_ERROR_STEREO.
   double max_ssd = 1000.0;         // 5-sample SSD: an rms error of ~14 intensity units
   double ambiguity = 1.5;          // second best (not adjacent) below ambiguity * best: reject
   // The keyframe's 5 samples are spaced 1 / scale apart, scale = frame px per keyframe px
   // along the line (forward motion magnifies near surfaces); beyond this ratio either way the
-  // patch is too distorted to compare and the pair is skipped for that pixel.
+  // patch is too distorted to compare and the pair is skipped for that pixel. 2 is untuned
+  // (LSD-SLAM skips outside 0.7-1.4).
   double max_scale_change = 2.0;
   // Pixels without estimate are searched over the whole range with a window of
   // 2 * init_half_window + 1 samples (pixels with a prior: 5). A 5-sample window finds an
@@ -61,23 +69,26 @@ struct MapperOptions {
   // docs/decisions.md, "Coarse-to-fine search"); 0: always the whole line at level 0. 16 for
   // twice the speed; the accuracy it trades is measured there.
   int coarse_min_px = 16;
-  // Fusion.
+  // Fusion. fail_var_factor and max_var are LSD-SLAM's (FAIL_VAR_INC_FAC, MAX_VAR = 0.5^2);
+  // outlier_sigmas, max_validity and max_blacklist are untuned.
   double outlier_sigmas = 2.0;     // farther than this from the prior (combined sigma): outlier
   double fail_var_factor = 1.1;    // prior variance grows by this per outlier
   double max_var = 0.25;           // variance above this: no estimate
   int max_validity = 20;
   int max_blacklist = 8;           // pixels failing more often are no longer searched
-  // Regularisation (after every update and after propagation).
+  // Regularisation (after every update and after propagation). Radius 2: LSD-SLAM's 5x5
+  // neighbourhood; the three thresholds were set with the weak-pixel weights above, measured
+  // as one change (commit 017ee4a).
   int regularise_radius = 2;
   double agree_sigmas = 1.5;  // neighbours within this take part in smoothing / filling
   int min_support = 6;        // fewer agreeing neighbours (of 24): an isolated estimate, removed
   int fill_min = 6;           // holes with this many agreeing neighbours are filled (0: off)
-  bool smoothing = true;
+  bool smoothing = true;      // on: the paper smooths after every update (§3.1, step 3)
   // Propagation.
   // Prediction noise, relative to the inverse depth. Small: larger values gain little depth
   // recall and cost pose accuracy (docs/decisions.md, "Propagation noise").
   double propagation_rel_sigma = 0.005;
-  double occlusion_margin = 0.1;         // a 3x3 neighbour this much nearer occludes
+  double occlusion_margin = 0.1;         // a 3x3 neighbour this much nearer occludes; untuned
 
   // Throws flexvo::Error naming the first bad field after `prefix` (vo/option_check.h; the
   // Mapper's prefix is "mapper option ", the odometry's "<source>: mapper.").

@@ -36,6 +36,7 @@ struct KeyframeOptions {
   // `distance` (LSD-SLAM's scale-free distance), when the rotation exceeds `angle_deg`, when
   // the share of valid tracked points falls below `min_valid_share`, or after `max_frames`.
   double distance = 0.12;  // docs/decisions.md, "Keyframe distance"
+  // The other three are untuned (set with the first odometry).
   double angle_deg = 8.0;
   double min_valid_share = 0.5;
   int max_frames = 30;
@@ -43,7 +44,8 @@ struct KeyframeOptions {
 
 struct OdometryOptions {
   // Rig model (§3.3): rigid, stereo5, stereo3, free_rotation; "auto" = stereo3 for two
-  // cameras, rigid otherwise.
+  // cameras, rigid otherwise. stereo3 is the paper's final stereo model (stereo5 shears, §3.3,
+  // Fig. 5); the paper tracked its 6-camera rig as rigid (Fig. 12).
   std::string rig_model = "auto";
   // stereo3's pan low-pass (eqs. 8-10; the paper uses 0.1). 0 turns the correction off: it
   // pulls pan towards the calibration, which removes a real slow pan flex (docs/decisions.md,
@@ -51,7 +53,8 @@ struct OdometryOptions {
   double pan_lambda = RigModelOptions{}.pan_lambda;
   // Camera pairs (docs/DESIGN.md presets or lists). `pairs` sets tracking and mapping at once
   // ("all+S": track and map all pairs, static stereo at keyframes); tracking_pairs /
-  // mapping_pairs override it when not empty.
+  // mapping_pairs override it when not empty. all+S: cross-camera pairs see the flex that L2L
+  // cannot (§4.2; docs/decisions.md, "Rig-parameter prior"); L2L is all one camera has.
   std::string pairs = "auto";  // auto: all+S for several cameras, L2L for one
   std::string tracking_pairs;
   std::string mapping_pairs;
@@ -65,7 +68,8 @@ struct OdometryOptions {
   // When a frame tracks weak or lost from the constant-velocity guess, further starting
   // points (zero motion, double and half the velocity, rotations of +-hypothesis_angle_deg
   // about each rig axis) are scored on a coarse level and the best are tracked in full; the
-  // best result is kept. 0 turns this off.
+  // best result is kept. 0 turns this off. Both values are untuned: docs/decisions.md ("Wrong
+  // basins") measures the retry they belong to, not them.
   int max_hypotheses = 3;
   double hypothesis_angle_deg = 2.0;
   // A result that converged with residual_rms above suspect_rms_ratio times the median of the
@@ -86,6 +90,8 @@ struct OdometryOptions {
   // +-initial_pan_range_deg of the estimate and the pan whose depth tracks the current frame
   // with the lowest photometric error is kept (the paper's observation: the error is always
   // lowest at the right pan). 0 turns this off. Rig models without a pan parameter skip it.
+  // Both untuned: +-1 deg spans the paper's 0.56-deg bend at 1 g (§1); the fine grid of a fifth
+  // of the step is what settles the pan (docs/decisions.md, "Initial pan").
   double initial_pan_range_deg = 1.0;
   double initial_pan_step_deg = 0.25;
   TrackerOptions tracker;
@@ -95,7 +101,8 @@ struct OdometryOptions {
   // is already bent there (docs/decisions.md, "First-frame calibration"). No effect for rigid
   // rigs (no parameters).
   bool calibrate_first_frame = true;
-  // Seed of the random initial depth of one-camera rigs.
+  // Seed of the random initial depth of one-camera rigs: fixed so that runs repeat; the value
+  // itself is arbitrary.
   uint32_t seed = 1;
 
   // Throws flexvo::Error naming `source` and the first bad field.

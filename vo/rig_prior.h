@@ -18,11 +18,15 @@ struct RigPriorOptions {
   // Stationary standard deviation of each rig parameter about the calibration at rest, in
   // degrees: one value for every parameter, or a comma-separated value per parameter in the
   // rig model's order (stereo3: roll,pan,tilt). 0 disables the prior (the parameters are then
-  // held only by LM damping; a parameter no tracked pair sees wanders).
+  // held only by LM damping; a parameter no tracked pair sees wanders). 1 deg: the order of the
+  // paper's 0.56-deg bend at 1 g (§1); docs/decisions.md ("Rig-parameter prior") measures it
+  // against no prior only.
   std::string sigma_deg = "1";
   // Correlation time of the flex, seconds: the prior mean relaxes from the previous frame's
   // estimate towards rest by exp(-dt / time_constant_s), and its variance grows by
   // (1 - exp(-2 dt / time_constant_s)) * sigma^2 per frame (at 30 fps and 1 s: 0.26 sigma).
+  // 1 s: flex that changes over seconds, as paper-720p's pan swing (docs/decisions.md, "Pan
+  // correction off"); untuned.
   double time_constant_s = 1.0;
   // A tracked rig parameter farther than this many sigma from rest is a runaway: the frame is
   // treated as lost (the rig does not bend 6 sigma; the optimiser found a wrong basin).

@@ -12,15 +12,17 @@ struct PointSelectOptions {
   // Blocks (in pixels of the level being selected) over which the adaptive gradient threshold
   // is computed: threshold = max(min_gradient, median |grad| of the block + gradient_offset),
   // smoothed over the 3x3 neighbouring blocks (as DSO does), so weakly textured regions still
-  // contribute their relatively strongest pixels.
+  // contribute their relatively strongest pixels. 16 px is untuned (DSO's blocks are 32 px).
   int block_size = 16;
   double gradient_offset = 7.0;  // intensity units per pixel, DSO's setting_minGradHistAdd
+  // The floor of 4 is untuned.
   double min_gradient = 4.0;     // absolute floor of |grad|, below it a pixel is never taken
   // A block whose pixels all fail the threshold still gives its strongest pixel if that one
   // has at least min_gradient (keeps some constraint in flat regions).
   bool keep_block_best = true;
   // A level-l inverse depth pools the valid level-(l-1) children; children whose inverse
   // depths differ by more than this fraction of the largest are a depth edge and give NaN.
+  // 0.1 is untuned.
   double max_depth_spread = 0.1;
 
   // Throws flexvo::Error "<prefix><field>: what is wrong" for the first bad field.
@@ -37,46 +39,56 @@ struct TrackerOptions {
   PointSelectOptions points;
   // Which (keyframe camera, frame camera) pairs are tracked (f_t of eq. 4): a preset of
   // vo/camera_pairs.h (L2L, intra, all, each optionally +S) or a list like "0-0,0-1".
+  // "all", as the paper tracks flexible rigs (LR2LR, §4.2); the odometry sets it from its pairs.
   std::string tracking_pairs = "all";
   // Pyramid levels used, coarse to fine: from min(levels, frame levels) - 1 down to
   // finest_level. 6 levels: a 1241x376 image is tracked from 39x12 up, which converges from a
   // zero-motion guess at 1.2 m/frame (docs/decisions.md, "Pyramid levels").
   int levels = 6;
+  // 0: down to full resolution, whose fine details give the exact final alignment (§3.1).
   int finest_level = 0;
   // LM iterations per level (coarse levels are cheap; the fine ones matter for accuracy).
+  // 30 is an untuned cap.
   int max_iterations = 30;
   // Level done when the relative decrease of the mean robust energy of an accepted step is
   // below this, or when the step is below min_step (metres / radians / brightness units).
+  // Both untuned.
   double convergence_eps = 1e-5;
   double min_step = 1e-7;
   // LM damping: (H + lambda diag(H)) delta = -g, lambda divided by lambda_down after an
-  // accepted step and multiplied by lambda_up after a rejected one.
+  // accepted step and multiplied by lambda_up after a rejected one. All four untuned: a small
+  // initial_lambda starts close to Gauss-Newton, and a level ends once lambda passes max_lambda.
   double initial_lambda = 1e-4;
   double lambda_down = 4.0;
   double lambda_up = 8.0;
   double max_lambda = 1e8;
   // Robust weighting: Huber threshold = huber_k * noise_sigma (intensity units), noise_sigma
   // the expected photometric noise of one residual (sensor noise plus interpolation).
+  // 4 and 1.5 are LSD-SLAM's (cameraPixelNoise2 = 4*4; Huber threshold huber_d / 2 = 1.5 sigma).
   double noise_sigma = 4.0;
   double huber_k = 1.5;
   // Affine brightness r = I_j - (a I_i + b), one (a, b) per enabled pair (so cameras with
   // different exposures stay independent; with L2L/intra that is one per frame camera).
+  // On, as in LSD-SLAM's tracking (useAffineLightningEstimation).
   bool estimate_brightness = true;
-  // Runs the rig model's post_step (stereo3's pan correction) after each tracked frame.
+  // Runs the rig model's post_step (stereo3's pan correction) after each tracked frame. On:
+  // pan_lambda decides whether it acts (0 by default; docs/decisions.md, "Pan correction off").
   bool apply_post_step = true;
   // Quality: status ok when valid_share >= ok_valid_share and residual_rms <= ok_rms, weak
   // when valid_share >= weak_valid_share (and residual_rms <= weak_rms), lost otherwise.
   // ok_valid_share 0.3, below the keyframe's min_valid_share: the share measures overlap with
   // the keyframe, which the keyframe decision acts on (docs/decisions.md, "Wrong basins").
   double ok_valid_share = 0.3;
-  double weak_valid_share = 0.2;
+  double weak_valid_share = 0.2;  // untuned
   // ok_rms = weak_rms: an absolute residual threshold is a property of the sensor (real KITTI
   // converges at 7-17, synthetic images at 5-8), so a wrong basin is told by the residual
   // relative to the recent frames' (OdometryOptions::suspect_rms_ratio); the absolute bound
   // only marks what no converged track gives (docs/decisions.md, "Wrong basins").
   double ok_rms = 20.0;    // intensity units
   double weak_rms = 20.0;  // intensity units
-  // Workgroup size of the residual kernel (power of two) and points per invocation.
+  // Workgroup size of the residual kernel (power of two) and points per invocation. Both
+  // untuned; 128 is a multiple of the usual subgroup sizes (32, 64), and auto's subgroup
+  // reduction takes workgroups up to 256.
   int workgroup_size = 128;
   int points_per_invocation = 4;
   // Workgroup reduction: "auto" (subgroup where the device has subgroup arithmetic and the
