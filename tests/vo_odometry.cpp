@@ -138,6 +138,36 @@ TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
   for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 
+// Issue 14 (soak): a rig parameter that runs away (beyond rig_prior.max_sigmas of rest) loses
+// the frame, and the re-initialisation must not keep the runaway value, or the guard fires
+// again at once (a 10,000-frame soak re-initialised 356 times in bursts). Made to happen here
+// with a pan prior so tight (0.02 deg, 6 sigma = 0.12 deg) that seed 2's true pan (-0.34 deg),
+// once settled at the first keyframe, counts as a runaway: every re-initialised frame starts
+// from the calibration at rest with pan at rest and roll and tilt from its own static stereo.
+TEST(Odometry, ARunawayRestartsFromTheFirstFrameCalibration) {
+  auto ds = open_dataset(render_paper720p(2, 16, 320, 180));
+  OdometryOptions o;
+  o.pairs = "all+S";
+  o.rig_prior.sigma_deg = "1,0.02,1";
+  const auto run = run_all(*ds, o);
+  int reinitialised = 0;
+  for (size_t i = 1; i < run.results.size(); ++i) {
+    const auto& r = run.results[i];
+    if (r.status != OdometryStatus::kReinitialised) continue;
+    ++reinitialised;
+    const Eigen::VectorXd gt = ds->gt_rig_params(i);
+    test::diagf("[ odometry ] frame %zu re-initialised: roll %.3f pan %.3f tilt %.3f deg "
+                "(true %.3f %.3f %.3f)\n",
+                i, r.rig_params[0] * 180 / M_PI, r.rig_params[1] * 180 / M_PI,
+                r.rig_params[2] * 180 / M_PI, gt[0] * 180 / M_PI, gt[1] * 180 / M_PI,
+                gt[2] * 180 / M_PI);
+    EXPECT_EQ(r.rig_params[1], 0.0) << "frame " << i << ": pan restarts at rest";
+    EXPECT_LT(std::abs(r.rig_params[0] - gt[0]) * 180 / M_PI, 0.05) << "frame " << i;
+    EXPECT_LT(std::abs(r.rig_params[2] - gt[2]) * 180 / M_PI, 0.05) << "frame " << i;
+  }
+  EXPECT_GE(reinitialised, 1);  // the case happened
+}
+
 // Issue 12 item 2: a KITTI-like rig (full size) that starts in a 3 deg/frame turn at 1 m/frame,
 // with the defaults (stereo3 on a rigid rig, as users run real KITTI). In its second turn the
 // coarsest levels pulled a close constant-velocity guess into a 2 m step (truth 1 m) with an

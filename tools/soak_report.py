@@ -14,7 +14,9 @@ import matplotlib
 matplotlib.use("Agg")  # no display on CI machines
 import matplotlib.pyplot as plt  # noqa: E402
 
-WARM_UP_FRAMES = 1000  # memory is compared from here on (pools, caches and keyframes settle)
+# Memory is compared from here on (pools, caches and keyframes settle in the first few hundred
+# frames); a short run (the CI soak) uses its first fifth.
+WARM_UP_FRAMES = 1000
 MAX_GROWTH = 0.05
 
 
@@ -24,6 +26,7 @@ def main(run):
     poses = [line.split() for line in open(f"{run}/trajectory_tum.txt")
              if line.strip() and not line.startswith("#")]
     n = len(frames)
+    warm_up = min(WARM_UP_FRAMES, n // 5)
     nan_poses = sum(1 for p in poses if any(not math.isfinite(float(v)) for v in p[1:]))
     rss = [(f["frame"], f["rss_mib"]) for f in frames if f["frame"] % 100 == 0]
     print("frame  rss_mib")
@@ -41,12 +44,12 @@ def main(run):
         print(f"{b:6d}-{b + len(part) - 1:6d}  {sum(f['keyframe'] for f in part):4d} kf  "
               f"{statuses}  {statistics.median(ms):7.1f} / {ms[int(0.95 * (len(ms) - 1))]:7.1f} ms")
 
-    after = [mib for frame, mib in rss if frame >= WARM_UP_FRAMES] or [rss[-1][1]]
+    after = [mib for frame, mib in rss if frame >= warm_up] or [rss[-1][1]]
     growth = max(after) / after[0] - 1
     lost = summary.get("lost", 0)
     messages = summary.get("validation_messages")
     print(f"\nframes {n}, keyframes {summary['keyframes']}, lost {lost}, weak {summary['weak']}")
-    print(f"resident memory after frame {WARM_UP_FRAMES}: {after[0]:.1f} MiB, "
+    print(f"resident memory after frame {warm_up}: {after[0]:.1f} MiB, "
           f"at most {max(after):.1f} MiB (growth {100 * growth:.2f}%), "
           f"peak of the run {summary['peak_rss_mib']:.1f} MiB")
     print(f"NaN poses: {nan_poses}; validation messages: {messages}")

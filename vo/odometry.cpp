@@ -86,6 +86,7 @@ struct Odometry::Impl {
     Eigen::VectorXd theta;
     bool lost = false;
     bool suspect = false;  // residual far above the recent frames' (suspect_rms_ratio)
+    bool runaway = false;  // lost because a rig parameter left its plausible range
   };
   // What the map does with a tracked frame (decide_keyframe).
   enum class MapStep { kReinitialise, kNone, kRefine, kNewKeyframe };
@@ -560,9 +561,9 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
     const double jump =
         (world_prev.inverse() * world_from_kf * tr.rigf_from_rigk.inverse()).translation().norm() *
         mean_idepth;
-    m.lost = m.lost || !(jump <= 1.0) ||
-             (m.theta.size() && !(m.theta.cwiseAbs().maxCoeff() <= 20 * M_PI / 180)) ||
-             prior.max_sigmas_from_rest(m.theta) > options.rig_prior.max_sigmas;
+    m.runaway = (m.theta.size() && !(m.theta.cwiseAbs().maxCoeff() <= 20 * M_PI / 180)) ||
+                prior.max_sigmas_from_rest(m.theta) > options.rig_prior.max_sigmas;
+    m.lost = m.lost || !(jump <= 1.0) || m.runaway;
     m.suspect = suspect(tr);
     r.status = tr.status == TrackStatus::kWeak || m.suspect ? OdometryStatus::kWeak
                                                              : OdometryStatus::kOk;
@@ -719,6 +720,19 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
   const bool oracle_depth = oracle_fields(oracle).depth;
   if (step == MapStep::kReinitialise) {
     emit_keyframe();
+    // The new map starts as the first one did. After a runaway the previous frame's rig
+    // parameters are the diverged ones (the pan of a long run drifts through the depth/pan
+    // ambiguity until the guard fires), and re-initialising with them fires it again at once:
+    // restart from rest and the first-frame calibration instead. Either way the new keyframe's
+    // depth comes from static stereo alone, so the next keyframe settles pan again, as the
+    // first keyframe's does (docs/decisions.md, "Re-initialisation").
+    if (m.runaway && !oracle_fields(oracle).theta) {
+      m.theta = model->rest_params();
+      if (options.calibrate_first_frame)
+        m.theta = calibrate_static_params(frame, *model, mapper.pairs().static_pairs, m.theta);
+      prior.reset(m.theta);
+    }
+    if (!oracle) pan_settled = false;
     make_first_keyframe(m.theta, nullptr);
     add_mapper_counters(r);
     start_keyframe(bundle, images, m.world_from_rig, m.theta, ++keyframe_id);
