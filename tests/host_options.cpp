@@ -62,5 +62,15 @@ TEST(OptionsSet, NonFiniteAndMalformedValues) {
   EXPECT_EQ(error_of("no_such", "1"), "--set: unknown option 'no_such'");
 }
 
+TEST(OptionsSet, PanResettleKeyframes) {
+  OdometryOptions o;
+  EXPECT_EQ(o.pan_resettle_keyframes, 50);
+  o.set("pan_resettle_keyframes", "0", "--set");  // 0 turns it off
+  EXPECT_EQ(o.pan_resettle_keyframes, 0);
+  o.pan_resettle_keyframes = -2;
+  EXPECT_EQ(test::error_of([&] { o.validate("--set"); }),
+            "--set: pan_resettle_keyframes: expected an integer >= 0 (0: off), found -2");
+}
+
 }  // namespace
 }  // namespace flexvo

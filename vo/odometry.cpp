@@ -331,6 +331,7 @@ struct Odometry::Impl {
   std::mt19937 rng;
   RigPriorFilter prior;
   bool pan_settled = false;  // settle_initial_pan ran (or does not apply)
+  int keyframes_since_pan = 0;  // keyframes made since settle_initial_pan last ran
   double bytes_read = 0;  // device-to-host bytes of keyframe maps since the last frame's report
 
   bool has_keyframe = false;
@@ -593,6 +594,7 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
 
 void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   pan_settled = true;
+  keyframes_since_pan = 0;
   const auto names = model->param_names();
   const auto it = std::find(names.begin(), names.end(), "pan");
   if (it == names.end() || options.initial_pan_range_deg <= 0 ||
@@ -733,6 +735,7 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
       prior.reset(m.theta);
     }
     if (!oracle) pan_settled = false;
+    keyframes_since_pan = 0;
     make_first_keyframe(m.theta, nullptr);
     add_mapper_counters(r);
     start_keyframe(bundle, images, m.world_from_rig, m.theta, ++keyframe_id);
@@ -741,7 +744,11 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
     r.is_keyframe = true;
   } else if (step != MapStep::kNone) {
     const bool new_kf = step == MapStep::kNewKeyframe;
-    // Pan settling runs on real frames only, not on oracle runs.
+    // Pan settling runs on real frames only, not on oracle runs: after the first keyframe, after
+    // a re-initialisation and every pan_resettle_keyframes keyframes.
+    if (new_kf && options.pan_resettle_keyframes > 0 &&
+        ++keyframes_since_pan > options.pan_resettle_keyframes)
+      pan_settled = false;
     if (new_kf && !pan_settled && !oracle) settle_initial_pan(m, r);
     const auto cfr = cam_from_rig(m.theta);
     if (new_kf) {

@@ -94,6 +94,12 @@ struct OdometryOptions {
   // of the step is what settles the pan (docs/decisions.md, "Initial pan").
   double initial_pan_range_deg = 1.0;
   double initial_pan_step_deg = 0.25;
+  // The same settling again when this many keyframes have been made since the last one (0:
+  // only after the first keyframe and after a re-initialisation). Propagated depth carries the
+  // pan it was made with, so pan drifts over a long run (a 128x128 soak: 0.5 deg after 200
+  // keyframes, 2-3 deg after 400, until the runaway guard fires); 50 keyframes bound that drift
+  // and no sequence shorter than that is touched (docs/decisions.md, "Re-initialisation").
+  int pan_resettle_keyframes = 50;
   TrackerOptions tracker;
   MapperOptions mapper;
   // Estimate the first frame's rig parameters from its static pairs' epipolar geometry before
