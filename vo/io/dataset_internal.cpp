@@ -70,16 +70,21 @@ size_t count_frame_images(const fs::path& dir) {
 
 std::string dir_name(const fs::path& file) { return file.parent_path().filename().string() + "/"; }
 
-cv::Mat read_gray(const fs::path& path, const CameraCalibration& cam) {
-  cv::Mat img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  if (img.empty())
-    throw Error(path.string() + ": cannot read image (missing, unreadable or not an image)");
+cv::Mat to_gray8(cv::Mat img) {
   if (img.channels() == 3)
     cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
   else if (img.channels() == 4)
     cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
   if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 256);
-  if (img.type() != CV_8UC1)
+  return img.type() == CV_8UC1 ? img : cv::Mat();
+}
+
+cv::Mat read_gray(const fs::path& path, const CameraCalibration& cam) {
+  cv::Mat img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  if (img.empty())
+    throw Error(path.string() + ": cannot read image (missing, unreadable or not an image)");
+  img = to_gray8(img);
+  if (img.empty())
     throw Error(path.string() + ": unsupported image type (expected 8-bit gray or colour)");
   if (img.cols != cam.width || img.rows != cam.height) {
     throw Error(path.string() + ": image is " + std::to_string(img.cols) + "x" +

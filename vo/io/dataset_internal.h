@@ -29,6 +29,9 @@ std::vector<int64_t> read_times(const std::filesystem::path& path);
 size_t count_frame_images(const std::filesystem::path& dir);
 // "image_0/" for ".../image_0/000000.png".
 std::string dir_name(const std::filesystem::path& file);
+// The 8-bit grey form of an image (BGR, BGRA and 16-bit inputs converted), or an empty Mat for
+// any other type. Every reader converts through it, so all give the pipeline the same grey.
+cv::Mat to_gray8(cv::Mat img);
 // An 8-bit grey image of the calibrated size (colour and 16-bit inputs are converted).
 cv::Mat read_gray(const std::filesystem::path& path, const CameraCalibration& cam);
 
@@ -72,5 +75,4 @@ std::unique_ptr<Dataset> open_euroc(const std::filesystem::path& root,
                                     const DatasetOptions& options);
 std::unique_ptr<Dataset> open_middlebury(const std::filesystem::path& root,
                                          const DatasetOptions& options);
-
 }  // namespace flexvo::dataset_detail
