@@ -44,6 +44,8 @@ const char* dataset_format_name(DatasetFormat f) {
       return "synth";
     case DatasetFormat::kMiddlebury:
       return "middlebury";
+    case DatasetFormat::kVideo:
+      return "video";
   }
   return "?";
 }
@@ -89,6 +91,7 @@ std::unique_ptr<Dataset> open_dataset_unchecked(const fs::path& root, DatasetFor
     case DatasetFormat::kMiddlebury:
       return dataset_detail::open_middlebury(root, options);
     case DatasetFormat::kAuto:
+    case DatasetFormat::kVideo:  // video files are opened by open_video, not as a folder
       break;
   }
   throw Error(root.string() + ": unknown dataset format");

@@ -1,7 +1,7 @@
 // Datasets: one interface over KITTI odometry, EuRoC ASL, the synthetic layout of `flexvo synth`
-// (vo/synth/SYNTH_LAYOUT.md) and Middlebury 2014 pairs, one reader per format
-// (vo/io/dataset_<format>.cpp). A dataset yields frame bundles (one image per camera, camera
-// order as in the rig) and, where present, ground truth.
+// (vo/synth/SYNTH_LAYOUT.md), Middlebury 2014 pairs and video files (one per camera), one reader
+// per format (vo/io/dataset_<format>.cpp). A dataset yields frame bundles (one image per camera,
+// camera order as in the rig) and, where present, ground truth.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -18,7 +18,8 @@
 
 namespace flexvo {
 
-enum class DatasetFormat { kAuto, kKitti, kEuroc, kSynth, kMiddlebury };
+// kVideo is what open_video returns; folders are never detected or named as it.
+enum class DatasetFormat { kAuto, kKitti, kEuroc, kSynth, kMiddlebury, kVideo };
 
 // "auto", "kitti", "euroc", "synth", "middlebury"; throws flexvo::Error on other names.
 DatasetFormat parse_dataset_format(const std::string& name);
@@ -68,5 +69,29 @@ class Dataset {
 std::unique_ptr<Dataset> open_dataset(const std::filesystem::path& root,
                                       DatasetFormat format = DatasetFormat::kAuto,
                                       const DatasetOptions& options = {});
+
+struct VideoOptions {
+  // Frame i is at i / fps seconds when fps > 0; otherwise at the container's timestamp of
+  // camera 0's frame i (the videos are paired frame by frame, in lockstep).
+  double fps = 0;
+  // How errors about the rig name it (`flexvo run` gives the --rig file).
+  std::string rig_source = "rig";
+  // Warnings; default: "warning: ..." on stderr.
+  std::function<void(const std::string&)> warn;
+};
+
+// Whether this build reads video files: OpenCV's videoio module was found at configure time.
+bool video_input_available();
+
+// One video file per camera of `rig`, in rig order, read with OpenCV's VideoCapture (FFmpeg
+// backend where OpenCV has it). Opening decodes every file once to count its frames and record
+// their timestamps, so size() and timestamp_ns() are exact; frame(i) then decodes forwards from
+// the last frame read (going backwards reopens the files). Throws flexvo::Error naming the file
+// when a file is missing or not a readable video, when the files' frame counts differ, when a
+// frame's size differs from its camera's calibration, when timestamps do not increase, and,
+// naming options.rig_source, when the number of files differs from the rig's cameras; in a build
+// without video input (video_input_available()) it always throws.
+std::unique_ptr<Dataset> open_video(const std::vector<std::filesystem::path>& videos,
+                                    const Rig& rig, const VideoOptions& options = {});
 
 }  // namespace flexvo

@@ -75,4 +75,9 @@ std::unique_ptr<Dataset> open_euroc(const std::filesystem::path& root,
                                     const DatasetOptions& options);
 std::unique_ptr<Dataset> open_middlebury(const std::filesystem::path& root,
                                          const DatasetOptions& options);
+// open_video is public (vo/io/dataset.h): its reader is vo/io/dataset_video.cpp. There, the
+// timestamps of one video's frames: throws flexvo::Error naming the file and the frame when one
+// does not come after the one before (here for the tests: VideoWriter only writes good ones).
+void check_video_times(const std::vector<int64_t>& times, const std::filesystem::path& video);
+
 }  // namespace flexvo::dataset_detail
