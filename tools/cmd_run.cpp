@@ -1,9 +1,11 @@
-// `flexvo run`: the odometry over a dataset, with progress, Ctrl-C / SIGTERM handling and every
-// output (trajectories, rig parameters, per-frame stats, keyframe depth, point cloud, summary).
-// Every option, the device and the dataset are checked before --out is touched.
+// `flexvo run`: the odometry over a dataset folder or video files (one per camera), with progress,
+// Ctrl-C / SIGTERM handling and every output (trajectories, rig parameters, per-frame stats,
+// keyframe depth, point cloud, summary). Every option, the device and the input are checked
+// before --out is touched.
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -53,6 +55,10 @@ class StopSignals {
 
 struct RunOptions {
   std::string dataset;
+  std::string video;  // comma-separated, one file per camera
+  std::string rig;    // with --video: calibration file(s), comma-separated
+  double fps = 0;     // with --video: frame i at i / fps s
+  bool fps_given = false;  // otherwise the container's timestamps
   std::string out;
   std::string format = "auto";
   std::string config;
@@ -93,6 +99,54 @@ void report_validation_messages(const vk::Context& ctx) {
   for (size_t i = 0; i < messages.size() && i < 3; ++i) std::cerr << "  " << messages[i] << "\n";
 }
 
+// "a,b,c" -> {"a", "b", "c"}; an empty item is an error naming the option.
+std::vector<std::filesystem::path> split_list(const std::string& list, const std::string& option) {
+  std::vector<std::filesystem::path> items;
+  size_t begin = 0;
+  while (true) {
+    const size_t end = list.find(',', begin);
+    const std::string item = list.substr(begin, end == std::string::npos ? end : end - begin);
+    if (item.empty())
+      throw Error(option + ": expected comma-separated file names, found an empty one in '" +
+                  list + "'");
+    items.emplace_back(item);
+    if (end == std::string::npos) return items;
+    begin = end + 1;
+  }
+}
+
+// The input: a dataset folder, or with --video one video file per camera of the --rig
+// calibration. Checked as a whole before any file is opened.
+std::unique_ptr<Dataset> open_input(const RunOptions& o) {
+  if (o.video.empty()) {
+    if (o.dataset.empty())
+      throw Error("dataset: expected a dataset folder, or --video with one file per camera");
+    if (!o.rig.empty())
+      throw Error("--rig: only with --video (a dataset folder brings its own calibration)");
+    if (o.fps_given)
+      throw Error("--fps: only with --video (a dataset folder has its timestamps)");
+    return open_dataset(o.dataset, parse_dataset_format(o.format), DatasetOptions{});
+  }
+  if (!o.dataset.empty())
+    throw Error("--video: excludes a dataset folder ('" + o.dataset + "'); give one or the other");
+  if (o.format != "auto") throw Error("--format: only for a dataset folder, not with --video");
+  if (o.rig.empty())
+    throw Error("--video: needs --rig FILE (the calibration of the cameras, one video per camera)");
+  if (o.fps_given && !(o.fps > 0 && std::isfinite(o.fps))) {
+    std::ostringstream found;
+    found << o.fps;
+    throw Error("--fps: expected frames per second > 0, found " + found.str());
+  }
+  if (!video_input_available())
+    throw Error("flexvo was built without video input (OpenCV videoio not found)");
+  const auto videos = split_list(o.video, "--video");
+  const Rig rig = load_rig(split_list(o.rig, "--rig"));
+  VideoOptions vopt;
+  vopt.fps = o.fps_given ? o.fps : 0;
+  vopt.rig_source = o.rig;
+  return open_video(videos, rig, vopt);
+}
+
 void run(const RunOptions& o) {
   if (o.out.empty()) throw Error("--out: must not be empty");
   if (o.oracle_depth && o.oracle_poses)
@@ -111,16 +165,17 @@ void run(const RunOptions& o) {
     if (eq == std::string::npos) throw Error("--set: expected key=value, found '" + kv + "'");
     options.set(kv.substr(0, eq), kv.substr(eq + 1), "--set");
   }
-  DatasetOptions dopt;
-  auto dataset = open_dataset(o.dataset, parse_dataset_format(o.format), dopt);
+  auto dataset = open_input(o);
+  // What messages name the input by: the folder, or the video files as given.
+  const std::string source = o.video.empty() ? o.dataset : o.video;
   const Rig& rig = dataset->rig();
   if ((o.oracle_depth || o.oracle_poses) && dataset->format() != DatasetFormat::kSynth &&
       !(o.oracle_poses && dataset->has_gt_poses()))
-    throw Error(o.dataset + ": oracle runs need ground truth (a synthetic dataset from flexvo synth)");
+    throw Error(source + ": oracle runs need ground truth (a synthetic dataset from flexvo synth)");
   if (o.oracle_depth && !dataset->has_gt_depth())
-    throw Error(o.dataset + ": --oracle-depth needs ground-truth depth");
+    throw Error(source + ": --oracle-depth needs ground-truth depth");
   if (o.oracle_poses && !dataset->has_gt_poses())
-    throw Error(o.dataset + ": --oracle-poses needs ground-truth poses");
+    throw Error(source + ": --oracle-poses needs ground-truth poses");
   if (options.rig_model == "auto" && o.oracle_poses && o.rig_params == "true" &&
       dataset->has_gt_rig_params())
     options.rig_model = dataset->gt_rig_model();
@@ -129,9 +184,10 @@ void run(const RunOptions& o) {
   check_out_folder(o.out);
 
   vk::Context ctx(vk::ContextOptions::from_env());
-  check_rig_fits_device(ctx, rig, options.tracker, o.dataset);
+  check_rig_fits_device(ctx, rig, options.tracker, source);
   if (!o.quiet) {
-    std::cerr << "flexvo run: " << dataset_format_name(dataset->format()) << " dataset " << o.dataset
+    std::cerr << "flexvo run: " << dataset_format_name(dataset->format())
+              << (o.video.empty() ? " dataset " : " files ") << source
               << ", " << rig.num_cameras() << " camera(s), frames " << frames.front() << ".."
               << frames.back();
     if (frames.size() > 1 && frames[1] - frames[0] > 1)
@@ -216,8 +272,17 @@ void run(const RunOptions& o) {
 
 void register_run(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();
-  auto* cmd = app.add_subcommand("run", "Run the odometry on a dataset (KITTI, EuRoC, synthetic)");
-  cmd->add_option("dataset", o->dataset, "Dataset folder")->required();
+  auto* cmd = app.add_subcommand(
+      "run", "Run the odometry on a dataset (KITTI, EuRoC, synthetic) or on video files");
+  cmd->add_option("dataset", o->dataset, "Dataset folder (or --video instead)");
+  cmd->add_option("--video", o->video,
+                  "Video files instead of a dataset folder, one per camera in rig order, "
+                  "comma-separated (left.mkv,right.mkv); frames are paired in lockstep");
+  cmd->add_option("--rig", o->rig,
+                  "With --video: the cameras' calibration, any format `flexvo rig show` reads "
+                  "(EuRoC: sensor.yaml files, comma-separated)");
+  auto* fps = cmd->add_option("--fps", o->fps,
+                  "With --video: frame i is at i / F seconds (default: the container's timestamps)");
   cmd->add_option("--out", o->out, "Output folder (created)")->required();
   cmd->add_option("--format", o->format, "Dataset layout: auto, kitti, euroc, synth, middlebury")
       ->capture_default_str();
@@ -231,7 +296,10 @@ void register_run(CLI::App& app) {
   cmd->add_option("--rig-params", o->rig_params, "With --oracle-poses: true (GT rig parameters) or rest")
       ->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "No progress output");
-  cmd->callback([o] { run(*o); });
+  cmd->callback([o, fps] {
+    o->fps_given = fps->count() > 0;
+    run(*o);
+  });
 }
 
 }  // namespace flexvo::cli
