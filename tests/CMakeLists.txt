@@ -51,6 +51,13 @@ if(TARGET flexvo_cli)
     add_dependencies(flexvo_test_cli flexvo_cli)
   endif()
 endif()
+# The video tests write their input with OpenCV's VideoWriter (tests/support/video_writer.h).
+foreach(binary flexvo_test_host flexvo_test_cli)
+  if(TARGET ${binary} AND FLEXVO_HAVE_VIDEOIO)
+    target_link_libraries(${binary} PRIVATE opencv_videoio)
+    target_compile_definitions(${binary} PRIVATE FLEXVO_HAVE_VIDEOIO)
+  endif()
+endforeach()
 
 # The kernel parity tests once more under GPU-assisted validation, which instruments every
 # shader and reports out-of-bounds descriptor accesses (synchronisation validation is part of
