@@ -17,16 +17,6 @@ namespace fs = std::filesystem;
 
 std::string cli() { return test::cli_path().string(); }
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// The run options of both runs: the fast rigid L2L+S of tests/cli_run.cpp.
-constexpr const char* kRunOptions = " --pairs L2L+S --rig-model rigid --quiet";
-
 TEST(CliVideo, HelpDocumentsTheVideoOptions) {
   std::string text;
   ASSERT_EQ(test::run_command(cli() + " run --help", &text), 0) << text;
@@ -50,6 +40,16 @@ TEST(CliVideo, BuiltWithoutVideoInputSaysSo) {
 }
 
 #else
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// The run options of both runs: the fast rigid L2L+S of tests/cli_run.cpp.
+constexpr const char* kRunOptions = " --pairs L2L+S --rig-model rigid --quiet";
 
 // kitti-like at 310x94, 10 frames at the preset's 10 Hz, and its two cameras as FFV1 videos.
 struct VideoSequence {

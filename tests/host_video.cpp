@@ -16,18 +16,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Frames no codec could predict from each other: noise, different per camera and frame.
-std::vector<cv::Mat> noise_frames(int count, int width, int height, int seed) {
-  cv::RNG rng(seed);
-  std::vector<cv::Mat> frames;
-  for (int i = 0; i < count; ++i) {
-    cv::Mat m(height, width, CV_8UC1);
-    rng.fill(m, cv::RNG::UNIFORM, 0, 256);
-    frames.push_back(m);
-  }
-  return frames;
-}
-
 // The one check that needs no video: a timestamp that repeats or goes backwards.
 TEST(VideoDataset, TimestampsMustIncrease) {
   FLEXVO_EXPECT_ERROR(dataset_detail::check_video_times({0, 100'000'000, 100'000'000}, "a.mkv"),
@@ -50,6 +38,18 @@ TEST(VideoDataset, BuiltWithoutVideoInputSaysSo) {
 }
 
 #else
+
+// Frames no codec could predict from each other: noise, different per camera and frame.
+std::vector<cv::Mat> noise_frames(int count, int width, int height, int seed) {
+  cv::RNG rng(seed);
+  std::vector<cv::Mat> frames;
+  for (int i = 0; i < count; ++i) {
+    cv::Mat m(height, width, CV_8UC1);
+    rng.fill(m, cv::RNG::UNIFORM, 0, 256);
+    frames.push_back(m);
+  }
+  return frames;
+}
 
 class VideoDatasetFiles : public ::testing::Test {
  protected:
