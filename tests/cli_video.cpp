@@ -20,9 +20,9 @@ std::string cli() { return test::cli_path().string(); }
 TEST(CliVideo, HelpDocumentsTheVideoOptions) {
   std::string text;
   ASSERT_EQ(test::run_command(cli() + " run --help", &text), 0) << text;
-  for (const char* want : {"--video", "one per camera in rig order", "--rig",
-                           "any format `flexvo rig show` reads", "--fps",
-                           "frame i is at i / F seconds"})
+  for (const char* want :
+       {"--video", "one per camera in rig order", "--rig", "any format `flexvo rig show` reads",
+        "--fps", "frame i is at i / F seconds"})
     EXPECT_NE(text.find(want), std::string::npos) << want << "\n" << text;
 }
 
@@ -31,9 +31,8 @@ TEST(CliVideo, HelpDocumentsTheVideoOptions) {
 TEST(CliVideo, BuiltWithoutVideoInputSaysSo) {
   const auto out = test::temp_dir("cli_video_missing") / "out";
   std::string text;
-  EXPECT_NE(test::run_command(cli() + " run --video a.mkv,b.mkv --rig rig.yaml --out " +
-                                  out.string(),
-                              &text),
+  EXPECT_NE(test::run_command(
+                cli() + " run --video a.mkv,b.mkv --rig rig.yaml --out " + out.string(), &text),
             0);
   EXPECT_EQ(text, "error: flexvo was built without video input (OpenCV videoio not found)\n");
   EXPECT_FALSE(fs::exists(out));
@@ -63,8 +62,11 @@ const VideoSequence& sequence() {
     VideoSequence s;
     s.folder = test::temp_dir("cli_video_data");
     std::string out;
-    const int rc = test::run_command(cli() + " synth --preset kitti-like --frames 10 --size "
-                                             "310x94 --quiet --out " + s.folder.string(), &out);
+    const int rc = test::run_command(cli() +
+                                         " synth --preset kitti-like --frames 10 --size "
+                                         "310x94 --quiet --out " +
+                                         s.folder.string(),
+                                     &out);
     EXPECT_EQ(rc, 0) << out;
     s.videos = test::videos_from_sequence(s.folder, 2, 10, 10, test::temp_dir("cli_video_files"));
     return s;
@@ -79,14 +81,18 @@ TEST(CliVideo, MatchesTheFolderRunExactly) {
   const VideoSequence& seq = sequence();
   const auto from_png = test::temp_dir("cli_video_png");
   std::string text;
-  ASSERT_EQ(test::run_command(cli() + " run " + seq.folder.string() + " --out " +
-                                  from_png.string() + kRunOptions, &text), 0)
+  ASSERT_EQ(test::run_command(
+                cli() + " run " + seq.folder.string() + " --out " + from_png.string() + kRunOptions,
+                &text),
+            0)
       << text;
   for (const std::string fps : {" --fps 10", ""}) {
     const auto from_video = test::temp_dir("cli_video_mkv" + std::to_string(fps.size()));
     ASSERT_EQ(test::run_command(cli() + " run --video " + seq.video_list() + " --rig " +
                                     (seq.folder / "rig.yaml").string() + fps + " --out " +
-                                    from_video.string() + kRunOptions, &text), 0)
+                                    from_video.string() + kRunOptions,
+                                &text),
+              0)
         << text;
     for (const char* f : {"trajectory_tum.txt", "trajectory_kitti.txt", "rig_params.csv"}) {
       const std::string want = read_text(from_png / f);
@@ -117,8 +123,7 @@ TEST(CliVideo, BadInputIsRefusedBeforeTheOutputFolder) {
       {" run --video " + left + "," + left + o,
        "--video: needs --rig FILE (the calibration of the cameras, one video per camera)"},
       {" run " + seq.folder.string() + " --video " + seq.video_list() + " --rig " + rig + o,
-       "--video: excludes a dataset folder ('" + seq.folder.string() +
-           "'); give one or the other"},
+       "--video: excludes a dataset folder ('" + seq.folder.string() + "'); give one or the other"},
       {" run " + seq.folder.string() + " --rig " + rig + o,
        "--rig: only with --video (a dataset folder brings its own calibration)"},
       {" run " + seq.folder.string() + " --fps 10" + o,

@@ -54,9 +54,9 @@ std::vector<cv::Mat> noise_frames(int count, int width, int height, int seed) {
 class VideoDatasetFiles : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = test::temp_dir("host_video_" + std::string(::testing::UnitTest::GetInstance()
-                                                          ->current_test_info()
-                                                          ->name()));
+    dir_ = test::temp_dir(
+        "host_video_" +
+        std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
   }
   // camK.mkv: `count` noise frames of width x height at fps (seed per camera).
   fs::path write(int cam, int count, int width, int height, double fps) {
@@ -94,7 +94,8 @@ TEST_F(VideoDatasetFiles, FramesAndTimestampsAreExactInAnyOrder) {
     ASSERT_EQ(b.images.size(), 2u);
     for (int c = 0; c < 2; ++c) {
       ASSERT_EQ(b.images[c].type(), CV_8UC1);
-      EXPECT_EQ(cv::norm(b.images[c], frames_[c][i], cv::NORM_INF), 0) << "frame " << i << " cam " << c;
+      EXPECT_EQ(cv::norm(b.images[c], frames_[c][i], cv::NORM_INF), 0)
+          << "frame " << i << " cam " << c;
     }
   }
   // --fps numbers the frames instead: frame i at i / F s, as `flexvo synth` writes times.txt.
@@ -121,17 +122,20 @@ TEST_F(VideoDatasetFiles, CamerasWhoseTimestampsDisagreeAreSaidOnce) {
 TEST_F(VideoDatasetFiles, BadInputNamesTheFile) {
   const fs::path left = write(0, 6, 64, 48, 10);
   const fs::path missing = dir_ / "missing.mkv";
-  FLEXVO_EXPECT_ERROR(open_video({left, missing}, rig_), missing.string() + ": video file not found");
+  FLEXVO_EXPECT_ERROR(open_video({left, missing}, rig_),
+                      missing.string() + ": video file not found");
   const fs::path text = dir_ / "notes.mkv";
   std::ofstream(text) << "not a video\n";
   FLEXVO_EXPECT_ERROR(open_video({left, text}, rig_),
-                      text.string() + ": cannot read video (not a video, or a container or codec "
-                                      "this OpenCV and FFmpeg do not read)");
+                      text.string() +
+                          ": cannot read video (not a video, or a container or codec "
+                          "this OpenCV and FFmpeg do not read)");
   const fs::path empty = dir_ / "empty.mkv";
   std::ofstream{empty};
   FLEXVO_EXPECT_ERROR(open_video({empty, left}, rig_),
-                      empty.string() + ": cannot read video (not a video, or a container or codec "
-                                       "this OpenCV and FFmpeg do not read)");
+                      empty.string() +
+                          ": cannot read video (not a video, or a container or codec "
+                          "this OpenCV and FFmpeg do not read)");
   VideoOptions o;
   o.rig_source = "rig.yaml";
   FLEXVO_EXPECT_ERROR(open_video({left}, rig_, o),
@@ -143,8 +147,9 @@ TEST_F(VideoDatasetFiles, BadInputNamesTheFile) {
                           " has 6 (expected the same number in every camera's video, paired in "
                           "lockstep)");
   const fs::path narrow = write(1, 6, 62, 48, 10);
-  FLEXVO_EXPECT_ERROR(open_video({left, narrow}, rig_),
-                      narrow.string() + ": frame 0 is 62x48 but the calibration of cam1 says 64x48");
+  FLEXVO_EXPECT_ERROR(
+      open_video({left, narrow}, rig_),
+      narrow.string() + ": frame 0 is 62x48 but the calibration of cam1 says 64x48");
 }
 
 #endif

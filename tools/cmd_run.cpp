@@ -123,8 +123,7 @@ std::unique_ptr<Dataset> open_input(const RunOptions& o) {
       throw Error("dataset: expected a dataset folder, or --video with one file per camera");
     if (!o.rig.empty())
       throw Error("--rig: only with --video (a dataset folder brings its own calibration)");
-    if (o.fps_given)
-      throw Error("--fps: only with --video (a dataset folder has its timestamps)");
+    if (o.fps_given) throw Error("--fps: only with --video (a dataset folder has its timestamps)");
     return open_dataset(o.dataset, parse_dataset_format(o.format), DatasetOptions{});
   }
   if (!o.dataset.empty())
@@ -281,8 +280,9 @@ void register_run(CLI::App& app) {
   cmd->add_option("--rig", o->rig,
                   "With --video: the cameras' calibration, any format `flexvo rig show` reads "
                   "(EuRoC: sensor.yaml files, comma-separated)");
-  auto* fps = cmd->add_option("--fps", o->fps,
-                  "With --video: frame i is at i / F seconds (default: the container's timestamps)");
+  auto* fps = cmd->add_option(
+      "--fps", o->fps,
+      "With --video: frame i is at i / F seconds (default: the container's timestamps)");
   cmd->add_option("--out", o->out, "Output folder (created)")->required();
   cmd->add_option("--format", o->format, "Dataset layout: auto, kitti, euroc, synth, middlebury")
       ->capture_default_str();

@@ -62,18 +62,17 @@ inline bool write_lossless_video(const std::filesystem::path& path,
 
 // camK.mkv in `out_dir` from image_K/NNNNNN.png of a KITTI-style (synthetic) sequence of
 // `frames` frames, for each of `cameras` cameras; the paths, in camera order.
-inline std::vector<std::filesystem::path> videos_from_sequence(const std::filesystem::path& seq,
-                                                               int cameras, int frames,
-                                                               double fps,
-                                                               const std::filesystem::path& out_dir) {
+inline std::vector<std::filesystem::path> videos_from_sequence(
+    const std::filesystem::path& seq, int cameras, int frames, double fps,
+    const std::filesystem::path& out_dir) {
   std::vector<std::filesystem::path> paths;
   for (int c = 0; c < cameras; ++c) {
     std::vector<cv::Mat> images;
     for (int i = 0; i < frames; ++i) {
       char name[32];
       std::snprintf(name, sizeof name, "%06d.png", i);
-      images.push_back(cv::imread((seq / ("image_" + std::to_string(c)) / name).string(),
-                                  cv::IMREAD_GRAYSCALE));
+      images.push_back(
+          cv::imread((seq / ("image_" + std::to_string(c)) / name).string(), cv::IMREAD_GRAYSCALE));
     }
     paths.push_back(out_dir / ("cam" + std::to_string(c) + ".mkv"));
     write_lossless_video(paths.back(), images, fps);

@@ -33,8 +33,7 @@ void dataset_detail::check_video_times(const std::vector<int64_t>& t, const fs::
 
 bool video_input_available() { return false; }
 
-std::unique_ptr<Dataset> open_video(const std::vector<fs::path>&, const Rig&,
-                                    const VideoOptions&) {
+std::unique_ptr<Dataset> open_video(const std::vector<fs::path>&, const Rig&, const VideoOptions&) {
   throw Error("flexvo was built without video input (OpenCV videoio not found)");
 }
 
@@ -98,7 +97,8 @@ class VideoDataset final : public Dataset {
         times_.push_back(std::llround(static_cast<double>(i) * 1e9 / options.fps));
       return;
     }
-    for (size_t c = 0; c < videos_.size(); ++c) dataset_detail::check_video_times(times[c], videos_[c]);
+    for (size_t c = 0; c < videos_.size(); ++c)
+      dataset_detail::check_video_times(times[c], videos_[c]);
     // Frames are paired by index; a camera whose timestamps disagree is said once.
     for (size_t c = 1; c < videos_.size(); ++c) {
       size_t differ = 0, first = 0;
