@@ -5,3 +5,6 @@ set(CMAKE_CXX_STANDARD 20)
 find_package(flexvo REQUIRED)
 add_executable(flexvo_example minimal_odometry.cpp)
 target_link_libraries(flexvo_example PRIVATE flexvo::flexvo flexvo::io)
+# A source of the embedding program's own (here a list of images) fed to the odometry.
+add_executable(flexvo_custom_source custom_source.cpp)
+target_link_libraries(flexvo_custom_source PRIVATE flexvo::flexvo flexvo::io)
