@@ -46,6 +46,8 @@ const char* dataset_format_name(DatasetFormat f) {
       return "middlebury";
     case DatasetFormat::kVideo:
       return "video";
+    case DatasetFormat::kRosbag:
+      return "rosbag";
   }
   return "?";
 }
@@ -91,7 +93,8 @@ std::unique_ptr<Dataset> open_dataset_unchecked(const fs::path& root, DatasetFor
     case DatasetFormat::kMiddlebury:
       return dataset_detail::open_middlebury(root, options);
     case DatasetFormat::kAuto:
-    case DatasetFormat::kVideo:  // video files are opened by open_video, not as a folder
+    case DatasetFormat::kVideo:   // video files are opened by open_video, not as a folder
+    case DatasetFormat::kRosbag:  // and bags by open_rosbag
       break;
   }
   throw Error(root.string() + ": unknown dataset format");

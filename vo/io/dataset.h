@@ -1,7 +1,7 @@
 // Datasets: one interface over KITTI odometry, EuRoC ASL, the synthetic layout of `flexvo synth`
-// (vo/synth/SYNTH_LAYOUT.md), Middlebury 2014 pairs and video files (one per camera), one reader
-// per format (vo/io/dataset_<format>.cpp). A dataset yields frame bundles (one image per camera,
-// camera order as in the rig) and, where present, ground truth.
+// (vo/synth/SYNTH_LAYOUT.md), Middlebury 2014 pairs, video files (one per camera) and ROS 1 bags,
+// one reader per format (vo/io/dataset_<format>.cpp). A dataset yields frame bundles (one image per
+// camera, camera order as in the rig) and, where present, ground truth.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -18,8 +18,9 @@
 
 namespace flexvo {
 
-// kVideo is what open_video returns; folders are never detected or named as it.
-enum class DatasetFormat { kAuto, kKitti, kEuroc, kSynth, kMiddlebury, kVideo };
+// kVideo and kRosbag are what open_video and open_rosbag return; folders are never detected or
+// named as them.
+enum class DatasetFormat { kAuto, kKitti, kEuroc, kSynth, kMiddlebury, kVideo, kRosbag };
 
 // "auto", "kitti", "euroc", "synth", "middlebury"; throws flexvo::Error on other names.
 DatasetFormat parse_dataset_format(const std::string& name);
@@ -32,8 +33,8 @@ struct DatasetOptions {
   // dataset's own (KITTI/synth: poses.txt; EuRoC: groundtruth_tum.txt or
   // mav0/state_groundtruth_estimate0/data.csv).
   std::filesystem::path gt_poses;
-  // EuRoC: images of different cameras belong to one bundle when their timestamps differ by
-  // at most this much.
+  // EuRoC and ROS bags: images of different cameras belong to one bundle when their timestamps
+  // (a bag: header stamps) differ by at most this much.
   int64_t max_time_diff_ns = 2'000'000;
   // Warnings (documented skips); default: "warning: ..." on stderr.
   std::function<void(const std::string&)> warn;
@@ -93,5 +94,33 @@ bool video_input_available();
 // without video input (video_input_available()) it always throws.
 std::unique_ptr<Dataset> open_video(const std::vector<std::filesystem::path>& videos,
                                     const Rig& rig, const VideoOptions& options = {});
+
+struct RosbagOptions {
+  // The image topics (sensor_msgs/Image or sensor_msgs/CompressedImage), one per camera of the
+  // rig, in rig order.
+  std::vector<std::string> topics;
+  // How errors about the rig name it (`flexvo run` gives the --rig file).
+  std::string rig_source = "rig";
+  // Pairing tolerance (max_time_diff_ns, 2 ms), ground truth (gt_poses: TUM, EuRoC CSV or KITTI,
+  // interpolated at the bundles' stamps) and warnings, as for a folder.
+  DatasetOptions dataset;
+};
+
+// Whether this build reads ROS 1 bags: librosbag_storage and sensor_msgs were found at configure
+// time.
+bool rosbag_input_available();
+
+// A ROS 1 bag with one image topic per camera of `rig`. Opening reads every message of the
+// topics once (header stamps, sizes and encodings: mono8, mono16, bgr8, rgb8, or any image
+// cv::imdecode reads in a CompressedImage) and pairs them across topics by header stamp within
+// options.dataset.max_time_diff_ns, dropping messages without a partner on every topic (one
+// warning counts them); frame(i) then reads and decodes bundle i's messages. Throws
+// flexvo::Error naming the bag when it is missing or not a bag, when a topic is not in it (the
+// message lists the bag's image topics) or is not an image topic, when a message's encoding is
+// not one of those or its size differs from its camera's calibration, and when no message pairs;
+// naming options.rig_source when the number of topics differs from the rig's cameras. In a build
+// without bag input (rosbag_input_available()) it always throws.
+std::unique_ptr<Dataset> open_rosbag(const std::filesystem::path& bag, const Rig& rig,
+                                     const RosbagOptions& options);
 
 }  // namespace flexvo
