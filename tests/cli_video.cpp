@@ -125,7 +125,7 @@ TEST(CliVideo, BadInputIsRefusedBeforeTheOutputFolder) {
       {" run " + seq.folder.string() + " --video " + seq.video_list() + " --rig " + rig + o,
        "--video: excludes a dataset folder ('" + seq.folder.string() + "'); give one or the other"},
       {" run " + seq.folder.string() + " --rig " + rig + o,
-       "--rig: only with --video (a dataset folder brings its own calibration)"},
+       "--rig: only with --video or a ROS bag (a dataset folder brings its own calibration)"},
       {" run " + seq.folder.string() + " --fps 10" + o,
        "--fps: only with --video (a dataset folder has its timestamps)"},
       {" run" + o, "dataset: expected a dataset folder, or --video with one file per camera"},

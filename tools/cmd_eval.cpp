@@ -232,6 +232,17 @@ EvalOptions eval_options(const EvalArgs& a, Alignment alignment) {
   return o;
 }
 
+// With --format tum, a ground truth with commas is EuRoC's state_groundtruth_estimate0/data.csv
+// (a bag run's --gt, as EuRoC ships it beside its bags); a TUM file never has commas.
+std::vector<StampedPose> read_timed_gt(const fs::path& path) {
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line) && (line.empty() || line[0] == '#')) {
+  }
+  if (line.find(',') != std::string::npos) return read_euroc_trajectory(path);
+  return read_tum_trajectory(path);
+}
+
 // --gt F --est F --format tum|kitti
 void run_files(const EvalArgs& a) {
   if (a.gt.empty() || a.est.empty())
@@ -239,7 +250,7 @@ void run_files(const EvalArgs& a) {
   const Alignment alignment = a.align.empty() ? Alignment::kSe3 : parse_alignment(a.align);
   AssociatedPoses poses;
   if (a.format == "tum") {
-    const auto gt = read_tum_trajectory(a.gt);
+    const auto gt = read_timed_gt(a.gt);
     const auto est = read_tum_trajectory(a.est);
     poses = associate_by_time(gt, est, max_diff_ns(a, gt), a.gt, a.est);
   } else if (a.format == "kitti") {
@@ -499,7 +510,8 @@ void register_eval(CLI::App& app) {
   cmd->add_option("--gt", args->gt, "Ground-truth trajectory file (with --est)");
   cmd->add_option("--est", args->est, "Estimated trajectory file (with --gt)");
   cmd->add_option("--format", args->format,
-                  "Format of --gt/--est: tum (associate by timestamp) or kitti (by index)")
+                  "Format of --gt/--est: tum (associate by timestamp; --gt may also be EuRoC's "
+                  "data.csv) or kitti (by index)")
       ->capture_default_str();
   cmd->add_option("--json", args->json_out, "Write the figures of --gt/--est here");
   cmd->add_option("--run", args->run, "Output folder of flexvo run (writes DIR/eval.json)");

@@ -1,6 +1,6 @@
-// `flexvo run`: the odometry over a dataset folder or video files (one per camera), with progress,
-// Ctrl-C / SIGTERM handling and every output (trajectories, rig parameters, per-frame stats,
-// keyframe depth, point cloud, summary). Every option, the device and the input are checked
+// `flexvo run`: the odometry over a dataset folder, video files (one per camera) or a ROS bag, with
+// progress, Ctrl-C / SIGTERM handling and every output (trajectories, rig parameters, per-frame
+// stats, keyframe depth, point cloud, summary). Every option, the device and the input are checked
 // before --out is touched.
 #include <unistd.h>
 
@@ -56,7 +56,9 @@ class StopSignals {
 struct RunOptions {
   std::string dataset;
   std::string video;  // comma-separated, one file per camera
-  std::string rig;    // with --video: calibration file(s), comma-separated
+  std::string rig;    // with --video or a bag: calibration file(s), comma-separated
+  std::string topics;  // with a bag: comma-separated, one image topic per camera
+  std::string gt;      // with a bag: ground-truth poses (TUM, EuRoC CSV, KITTI)
   double fps = 0;     // with --video: frame i at i / fps s
   bool fps_given = false;  // otherwise the container's timestamps
   std::string out;
@@ -100,14 +102,15 @@ void report_validation_messages(const vk::Context& ctx) {
 }
 
 // "a,b,c" -> {"a", "b", "c"}; an empty item is an error naming the option.
-std::vector<std::filesystem::path> split_list(const std::string& list, const std::string& option) {
+std::vector<std::filesystem::path> split_list(const std::string& list, const std::string& option,
+                                              const std::string& what = "file names") {
   std::vector<std::filesystem::path> items;
   size_t begin = 0;
   while (true) {
     const size_t end = list.find(',', begin);
     const std::string item = list.substr(begin, end == std::string::npos ? end : end - begin);
     if (item.empty())
-      throw Error(option + ": expected comma-separated file names, found an empty one in '" +
+      throw Error(option + ": expected comma-separated " + what + ", found an empty one in '" +
                   list + "'");
     items.emplace_back(item);
     if (end == std::string::npos) return items;
@@ -115,14 +118,50 @@ std::vector<std::filesystem::path> split_list(const std::string& list, const std
   }
 }
 
-// The input: a dataset folder, or with --video one video file per camera of the --rig
-// calibration. Checked as a whole before any file is opened.
+// A ROS bag is named by its extension: a dataset folder is never one.
+bool is_bag(const std::string& input) {
+  return input.size() > 4 && input.compare(input.size() - 4, 4, ".bag") == 0;
+}
+
+// A ROS bag with one --topics entry per camera of the --rig calibration.
+std::unique_ptr<Dataset> open_bag(const RunOptions& o) {
+  if (!rosbag_input_available())
+    throw Error("flexvo was built without ROS bag input (librosbag-storage-dev not found)");
+  if (o.format != "auto") throw Error("--format: only for a dataset folder, not with a ROS bag");
+  if (o.fps_given) throw Error("--fps: only with --video (a ROS bag has header stamps)");
+  if (o.rig.empty())
+    throw Error(o.dataset + ": a ROS bag needs --rig FILE (the calibration of the cameras, one " +
+                "--topics entry per camera)");
+  const Rig rig = load_rig(split_list(o.rig, "--rig"));
+  RosbagOptions bopt;
+  if (!o.topics.empty()) {
+    for (const auto& t : split_list(o.topics, "--topics", "topics"))
+      bopt.topics.push_back(t.string());
+  }
+  bopt.rig_source = o.rig;
+  bopt.dataset.gt_poses = o.gt;
+  return open_rosbag(o.dataset, rig, bopt);
+}
+
+// The input: a dataset folder, with --video one video file per camera of the --rig
+// calibration, or a ROS bag. Checked as a whole before any file is opened.
 std::unique_ptr<Dataset> open_input(const RunOptions& o) {
+  if (o.video.empty() && is_bag(o.dataset)) return open_bag(o);
+  if (!o.topics.empty()) {
+    throw Error("--topics: only with a ROS bag (a file ending in .bag), not with " +
+                (o.video.empty()
+                     ? o.dataset.empty() ? std::string("no input") : "'" + o.dataset + "'"
+                     : std::string("--video")));
+  }
+  if (!o.gt.empty())
+    throw Error("--gt: only with a ROS bag (a dataset folder brings its own ground truth)");
   if (o.video.empty()) {
     if (o.dataset.empty())
       throw Error("dataset: expected a dataset folder, or --video with one file per camera");
     if (!o.rig.empty())
-      throw Error("--rig: only with --video (a dataset folder brings its own calibration)");
+      throw Error(
+          "--rig: only with --video or a ROS bag (a dataset folder brings its own "
+          "calibration)");
     if (o.fps_given) throw Error("--fps: only with --video (a dataset folder has its timestamps)");
     return open_dataset(o.dataset, parse_dataset_format(o.format), DatasetOptions{});
   }
@@ -165,7 +204,7 @@ void run(const RunOptions& o) {
     options.set(kv.substr(0, eq), kv.substr(eq + 1), "--set");
   }
   auto dataset = open_input(o);
-  // What messages name the input by: the folder, or the video files as given.
+  // What messages name the input by: the folder or bag, or the video files as given.
   const std::string source = o.video.empty() ? o.dataset : o.video;
   const Rig& rig = dataset->rig();
   if ((o.oracle_depth || o.oracle_poses) && dataset->format() != DatasetFormat::kSynth &&
@@ -186,9 +225,11 @@ void run(const RunOptions& o) {
   check_rig_fits_device(ctx, rig, options.tracker, source);
   if (!o.quiet) {
     std::cerr << "flexvo run: " << dataset_format_name(dataset->format())
-              << (o.video.empty() ? " dataset " : " files ") << source
-              << ", " << rig.num_cameras() << " camera(s), frames " << frames.front() << ".."
-              << frames.back();
+              << (!o.video.empty()    ? " files "
+                  : is_bag(o.dataset) ? " bag "
+                                      : " dataset ")
+              << source << ", " << rig.num_cameras() << " camera(s), frames " << frames.front()
+              << ".." << frames.back();
     if (frames.size() > 1 && frames[1] - frames[0] > 1)
       std::cerr << " every " << frames[1] - frames[0] << " (" << frames.size() << " frames)";
     std::cerr << ", device " << ctx.info().name << "\n";
@@ -272,14 +313,23 @@ void run(const RunOptions& o) {
 void register_run(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();
   auto* cmd = app.add_subcommand(
-      "run", "Run the odometry on a dataset (KITTI, EuRoC, synthetic) or on video files");
-  cmd->add_option("dataset", o->dataset, "Dataset folder (or --video instead)");
+      "run", "Run the odometry on a dataset (KITTI, EuRoC, synthetic), video files or a ROS bag");
+  cmd->add_option("dataset", o->dataset,
+                  "Dataset folder, or a ROS 1 bag (FILE.bag, with --topics and --rig); or --video "
+                  "instead");
   cmd->add_option("--video", o->video,
                   "Video files instead of a dataset folder, one per camera in rig order, "
                   "comma-separated (left.mkv,right.mkv); frames are paired in lockstep");
   cmd->add_option("--rig", o->rig,
-                  "With --video: the cameras' calibration, any format `flexvo rig show` reads "
-                  "(EuRoC: sensor.yaml files, comma-separated)");
+                  "With --video or a bag: the cameras' calibration, any format `flexvo rig show` "
+                  "reads (EuRoC: sensor.yaml files, comma-separated)");
+  cmd->add_option("--topics", o->topics,
+                  "With a ROS bag: its image topics (sensor_msgs/Image or CompressedImage), one "
+                  "per camera in rig order, comma-separated (/cam0/image_raw,/cam1/image_raw); "
+                  "messages are paired by header stamp within 2 ms");
+  cmd->add_option("--gt", o->gt,
+                  "With a ROS bag: ground-truth poses (TUM, EuRoC CSV or KITTI), so the "
+                  "trajectory starts at the ground truth's first pose (flexvo eval --gt)");
   auto* fps = cmd->add_option(
       "--fps", o->fps,
       "With --video: frame i is at i / F seconds (default: the container's timestamps)");
