@@ -58,6 +58,22 @@ foreach(binary flexvo_test_host flexvo_test_cli)
     target_compile_definitions(${binary} PRIVATE FLEXVO_HAVE_VIDEOIO)
   endif()
 endforeach()
+# The ROS bag tests write their input with librosbag_storage (tests/support/rosbag_writer.h), in
+# a C++17 object library like the reader's (vo/io/CMakeLists.txt).
+if(FLEXVO_HAVE_ROSBAG AND (TARGET flexvo_test_host OR TARGET flexvo_test_cli))
+  add_library(flexvo_test_rosbag OBJECT support/rosbag_writer.cpp)
+  set_target_properties(flexvo_test_rosbag PROPERTIES CXX_STANDARD 17)
+  target_include_directories(flexvo_test_rosbag PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(flexvo_test_rosbag SYSTEM PRIVATE ${FLEXVO_ROSBAG_INCLUDE_DIR}
+    ${FLEXVO_SENSOR_MSGS_INCLUDE_DIR} ${FLEXVO_ROSBAG_INCLUDE_DIRS})
+  foreach(binary flexvo_test_host flexvo_test_cli)
+    if(TARGET ${binary})
+      target_sources(${binary} PRIVATE $<TARGET_OBJECTS:flexvo_test_rosbag>)
+      target_link_libraries(${binary} PRIVATE ${FLEXVO_ROSBAG_LIBRARIES})
+      target_compile_definitions(${binary} PRIVATE FLEXVO_HAVE_ROSBAG)
+    endif()
+  endforeach()
+endif()
 
 # The kernel parity tests once more under GPU-assisted validation, which instruments every
 # shader and reports out-of-bounds descriptor accesses (synchronisation validation is part of
