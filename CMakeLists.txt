@@ -70,6 +70,46 @@ add_subdirectory(vo)
 if(FLEXVO_BUILD_TOOLS)
   add_subdirectory(tools)
 endif()
+# The Python module (tools/python): the system Python 3 (/usr/bin/python3 unless
+# Python_EXECUTABLE says otherwise) and Debian's pybind11. Not in sanitizer or fuzzer builds: a
+# module built with ASan loads only into an interpreter started with the ASan runtime.
+option(FLEXVO_PYTHON "Build the Python module (pybind11) when Python's headers and pybind11 are found" ON)
+set(FLEXVO_HAVE_PYTHON OFF)
+if(FLEXVO_PYTHON AND NOT FLEXVO_SANITIZE AND NOT FLEXVO_FUZZ)
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python the module is built for")
+  endif()
+  find_package(Python 3 QUIET COMPONENTS Interpreter Development.Module)
+  if(Python_FOUND)
+    set(PYBIND11_FINDPYTHON ON)
+    find_package(pybind11 2.6 CONFIG QUIET)
+  endif()
+  if(Python_FOUND AND pybind11_FOUND)
+    set(FLEXVO_HAVE_PYTHON ON)
+    # Where `cmake --install` puts the module: Python's own platlib (Debian:
+    # /usr/local/lib/python3.11/dist-packages), relative to the install prefix when it lies
+    # under it; else the prefix's lib/pythonX.Y/site-packages.
+    execute_process(COMMAND ${Python_EXECUTABLE} -c
+      "import sysconfig; print(sysconfig.get_path('platlib'))"
+      OUTPUT_VARIABLE flexvo_platlib OUTPUT_STRIP_TRAILING_WHITESPACE)
+    cmake_path(IS_PREFIX CMAKE_INSTALL_PREFIX "${flexvo_platlib}" NORMALIZE flexvo_under_prefix)
+    if(flexvo_platlib AND flexvo_under_prefix)
+      cmake_path(RELATIVE_PATH flexvo_platlib BASE_DIRECTORY ${CMAKE_INSTALL_PREFIX}
+        OUTPUT_VARIABLE flexvo_python_dir)
+    else()
+      set(flexvo_python_dir
+        lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/site-packages)
+    endif()
+    set(FLEXVO_PYTHON_INSTALL_DIR ${flexvo_python_dir} CACHE PATH
+      "Where cmake --install puts the Python module (relative: under the install prefix)")
+    add_subdirectory(tools/python)
+  else()
+    message(STATUS "flexvo: building without the Python module (needs python3-dev and "
+      "pybind11-dev; found Python headers: ${Python_Development.Module_FOUND}, pybind11: "
+      "${pybind11_FOUND})")
+  endif()
+endif()
+
 if(FLEXVO_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -9,7 +9,7 @@ packages=(cmake ninja-build g++ pkg-config libvulkan-dev mesa-vulkan-drivers
   vulkan-validationlayers glslang-tools spirv-tools libeigen3-dev libopencv-dev
   libopencv-videoio-dev
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev
-  python3-matplotlib python3-numpy ${FLEXVO_EXTRA_PACKAGES:-})
+  python3-matplotlib python3-numpy python3-dev pybind11-dev python3-pytest ${FLEXVO_EXTRA_PACKAGES:-})
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
