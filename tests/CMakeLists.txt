@@ -95,6 +95,18 @@ if(NOT FLEXVO_SANITIZE)
       -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
       -DWORK_DIR=${PROJECT_BINARY_DIR}/install_test
       -DGENERATOR=${CMAKE_GENERATOR}
+      "-DPYTHON_DIR=$<$<BOOL:${FLEXVO_HAVE_PYTHON}>:${FLEXVO_PYTHON_INSTALL_DIR}>"
+      -DPYTHON=${Python_EXECUTABLE}
       -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
   set_tests_properties(flexvo_install_consumer PROPERTIES LABELS "install" TIMEOUT 600)
+endif()
+
+# The Python module under pytest (tests/python): parity of poses with `flexvo run`, options,
+# input checks, the keyframe callback, the dataset readers and evaluate().
+if(FLEXVO_HAVE_PYTHON AND TARGET flexvo_cli)
+  add_test(NAME flexvo_python_pytest
+    COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python
+    WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+  set_tests_properties(flexvo_python_pytest PROPERTIES LABELS "python" TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;FLEXVO_BIN=$<TARGET_FILE:flexvo_cli>;FLEXVO_VALIDATION=1")
 endif()

@@ -88,3 +88,23 @@ endif()
 if(NOT custom_out STREQUAL out)
   message(FATAL_ERROR "the custom-source example's poses differ from the dataset reader's")
 endif()
+
+# The Python module, where this build has one: installed into FLEXVO_PYTHON_INSTALL_DIR under the
+# prefix, and importable from there.
+if(PYTHON_DIR)
+  if(IS_ABSOLUTE "${PYTHON_DIR}")
+    message(STATUS "FLEXVO_PYTHON_INSTALL_DIR is absolute (${PYTHON_DIR}): not under the prefix, not checked")
+  else()
+    file(GLOB module ${WORK_DIR}/prefix/${PYTHON_DIR}/flexvo*.so)
+    if(NOT module)
+      message(FATAL_ERROR "the Python module is not in ${WORK_DIR}/prefix/${PYTHON_DIR}")
+    endif()
+    execute_process(COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${WORK_DIR}/prefix/${PYTHON_DIR}
+                    ${PYTHON} -c "import flexvo; print('flexvo', flexvo.__version__, flexvo.__file__)"
+                    RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+    message(STATUS "python said: ${out}${err}")
+    if(rc OR NOT out MATCHES "flexvo [0-9]+\\.[0-9]+\\.[0-9]+ ${WORK_DIR}/prefix/")
+      message(FATAL_ERROR "the installed Python module did not import from the prefix (${rc})")
+    endif()
+  endif()
+endif()
