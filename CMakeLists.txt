@@ -104,9 +104,17 @@ if(FLEXVO_PYTHON AND NOT FLEXVO_SANITIZE AND NOT FLEXVO_FUZZ)
       "Where cmake --install puts the Python module (relative: under the install prefix)")
     add_subdirectory(tools/python)
   else()
+    set(flexvo_found_headers NO)
+    set(flexvo_found_pybind11 NO)
+    if(Python_Development.Module_FOUND)
+      set(flexvo_found_headers YES)
+    endif()
+    if(pybind11_FOUND)
+      set(flexvo_found_pybind11 YES)
+    endif()
     message(STATUS "flexvo: building without the Python module (needs python3-dev and "
-      "pybind11-dev; found Python headers: ${Python_Development.Module_FOUND}, pybind11: "
-      "${pybind11_FOUND})")
+      "pybind11-dev; Python headers found: ${flexvo_found_headers}, pybind11 found: "
+      "${flexvo_found_pybind11})")
   endif()
 endif()
 
