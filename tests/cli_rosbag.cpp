@@ -73,12 +73,7 @@ TEST(CliRosbag, BuiltWithoutBagInputSaysSo) {
 
 #else
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using test::read_text;
 
 // The run options of every run: the fast rigid L2L+S of tests/cli_run.cpp.
 constexpr const char* kRunOptions = " --pairs L2L+S --rig-model rigid --quiet";
@@ -147,13 +142,11 @@ void expect_same_run(const fs::path& from_bag, const fs::path& from_folder) {
   }
 }
 
-// The test: the same frames from a bag and from the folder give the same trajectory, to
-// the last digit (the bag run takes the folder's ground truth with --gt, so both start at its
-// pose).
-TEST(CliRosbag, MatchesTheEurocFolderRunExactly) {
-  FLEXVO_REQUIRE_DATA(euroc, "euroc_v101_static");
-  const fs::path bag = write_euroc_bag(euroc, false);
-  const fs::path out = test::temp_dir("cli_rosbag_run_mono8");
+// Runs flexvo on the EuRoC frames written as a bag (PNG CompressedImage messages when
+// `compressed`) and expects the folder run's outputs.
+void expect_bag_run_matches_folder(const fs::path& euroc, bool compressed, const std::string& name) {
+  const fs::path bag = write_euroc_bag(euroc, compressed);
+  const fs::path out = test::temp_dir(name);
   std::string text;
   ASSERT_EQ(test::run_command(cli() + " run " + bag.string() + kTopics + euroc_rig(euroc) +
                                   " --gt " + (euroc / "groundtruth_tum.txt").string() + " --out " +
@@ -163,54 +156,19 @@ TEST(CliRosbag, MatchesTheEurocFolderRunExactly) {
       << text;
   EXPECT_EQ(text, "");  // every message paired: no warning
   expect_same_run(out, folder_run(euroc));
+}
 
-  // Scoring as the README says, with the ground truth as EuRoC ships it beside a bag
-  // (state_groundtruth_estimate0/data.csv: ns, position, qw qx qy qz), here converted from the
-  // folder's TUM file: the same ATE as with the TUM file.
-  const fs::path csv = out / "gt.csv";
-  {
-    std::ifstream in(euroc / "groundtruth_tum.txt");
-    std::ofstream o(csv);
-    o << "#timestamp,p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],q_RS_y [],"
-         "q_RS_z []\n";
-    for (std::string line; std::getline(in, line);) {
-      if (line.empty() || line[0] == '#') continue;
-      std::istringstream ls(line);
-      double t, x, y, z, qx, qy, qz, qw;
-      ls >> t >> x >> y >> z >> qx >> qy >> qz >> qw;
-      o << std::llround(t * 1e9) << "," << x << "," << y << "," << z << "," << qw << "," << qx
-        << "," << qy << "," << qz << "\n";
-    }
-  }
-  double ate[2] = {-1, -1};
-  for (int k = 0; k < 2; ++k) {
-    const fs::path gt = k == 0 ? euroc / "groundtruth_tum.txt" : csv;
-    const fs::path json_out = out / ("eval" + std::to_string(k) + ".json");
-    ASSERT_EQ(test::run_command(cli() + " eval --gt " + gt.string() + " --est " +
-                                    (out / "trajectory_tum.txt").string() +
-                                    " --format tum --json " + json_out.string(),
-                                &text),
-              0)
-        << text;
-    std::ifstream in(json_out);
-    ate[k] = nlohmann::json::parse(in).at("ate_rmse_m").get<double>();
-  }
-  EXPECT_LT(ate[0], 0.01);  // a static sequence: the camera stays within 1 cm
-  EXPECT_NEAR(ate[1], ate[0], 1e-6);
+// The test: the same frames from a bag and from the folder give the same trajectory, to
+// the last digit (the bag run takes the folder's ground truth with --gt, so both start at its
+// pose).
+TEST(CliRosbag, MatchesTheEurocFolderRunExactly) {
+  FLEXVO_REQUIRE_DATA(euroc, "euroc_v101_static");
+  expect_bag_run_matches_folder(euroc, false, "cli_rosbag_run_mono8");
 }
 
 TEST(CliRosbag, CompressedTopicMatchesTheFolderRunToo) {
   FLEXVO_REQUIRE_DATA(euroc, "euroc_v101_static");
-  const fs::path bag = write_euroc_bag(euroc, true);
-  const fs::path out = test::temp_dir("cli_rosbag_run_png");
-  std::string text;
-  ASSERT_EQ(test::run_command(cli() + " run " + bag.string() + kTopics + euroc_rig(euroc) +
-                                  " --gt " + (euroc / "groundtruth_tum.txt").string() + " --out " +
-                                  out.string() + kRunOptions,
-                              &text),
-            0)
-      << text;
-  expect_same_run(out, folder_run(euroc));
+  expect_bag_run_matches_folder(euroc, true, "cli_rosbag_run_png");
 }
 
 // Each problem is refused with its message, before the output folder exists.

@@ -40,12 +40,7 @@ TEST(CliVideo, BuiltWithoutVideoInputSaysSo) {
 
 #else
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using test::read_text;
 
 // The run options of both runs: the fast rigid L2L+S of tests/cli_run.cpp.
 constexpr const char* kRunOptions = " --pairs L2L+S --rig-model rigid --quiet";

@@ -8,8 +8,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 #include "runtime/error.h"
 
@@ -94,6 +96,13 @@ std::filesystem::path temp_dir(const std::string& name) {
 }
 
 std::filesystem::path cli_path() { return std::filesystem::path(FLEXVO_CLI); }
+
+std::string read_text(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
 
 int run_command(const std::string& command, std::string* output) {
   std::string full = command + " 2>&1";

@@ -92,6 +92,9 @@ void diagf(const char* format, ...) __attribute__((format(printf, 1, 2)));  // p
 // Runs a shell command, returns its exit status; stdout+stderr go to `output`.
 int run_command(const std::string& command, std::string* output);
 
+// The whole content of a text file ("" when it cannot be read).
+std::string read_text(const std::filesystem::path& path);
+
 }  // namespace flexvo::test
 
 // Use in a test body: skips (or fails under CI) when the data folder is missing.
