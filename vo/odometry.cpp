@@ -259,6 +259,14 @@ struct Odometry::Impl {
     mapper.set_depth(d, v);
   }
 
+  // The rig parameters a new map starts from: rest, fitted to the current frame's static pairs
+  // when calibrate_first_frame is on (the first frame, and a re-initialisation after a runaway).
+  Eigen::VectorXd calibrated_rest_params() const {
+    const Eigen::VectorXd rest = model->rest_params();
+    if (!options.calibrate_first_frame) return rest;
+    return calibrate_static_params(frame, *model, mapper.pairs().static_pairs, rest);
+  }
+
   void make_first_keyframe(const Eigen::VectorXd& theta, const FrameOracle* oracle) {
     const auto cfr = cam_from_rig(theta);
     if (oracle_fields(oracle).depth) {
@@ -462,9 +470,9 @@ void Odometry::Impl::initialise(const FrameBundle& bundle, const std::vector<cv:
   const OracleFields given = oracle_fields(oracle);
   const Eigen::Isometry3d world_from_rig =
       given.pose ? *oracle->world_from_rig : Eigen::Isometry3d::Identity();
-  Eigen::VectorXd theta = given.theta ? *oracle->rig_params : model->rest_params();
-  if (!given.theta && !given.depth && options.calibrate_first_frame)
-    theta = calibrate_static_params(frame, *model, mapper.pairs().static_pairs, theta);
+  const Eigen::VectorXd theta = given.theta  ? *oracle->rig_params
+                                : given.depth ? model->rest_params()
+                                              : calibrated_rest_params();
   const auto t0 = std::chrono::steady_clock::now();
   make_first_keyframe(theta, oracle);
   add_mapper_counters(r);  // the first static stereo
@@ -729,9 +737,7 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
     // depth comes from static stereo alone, so the next keyframe settles pan again, as the
     // first keyframe's does (docs/decisions.md, "Re-initialisation").
     if (m.runaway && !oracle_fields(oracle).theta) {
-      m.theta = model->rest_params();
-      if (options.calibrate_first_frame)
-        m.theta = calibrate_static_params(frame, *model, mapper.pairs().static_pairs, m.theta);
+      m.theta = calibrated_rest_params();
       prior.reset(m.theta);
     }
     if (!oracle) pan_settled = false;
