@@ -85,9 +85,10 @@ void one_shot_copy(Context& ctx, VkBuffer src, VkBuffer dst, size_t src_off, siz
 
 Buffer::Buffer(Context& ctx, size_t bytes) : ctx_(&ctx), bytes_(bytes) {
   assert(bytes > 0);
-  const VkBufferUsageFlags usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
-                                   VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
-                                   VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+  // Indirect too, so that a kernel can size a later dispatch (Stream::dispatch_indirect).
+  const VkBufferUsageFlags usage =
+      VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
+      VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT;
   const bool direct = ctx.info().device_local_host_visible;
   auto raw = direct ? create_raw(ctx, bytes, usage, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | kHostMapped, 0)
                     : create_raw(ctx, bytes, usage, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0);

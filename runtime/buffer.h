@@ -16,7 +16,8 @@ namespace flexvo::vk {
 class Buffer {
  public:
   Buffer() = default;
-  // `bytes` > 0. The buffer is a storage buffer usable as transfer source and destination.
+  // `bytes` > 0. The buffer is a storage buffer usable as transfer source and destination and
+  // as the source of indirect dispatch sizes.
   Buffer(Context& ctx, size_t bytes);
   ~Buffer();
   Buffer(Buffer&& other) noexcept;

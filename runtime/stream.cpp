@@ -91,10 +91,12 @@ void Stream::barrier() {
   mb.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT |
-                     VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+                     VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT |
+                     VK_ACCESS_INDIRECT_COMMAND_READ_BIT;
   vkCmdPipelineBarrier(cb_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
-                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1,
-                       &mb, 0, nullptr, 0, nullptr);
+                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT |
+                           VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT,
+                       0, 1, &mb, 0, nullptr, 0, nullptr);
 }
 
 VkDescriptorSet Stream::allocate_set(VkDescriptorSetLayout layout) {
@@ -124,12 +126,8 @@ VkDescriptorSet Stream::allocate_set(VkDescriptorSetLayout layout) {
   }
 }
 
-void Stream::record_dispatch(const Kernel& kernel, std::initializer_list<Binding> buffers,
-                             const void* push, uint32_t push_bytes,
-                             std::array<uint32_t, 3> groups, bool barrier_before) {
-  const std::vector<const Buffer*> bound = buffers_by_binding(kernel, buffers, push_bytes);
-  begin_if_needed();
-  if (need_barrier_ && barrier_before) barrier();
+void Stream::bind(const Kernel& kernel, const std::vector<const Buffer*>& bound, const void* push,
+                  uint32_t push_bytes) {
   VkDescriptorSet set = allocate_set(kernel.set_layout());
   std::vector<VkDescriptorBufferInfo> infos;
   infos.reserve(bound.size());
@@ -151,9 +149,47 @@ void Stream::record_dispatch(const Kernel& kernel, std::initializer_list<Binding
                           nullptr);
   if (push_bytes)
     vkCmdPushConstants(cb_, kernel.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, push);
+}
+
+void Stream::record_dispatch(const Kernel& kernel, std::initializer_list<Binding> buffers,
+                             const void* push, uint32_t push_bytes,
+                             std::array<uint32_t, 3> groups, bool barrier_before) {
+  const std::vector<const Buffer*> bound = buffers_by_binding(kernel, buffers, push_bytes);
+  begin_if_needed();
+  if (need_barrier_ && barrier_before) barrier();
+  bind(kernel, bound, push, push_bytes);
   vkCmdDispatch(cb_, groups[0], groups[1], groups[2]);
   need_barrier_ = true;
   ++dispatches_;
+}
+
+void Stream::record_dispatch_indirect(const Kernel& kernel, std::initializer_list<Binding> buffers,
+                                      const void* push, uint32_t push_bytes, const Buffer& sizes,
+                                      size_t offset, bool barrier_before) {
+  const std::vector<const Buffer*> bound = buffers_by_binding(kernel, buffers, push_bytes);
+  if (!sizes) throw Error("kernel " + kernel.spec().name + ": indirect dispatch given no buffer");
+  if (offset % 4 != 0 || offset + 3 * sizeof(uint32_t) > sizes.size())
+    throw Error("kernel " + kernel.spec().name + ": indirect dispatch sizes at byte " +
+                std::to_string(offset) + " of a " + std::to_string(sizes.size()) +
+                "-byte buffer");
+  begin_if_needed();
+  if (need_barrier_ && barrier_before) barrier();
+  bind(kernel, bound, push, push_bytes);
+  vkCmdDispatchIndirect(cb_, sizes.handle(), offset);
+  need_barrier_ = true;
+  ++dispatches_;
+}
+
+void Stream::update(Buffer& dst, const void* data, size_t bytes, size_t offset) {
+  if (bytes == 0 || bytes % 4 != 0 || bytes > 65536 || offset % 4 != 0 ||
+      offset + bytes > dst.size())
+    throw Error("Stream::update: " + std::to_string(bytes) + " bytes at byte " +
+                std::to_string(offset) + " of a " + std::to_string(dst.size()) +
+                "-byte buffer (a multiple of 4, at most 65536, inside the buffer)");
+  begin_if_needed();
+  if (need_barrier_) barrier();
+  vkCmdUpdateBuffer(cb_, dst.handle(), offset, bytes, data);
+  need_barrier_ = true;
 }
 
 void Stream::copy(const Buffer& src, Buffer& dst, size_t bytes, size_t src_offset,

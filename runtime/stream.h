@@ -56,6 +56,26 @@ class Stream {
                            const Push& push, std::array<uint32_t, 3> groups) {
     record_dispatch(kernel, buffers, &push, sizeof(Push), groups, false);
   }
+  // Records a dispatch whose workgroup counts (three uint32: x, y, z) are read from `sizes` at
+  // `offset` (a multiple of 4) when it runs, so an earlier kernel of the same submission can
+  // size it; the barrier before it makes that kernel's writes visible to the read. Every
+  // count must be within the device's maxComputeWorkGroupCount (the caller's contract).
+  template <class Push>
+  void dispatch_indirect(const Kernel& kernel, std::initializer_list<Binding> buffers,
+                         const Push& push, const Buffer& sizes, size_t offset) {
+    record_dispatch_indirect(kernel, buffers, &push, sizeof(Push), sizes, offset, true);
+  }
+  // Same, without the barrier before it (independent of the previous dispatch, whose sizes were
+  // made visible by an earlier barrier).
+  template <class Push>
+  void dispatch_indirect_concurrent(const Kernel& kernel, std::initializer_list<Binding> buffers,
+                                    const Push& push, const Buffer& sizes, size_t offset) {
+    record_dispatch_indirect(kernel, buffers, &push, sizeof(Push), sizes, offset, false);
+  }
+  // Writes `bytes` (a multiple of 4, at most 65536) of host data into dst when the commands
+  // run, in order with the other commands (vkCmdUpdateBuffer): for small per-submission
+  // records that a host upload would race with.
+  void update(Buffer& dst, const void* data, size_t bytes, size_t offset = 0);
   void copy(const Buffer& src, Buffer& dst, size_t bytes, size_t src_offset = 0,
             size_t dst_offset = 0);
   void fill(Buffer& dst, uint32_t value, size_t bytes = VK_WHOLE_SIZE, size_t offset = 0);
@@ -73,6 +93,12 @@ class Stream {
   void record_dispatch(const Kernel& kernel, std::initializer_list<Binding> buffers,
                        const void* push, uint32_t push_bytes, std::array<uint32_t, 3> groups,
                        bool barrier_before);
+  void record_dispatch_indirect(const Kernel& kernel, std::initializer_list<Binding> buffers,
+                                const void* push, uint32_t push_bytes, const Buffer& sizes,
+                                size_t offset, bool barrier_before);
+  // Binds the kernel, a fresh descriptor set with the buffers and the push constants.
+  void bind(const Kernel& kernel, const std::vector<const Buffer*>& bound, const void* push,
+            uint32_t push_bytes);
   void begin_if_needed();
   void barrier();
   VkDescriptorSet allocate_set(VkDescriptorSetLayout layout);

@@ -1,8 +1,16 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
-// Epipolar SSD search (§3.1, §3.4): one invocation per (keyframe pixel, camera pair), every
-// enabled pair in one dispatch (z = pair). Writes one DepthObs per keyframe pixel and pair.
+// Epipolar SSD search (§3.1, §3.4), every enabled pair in one dispatch (z = pair), in two
+// kernels from this source. depth_search_select (FLEXVO_SEARCH_SELECT): one invocation per
+// (keyframe pixel, pair) works out the pixel's epipolar segment and either writes its rejection
+// or appends the pixel to its pair's list (one list of pixels with a prior, one without).
+// depth_search: one invocation per listed pixel, dispatched indirectly with the sizes the
+// select pass wrote, searches the segment. Together they write one DepthObs per keyframe pixel
+// and pair. The split keeps every SIMD lane of the search busy: in a dispatch over all pixels
+// most lanes of a vector had rejected their pixel and waited for the few that search, and
+// short prior searches waited for long searches without prior (docs/decisions.md, "Search
+// lists").
 #include "depth_common.glsl"
 
 // Intensities of pyramid levels 0 and 1 (half size; pixel centre x1 = x0 / 2 - 0.25), packed
@@ -21,6 +29,14 @@ layout(std430, binding = DEPTH_SEARCH_OBSERVATIONS) writeonly buffer Observation
   DepthObs obs[];
 };
 layout(std430, binding = DEPTH_SEARCH_COUNTERS) buffer Counters { DepthSearchCounters counters[]; };
+// The indirect dispatch sizes of the two lists (x, y, z each) and each pair's list lengths.
+layout(std430, binding = DEPTH_SEARCH_LISTS) buffer Lists {
+  uint dispatch_size[FLEXVO_SEARCH_LIST_HEADER];
+  uvec2 list_length[];  // per pair: (with prior, without prior)
+};
+// Per pair, in its obs range: the listed pixels (y * width + x); the list with prior grows
+// from the range's start, the one without from its end.
+layout(std430, binding = DEPTH_SEARCH_ITEMS) buffer Items { uint items[]; };
 layout(push_constant) uniform Push { DepthSearchParams p; };
 
 // One camera's image at one pyramid level: w x h pixels from `off` in the packed buffer.
@@ -129,24 +145,37 @@ void emit(uint o, int status, float idepth, float var, float position, int best)
 }
 void reject(uint o, int status) { emit(o, status, depth_nan(), depth_nan(), 0.0, -1); }
 
-void main() {
-  // The pair is the workgroup's z (local size z is 1): uniform over the workgroup, so its
-  // records are loaded once per workgroup rather than per invocation.
-  const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y, z = gl_WorkGroupID.z;
-  if (z >= p.num_pairs) return;
-  const DepthPair pr = pairs[z];
-  const DepthCamera ci = cams[pr.key_cam];
-  const DepthCamera cj = cams[pr.frame_cam];
-  if (x >= ci.width || y >= ci.height) return;
-  const uint o = pr.obs_offset + y * ci.width + x;
-  const DepthState s = states[ci.offset + y * ci.width + x];
-  if (s.blacklist > p.max_blacklist) { reject(o, FLEXVO_OBS_SKIPPED); return; }
+// A pixel's epipolar segment in the frame camera and what the search needs of it.
+struct Segment {
+  vec3 a, t;      // frame-camera point of inverse depth rho: (a + rho t) / rho
+  vec2 pix;       // the keyframe pixel
+  vec2 start, ej; // first position of the clipped segment and its direction (frame px)
+  vec2 step_i;    // keyframe sample spacing along the matching direction
+  float s0;       // start's distance along ej from the projection of the range's smallest idepth
+  float scale;    // frame px per keyframe px along the line
+  float ge;       // keyframe gradient along the line
+  vec2 g;         // keyframe gradient
+  int hw;         // half window
+  int steps;      // positions on the segment
+  bool prior;     // the pixel has a prior (short search around it)
+};
+
+// Works out pixel (x, y)'s segment for pair pr; returns FLEXVO_SEARCH_GO if it is to be
+// searched, else the FLEXVO_OBS_* status of its rejection.
+#define FLEXVO_SEARCH_GO -1
+int segment(uint x, uint y, DepthPair pr, DepthCamera ci, DepthCamera cj, DepthState s,
+            out Segment sg) {
+  sg.prior = s.validity > 0;
+  if (s.blacklist > p.max_blacklist) return FLEXVO_OBS_SKIPPED;
 
   const mat3 R = pose_rotation(pr.camj_from_cami);
   const vec3 t = pose_translation(pr.camj_from_cami);
   const vec2 pix = vec2(float(x), float(y));
   const vec3 ray = vec3((pix.x - pr.cxi) / pr.fxi, (pix.y - pr.cyi) / pr.fyi, 1.0);
   const vec3 a = R * ray;  // frame-camera point of inverse depth rho is (a + rho t) / rho
+  sg.a = a;
+  sg.t = t;
+  sg.pix = pix;
 
   // Search range in inverse depth: prior +- k sigma, or everything for new pixels; only the
   // part in front of the frame camera (a.z + rho t.z > 0).
@@ -163,7 +192,7 @@ void main() {
   } else if (a.z < kMinZ) {
     hi = lo - 1.0;
   }
-  if (!(hi > lo)) { reject(o, FLEXVO_OBS_OUT_OF_IMAGE); return; }
+  if (!(hi > lo)) return FLEXVO_OBS_OUT_OF_IMAGE;
 
   const vec2 pa = depth_project(a + lo * t, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
   const vec2 pb = depth_project(a + hi * t, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
@@ -173,11 +202,10 @@ void main() {
   const vec3 qm = a + mid * t;
   const vec2 dmid = vec2(pr.fxj * (t.x * qm.z - qm.x * t.z), pr.fyj * (t.y * qm.z - qm.y * t.z)) /
                     (qm.z * qm.z);
-  if (length(dmid) * (p.max_idepth - p.min_idepth) < 0.5) {
-    reject(o, FLEXVO_OBS_SKIPPED);  // no baseline: the line has no extent
-    return;
-  }
+  // No baseline: the line has no extent.
+  if (length(dmid) * (p.max_idepth - p.min_idepth) < 0.5) return FLEXVO_OBS_SKIPPED;
   const vec2 ej = normalize(dmid);
+  sg.ej = ej;
   float s0 = 0.0;  // segment [s0, s1] along ej from pa
   float s1 = dot(pb - pa, ej);
   if (s1 < p.min_search_px) {
@@ -189,7 +217,7 @@ void main() {
   // prior, where a short window too often finds a second, equally good match somewhere on a
   // line hundreds of px long.
   const int hw = s.validity > 0 ? 2 : p.init_half_window;
-  const int nw = 2 * hw + 1;
+  sg.hw = hw;
   // Clip to the frame image with room for the +-hw window along the line (Liang-Barsky on s);
   // per axis the window reaches hw * |ej[k]| px.
   const vec2 m = float(hw) * abs(ej);
@@ -204,16 +232,17 @@ void main() {
       s1 = min(s1, u1);
     }
   }
-  if (!(s1 >= s0)) { reject(o, FLEXVO_OBS_OUT_OF_IMAGE); return; }
-  const vec2 start = pa + s0 * ej;
+  if (!(s1 >= s0)) return FLEXVO_OBS_OUT_OF_IMAGE;
+  sg.s0 = s0;
+  sg.start = pa + s0 * ej;
   // The small epsilon keeps exact integer lengths (pure stereo) away from the floor boundary.
-  const int steps = min(int(floor(s1 - s0 + 1e-3)) + 1, int(p.max_steps));
+  sg.steps = min(int(floor(s1 - s0 + 1e-3)) + 1, int(p.max_steps));
 
   // Keyframe direction that corresponds to ej: the image of ej in the keyframe at the same
   // depth, from the epipole geometry (the line through the pixel and the epipole).
   const vec3 c = -(transpose(R) * t);  // frame camera centre in keyframe coordinates
   vec2 ei = vec2(pr.fxi * c.x - c.z * (pix.x - pr.cxi), pr.fyi * c.y - c.z * (pix.y - pr.cyi));
-  if (length(ei) < 1e-12) { reject(o, FLEXVO_OBS_SKIPPED); return; }
+  if (length(ei) < 1e-12) return FLEXVO_OBS_SKIPPED;
   ei = normalize(ei);
   // Scale of the line between the images at the range centre: frame px per keyframe px. The
   // keyframe samples are taken 1 / scale apart so that they line up with the 1-px frame
@@ -235,16 +264,65 @@ void main() {
                        depth_project(qs, pr.fxj, pr.fyj, pr.cxj, pr.cyj));
     }
   }
-  if (!(scale >= p.min_scale && scale <= p.max_scale)) { reject(o, FLEXVO_OBS_SKIPPED); return; }
-  const vec2 step_i = ei / scale;
-  const vec2 g = key_g[ci.offset + y * ci.width + x];
-  const float ge = dot(g, ei);
-  if (abs(ge) < p.min_epl_grad) { reject(o, FLEXVO_OBS_SKIPPED); return; }
-  if (!inside(pix - float(hw) * step_i, 0.0, ci) || !inside(pix + float(hw) * step_i, 0.0, ci)) {
-    reject(o, FLEXVO_OBS_OUT_OF_IMAGE);
-    return;
-  }
+  if (!(scale >= p.min_scale && scale <= p.max_scale)) return FLEXVO_OBS_SKIPPED;
+  sg.scale = scale;
+  sg.step_i = ei / scale;
+  sg.g = key_g[ci.offset + y * ci.width + x];
+  sg.ge = dot(sg.g, ei);
+  if (abs(sg.ge) < p.min_epl_grad) return FLEXVO_OBS_SKIPPED;
+  if (!inside(pix - float(hw) * sg.step_i, 0.0, ci) || !inside(pix + float(hw) * sg.step_i, 0.0, ci))
+    return FLEXVO_OBS_OUT_OF_IMAGE;
+  return FLEXVO_SEARCH_GO;
+}
+
+#ifdef FLEXVO_SEARCH_SELECT
+
+void main() {
+  // The pair is the workgroup's z (local size z is 1): uniform over the workgroup, so its
+  // records are loaded once per workgroup rather than per invocation.
+  const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y, z = gl_WorkGroupID.z;
+  if (z >= p.num_pairs) return;
+  const DepthPair pr = pairs[z];
+  const DepthCamera ci = cams[pr.key_cam];
+  const DepthCamera cj = cams[pr.frame_cam];
+  if (x >= ci.width || y >= ci.height) return;
+  const uint o = pr.obs_offset + y * ci.width + x;
+  Segment sg;
+  const int status = segment(x, y, pr, ci, cj, states[ci.offset + y * ci.width + x], sg);
+  if (status != FLEXVO_SEARCH_GO) { reject(o, status); return; }
   atomicAdd(counters[z].searched, 1u);
+  // Append to the pair's list; the first pixel of each workgroup's worth of the list raises
+  // that list's indirect dispatch size (the lists of all pairs share one dispatch, z = pair).
+  const uint list = sg.prior ? 0u : 1u;
+  const uint i = list == 0u ? atomicAdd(list_length[z].x, 1u) : atomicAdd(list_length[z].y, 1u);
+  const uint cap = ci.width * ci.height;
+  items[pr.obs_offset + (list == 0u ? i : cap - 1u - i)] = y * ci.width + x;
+  if (i % FLEXVO_SEARCH_GROUP == 0u) atomicMax(dispatch_size[3u * list], i / FLEXVO_SEARCH_GROUP + 1u);
+}
+
+#else
+
+void main() {
+  // One invocation per listed pixel of list p.list (0: with prior, 1: without) and pair z.
+  const uint i = gl_GlobalInvocationID.x, z = gl_WorkGroupID.z;
+  if (z >= p.num_pairs) return;
+  const uint n = p.list == 0u ? list_length[z].x : list_length[z].y;
+  if (i >= n) return;
+  const DepthPair pr = pairs[z];
+  const DepthCamera ci = cams[pr.key_cam];
+  const DepthCamera cj = cams[pr.frame_cam];
+  const uint cap = ci.width * ci.height;
+  const uint px = items[pr.obs_offset + (p.list == 0u ? i : cap - 1u - i)];
+  const uint x = px % ci.width, y = px / ci.width;
+  const uint o = pr.obs_offset + px;
+  const DepthState s = states[ci.offset + px];
+  // The select pass decided to search this pixel; the same code gives the same segment.
+  Segment sg;
+  segment(x, y, pr, ci, cj, s, sg);
+  const vec3 a = sg.a, t = sg.t;
+  const vec2 pix = sg.pix, start = sg.start, ej = sg.ej, step_i = sg.step_i, g = sg.g;
+  const float s0 = sg.s0, scale = sg.scale, ge = sg.ge;
+  const int hw = sg.hw, nw = 2 * hw + 1, steps = sg.steps;
   // A pixel with prior, or on a short line: one pass over the whole line at level 0. A pixel
   // without prior on a line of at least p.coarse_min_steps (> 0): coarse to fine. A coarse pass
   // at level 1 over every second level-0 position with half the window finds the best and the
@@ -352,3 +430,5 @@ void main() {
       (2.0 * p.noise_var * scale * scale + p.pose_var_px * dot(g, g)) / (ge * ge);
   emit(o, FLEXVO_OBS_OK, rho, disp_var / dot(dq, dq), disp + s0, ib);
 }
+
+#endif

@@ -2,7 +2,10 @@
 // kernel; every mismatch is a flexvo::Error with an exact message, also in Release builds.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "layouts.h"
 #include "runtime/buffer.h"
@@ -85,6 +88,58 @@ TEST(KernelContract, DispatchAgainstKernelIsChecked) {
   s.submit_and_wait();
   EXPECT_EQ(s.dispatch_count(), 1u);
   EXPECT_EQ(dst.download_vector<float>(64), std::vector<float>(64, 0.0f));
+}
+
+// An indirect dispatch runs the workgroup counts found in its buffer when it runs: here written
+// by an update recorded before it in the same submission, one 16x8 workgroup of a 32x16 image.
+TEST(StreamIndirect, DispatchRunsTheSizesWrittenBeforeIt) {
+  auto& ctx = test::context();
+  vk::Kernel k(ctx, convert_spec(IMAGE_OP_BINDINGS, sizeof(gpu::ConvertParams)));
+  std::vector<uint8_t> pixels(32 * 16);
+  for (size_t i = 0; i < pixels.size(); ++i) pixels[i] = static_cast<uint8_t>(i % 251);
+  vk::Buffer src(ctx, pixels.size()), dst(ctx, pixels.size() * sizeof(float)),
+      sizes(ctx, 4 * sizeof(uint32_t));
+  src.upload(pixels.data(), pixels.size());
+  sizes.fill_zero();
+  vk::Stream s(ctx);
+  s.fill(dst, 0xffffffffu);  // NaN: a pixel no workgroup wrote
+  const uint32_t one[3] = {1, 1, 1};
+  s.update(sizes, one, sizeof(one), sizeof(uint32_t));
+  s.dispatch_indirect(k, {{IMAGE_OP_SRC, &src}, {IMAGE_OP_DST, &dst}},
+                      gpu::ConvertParams{32, 16, 32, 0}, sizes, sizeof(uint32_t));
+  s.submit_and_wait();
+  EXPECT_EQ(s.dispatch_count(), 1u);
+  const auto out = dst.download_vector<float>(pixels.size());
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 32; ++x) {
+      const float v = out[y * 32 + x];
+      if (x < 16 && y < 8) EXPECT_EQ(v, float(pixels[y * 32 + x])) << x << "," << y;
+      else EXPECT_TRUE(std::isnan(v)) << x << "," << y;
+    }
+}
+
+TEST(StreamIndirect, BadSizesAndUpdatesAreRefused) {
+  auto& ctx = test::context();
+  vk::Kernel k(ctx, convert_spec(IMAGE_OP_BINDINGS, sizeof(gpu::ConvertParams)));
+  vk::Buffer src(ctx, 64), dst(ctx, 256), sizes(ctx, 12);
+  vk::Stream s(ctx);
+  const gpu::ConvertParams p{8, 8, 8, 0};
+  EXPECT_EQ(error_of([&] {
+              s.dispatch_indirect(k, {{IMAGE_OP_SRC, &src}, {IMAGE_OP_DST, &dst}}, p, sizes, 4);
+            }),
+            "kernel u8_to_float: indirect dispatch sizes at byte 4 of a 12-byte buffer");
+  EXPECT_EQ(error_of([&] {
+              s.dispatch_indirect(k, {{IMAGE_OP_SRC, &src}, {IMAGE_OP_DST, &dst}}, p, sizes, 2);
+            }),
+            "kernel u8_to_float: indirect dispatch sizes at byte 2 of a 12-byte buffer");
+  const uint32_t words[4] = {};
+  EXPECT_EQ(error_of([&] { s.update(sizes, words, sizeof(words)); }),
+            "Stream::update: 16 bytes at byte 0 of a 12-byte buffer (a multiple of 4, at most "
+            "65536, inside the buffer)");
+  EXPECT_EQ(error_of([&] { s.update(sizes, words, 6); }),
+            "Stream::update: 6 bytes at byte 0 of a 12-byte buffer (a multiple of 4, at most "
+            "65536, inside the buffer)");
+  EXPECT_EQ(s.dispatch_count(), 0u);
 }
 
 }  // namespace

@@ -681,6 +681,17 @@ TEST(DepthMapper, RefusesFramesWithoutLevelOne) {
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
 }
 
+// The search lists are dispatched along x alone (at most 65535 workgroups of 64): a larger
+// camera is refused by name before any buffer is made.
+TEST(DepthMapper, RefusesCamerasBeyondOneSearchDispatch) {
+  Gpu gpu;
+  const Rig rig = stereo_rig(2050, 2048, 1000, 0.2);
+  FLEXVO_EXPECT_ERROR(Mapper(gpu.ctx, rig, MapperOptions{}),
+                      "mapper: camera 0 has 2050x2048 pixels, more than the 4194240 one depth "
+                      "search dispatch covers");
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
+}
+
 TEST(DepthMapper, InitialisePropagateToNewKeyframe) {
   Gpu gpu;
   const Scene scene = test_scene();

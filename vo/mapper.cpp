@@ -105,8 +105,18 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
   const size_t max_pairs =
       std::max<size_t>(1, std::max(pairs_.dynamic_pairs.size(), pairs_.static_pairs.size()));
 
-  search_ = vk::Kernel(ctx, {"depth_search", DEPTH_SEARCH_BINDINGS,
+  // The search's lists are dispatched along x alone: every camera's pixels must fit the
+  // 65535 workgroups that Vulkan guarantees along x.
+  for (size_t c = 0; c < cams_.size(); ++c)
+    if (size_t(cams_[c].width) * cams_[c].height > size_t(65535) * FLEXVO_SEARCH_GROUP)
+      throw Error("mapper: camera " + std::to_string(c) + " has " +
+                  std::to_string(cams_[c].width) + "x" + std::to_string(cams_[c].height) +
+                  " pixels, more than the " + std::to_string(65535 * FLEXVO_SEARCH_GROUP) +
+                  " one depth search dispatch covers");
+  select_ = vk::Kernel(ctx, {"depth_search_select", DEPTH_SEARCH_BINDINGS,
                              sizeof(gpu::DepthSearchParams), kLocal2d, {}});
+  search_ = vk::Kernel(ctx, {"depth_search", DEPTH_SEARCH_BINDINGS,
+                             sizeof(gpu::DepthSearchParams), {FLEXVO_SEARCH_GROUP, 1, 1}, {}});
   fuse_ = vk::Kernel(ctx, {"depth_fuse", DEPTH_FUSE_BINDINGS, sizeof(gpu::DepthFuseParams),
                            kLocal2d, {}});
   regularise_ = vk::Kernel(ctx, {"depth_regularise", DEPTH_REGULARISE_BINDINGS,
@@ -127,6 +137,10 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
   obs_ = vk::Buffer(ctx, obs_capacity * sizeof(gpu::DepthObs));
   search_counters_ = vk::Buffer(ctx, max_pairs * sizeof(gpu::DepthSearchCounters));
   search_counters_.fill_zero();
+  search_lists_ = vk::Buffer(ctx, (FLEXVO_SEARCH_LIST_HEADER + 2 * max_pairs) * sizeof(uint32_t));
+  search_lists_.fill_zero();
+  search_items_ = vk::Buffer(ctx, obs_capacity * sizeof(uint32_t));
+  search_items_.fill_zero();
   zbuf_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(uint32_t));
   cams_buf_.upload(cams_.data(), cams_.size() * sizeof(gpu::DepthCamera));
   key_intensity_.fill_zero();
@@ -273,17 +287,31 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
   stream_.fill(search_counters_, 0u);
   pending_counters_ = true;
   pending_static_ = static_stereo;
-  stream_.dispatch(search_,
-                   {{DEPTH_SEARCH_KEY_INTENSITY, &key_intensity_},
-                    {DEPTH_SEARCH_KEY_GRADIENT, &key_gradient_},
-                    {DEPTH_SEARCH_FRAME_INTENSITY, &frame},
-                    {DEPTH_SEARCH_STATES, &state_},
-                    {DEPTH_SEARCH_CAMERAS, &cams_buf_},
-                    {DEPTH_SEARCH_PAIRS, &pairs_buf_},
-                    {DEPTH_SEARCH_OBSERVATIONS, &obs_},
-                    {DEPTH_SEARCH_COUNTERS, &search_counters_}},
-                   search_params(),
-                   search_.groups_for(max_w_, max_h_, static_cast<uint32_t>(last_pairs_.size())));
+  // Empty lists whose dispatches cover no workgroup along x until the select pass appends.
+  const auto num_pairs = static_cast<uint32_t>(last_pairs_.size());
+  std::vector<uint32_t> lists(FLEXVO_SEARCH_LIST_HEADER + 2 * last_pairs_.size(), 0u);
+  lists[1] = lists[4] = 1;
+  lists[2] = lists[5] = num_pairs;
+  stream_.update(search_lists_, lists.data(), lists.size() * sizeof(uint32_t));
+  const std::initializer_list<vk::Binding> buffers = {
+      {DEPTH_SEARCH_KEY_INTENSITY, &key_intensity_},
+      {DEPTH_SEARCH_KEY_GRADIENT, &key_gradient_},
+      {DEPTH_SEARCH_FRAME_INTENSITY, &frame},
+      {DEPTH_SEARCH_STATES, &state_},
+      {DEPTH_SEARCH_CAMERAS, &cams_buf_},
+      {DEPTH_SEARCH_PAIRS, &pairs_buf_},
+      {DEPTH_SEARCH_OBSERVATIONS, &obs_},
+      {DEPTH_SEARCH_COUNTERS, &search_counters_},
+      {DEPTH_SEARCH_LISTS, &search_lists_},
+      {DEPTH_SEARCH_ITEMS, &search_items_}};
+  gpu::DepthSearchParams params = search_params();
+  stream_.dispatch(select_, buffers, params, select_.groups_for(max_w_, max_h_, num_pairs));
+  // The two lists write disjoint observations: the second dispatch may overlap the first.
+  params.list = 0;
+  stream_.dispatch_indirect(search_, buffers, params, search_lists_, 0);
+  params.list = 1;
+  stream_.dispatch_indirect_concurrent(search_, buffers, params, search_lists_,
+                                       3 * sizeof(uint32_t));
   stream_.end_stage();
 }
 

@@ -9,7 +9,8 @@
 namespace flexvo::gpu {
 #endif
 
-// Binding indices (see layouts.h). depth_search.comp:
+// Binding indices (see layouts.h). depth_search.comp (both kernels, depth_search_select and
+// depth_search):
 #define DEPTH_SEARCH_KEY_INTENSITY 0
 #define DEPTH_SEARCH_KEY_GRADIENT 1
 #define DEPTH_SEARCH_FRAME_INTENSITY 2
@@ -18,7 +19,14 @@ namespace flexvo::gpu {
 #define DEPTH_SEARCH_PAIRS 5
 #define DEPTH_SEARCH_OBSERVATIONS 6
 #define DEPTH_SEARCH_COUNTERS 7
-#define DEPTH_SEARCH_BINDINGS 8
+#define DEPTH_SEARCH_LISTS 8
+#define DEPTH_SEARCH_ITEMS 9
+#define DEPTH_SEARCH_BINDINGS 10
+// The search kernel's workgroup (1D, over a list), and the lists buffer's header: the indirect
+// dispatch sizes (x, y, z) of the list with prior and the list without, then two pad words;
+// each pair's two list lengths follow it.
+#define FLEXVO_SEARCH_GROUP 64
+#define FLEXVO_SEARCH_LIST_HEADER 8
 // depth_fuse.comp:
 #define DEPTH_FUSE_STATES 0
 #define DEPTH_FUSE_CAMERAS 1
@@ -90,7 +98,8 @@ struct DepthPair {
   uint pad;
 };
 
-// depth_search.comp: one invocation per (pixel, pair).
+// depth_search.comp: one invocation per (pixel, pair) in depth_search_select, per listed pixel
+// in depth_search.
 struct DepthSearchParams {
   uint num_pairs;
   uint max_width;        // largest keyframe camera (grid size)
@@ -110,7 +119,7 @@ struct DepthSearchParams {
   float max_scale;       //   [min_scale, max_scale]: too distorted to match, skipped
   int init_half_window;  // pixels without prior: window of 2 * this + 1 samples (prior: 5)
   int coarse_min_steps;  // lines of a pixel without prior this long: coarse to fine (0: never)
-  uint pad1;
+  uint list;             // depth_search: the list searched (0: pixels with prior, 1: without)
   uint pad2;
 };
 
