@@ -50,44 +50,40 @@ void main() {
       ++valid;
     }
 
-  if (s.validity > 0) {
-    float sw = 1.0 / s.var, swd = s.idepth / s.var;
-    int support = 0;
-    [[unroll]] for (int k = 0; k < kSide * kSide; ++k) {
-      if (!qok[k]) continue;
-      const float diff = qd[k] - s.idepth;
-      if (diff * diff > k2 * (s.var + qv[k])) continue;
-      ++support;
-      sw += 1.0 / qv[k];
-      swd += qd[k] / qv[k];
-    }
-    if (support < p.min_support) s.validity = 0;
-    else if (p.smoothing != 0u) s.idepth = swd / sw;
-    state_out[idx] = s;
-    return;
-  }
-  // Hole: inverse-variance mean of the valid neighbours, filled only where enough of them
-  // agree with that mean (so holes across depth edges stay holes).
-  if (p.fill_min <= 0 || valid < p.fill_min) { state_out[idx] = s; return; }
-  float sw = 0.0, swd = 0.0;
+  // One pass for both cases (on a SIMD device every lane runs both sides of a branch that
+  // its vector diverges on): the inverse-variance mean of the valid neighbours (a hole's
+  // candidate value), then the neighbours that agree with the reference (the pixel's own
+  // estimate, or that mean for a hole) within agree_sigmas of their combined sigma (a hole's
+  // own variance counts as 0). Same sums in the same order as separate passes.
+  const bool has = s.validity > 0;
+  float sw_all = 0.0, swd_all = 0.0;
   [[unroll]] for (int k = 0; k < kSide * kSide; ++k) {
     if (!qok[k]) continue;
+    sw_all += 1.0 / qv[k];
+    swd_all += qd[k] / qv[k];
+  }
+  const float ref = has ? s.idepth : swd_all / sw_all;
+  const float ref_var = has ? s.var : 0.0;
+  float sw = has ? 1.0 / s.var : 0.0, swd = has ? s.idepth / s.var : 0.0, sv = 0.0;
+  int agree = 0;
+  [[unroll]] for (int k = 0; k < kSide * kSide; ++k) {
+    if (!qok[k]) continue;
+    const float diff = qd[k] - ref;
+    if (diff * diff > k2 * (ref_var + qv[k])) continue;
+    ++agree;
     sw += 1.0 / qv[k];
     swd += qd[k] / qv[k];
-  }
-  const float mean = swd / sw;
-  int agree = 0;
-  float sv = 0.0;
-  [[unroll]] for (int k = 0; k < kSide * kSide; ++k) {
-    if (!qok[k]) continue;
-    const float diff = qd[k] - mean;
-    if (diff * diff > k2 * qv[k]) continue;
-    ++agree;
     sv += qv[k];
   }
-  if (agree >= p.fill_min) {
-    s.idepth = mean;
-    s.var = sv / float(agree);  // a filled value is as uncertain as its typical neighbour
+  if (has) {
+    // An estimate without enough agreeing neighbours is removed as isolated; else smoothed.
+    if (agree < p.min_support) s.validity = 0;
+    else if (p.smoothing != 0u) s.idepth = swd / sw;
+  } else if (p.fill_min > 0 && valid >= p.fill_min && agree >= p.fill_min) {
+    // A hole is filled where enough neighbours agree with their mean (holes across depth
+    // edges stay holes), as uncertain as its typical neighbour.
+    s.idepth = ref;
+    s.var = sv / float(agree);
     s.validity = 1;
   }
   state_out[idx] = s;
