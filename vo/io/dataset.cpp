@@ -3,6 +3,8 @@
 // user-caused problem is a flexvo::Error naming the file.
 #include "vo/io/dataset.h"
 
+#include <algorithm>
+
 #include "runtime/error.h"
 #include "vo/io/dataset_internal.h"
 
@@ -21,6 +23,26 @@ Eigen::Isometry3d Dataset::gt_cam_from_rig(size_t, int cam) const {
 }
 cv::Mat Dataset::gt_inverse_depth(size_t, int) const {
   throw Error(root().string() + ": no ground-truth depth in this dataset");
+}
+std::optional<FrameBundle> Dataset::next(FrameDrops*, const std::function<bool()>&) {
+  throw Error(root().string() + ": not a live source (read its frames by index)");
+}
+
+int64_t FrameDrops::total_queue_full() const {
+  int64_t n = 0;
+  for (int64_t v : queue_full) n += v;
+  return n;
+}
+int64_t FrameDrops::total_unpaired() const {
+  int64_t n = 0;
+  for (int64_t v : unpaired) n += v;
+  return n;
+}
+void FrameDrops::add(const FrameDrops& other) {
+  queue_full.resize(std::max(queue_full.size(), other.queue_full.size()), 0);
+  unpaired.resize(std::max(unpaired.size(), other.unpaired.size()), 0);
+  for (size_t c = 0; c < other.queue_full.size(); ++c) queue_full[c] += other.queue_full[c];
+  for (size_t c = 0; c < other.unpaired.size(); ++c) unpaired[c] += other.unpaired[c];
 }
 
 DatasetFormat parse_dataset_format(const std::string& name) {
@@ -48,6 +70,8 @@ const char* dataset_format_name(DatasetFormat f) {
       return "video";
     case DatasetFormat::kRosbag:
       return "rosbag";
+    case DatasetFormat::kLive:
+      return "live";
   }
   return "?";
 }
@@ -95,6 +119,7 @@ std::unique_ptr<Dataset> open_dataset_unchecked(const fs::path& root, DatasetFor
     case DatasetFormat::kAuto:
     case DatasetFormat::kVideo:   // video files are opened by open_video, not as a folder
     case DatasetFormat::kRosbag:  // and bags by open_rosbag
+    case DatasetFormat::kLive:    // and cameras by open_cameras
       break;
   }
   throw Error(root.string() + ": unknown dataset format");
