@@ -1,7 +1,7 @@
-// `flexvo run`: the odometry over a dataset folder, video files (one per camera) or a ROS bag, with
-// progress, Ctrl-C / SIGTERM handling and every output (trajectories, rig parameters, per-frame
-// stats, keyframe depth, point cloud, summary). Every option, the device and the input are checked
-// before --out is touched.
+// `flexvo run`: the odometry over a dataset folder, video files (one per camera), a ROS bag or live
+// cameras (tools/run_live.cpp), with progress, Ctrl-C / SIGTERM handling and every output
+// (trajectories, rig parameters, per-frame stats, keyframe depth, point cloud, summary). Every
+// option, the device and the input are checked before --out is touched.
 #include <unistd.h>
 
 #include <cerrno>
@@ -15,6 +15,7 @@
 
 #include "runtime/error.h"
 #include "tools/commands.h"
+#include "tools/run_live.h"
 #include "tools/run_outputs.h"
 #include "vo/device_limits.h"
 #include "vo/io/dataset.h"
@@ -72,6 +73,7 @@ struct RunOptions {
   bool oracle_poses = false;
   std::string rig_params = "true";
   bool quiet = false;
+  LiveArgs live;  // --camera / --gstreamer and their options
 };
 
 // --out, checked without creating or changing anything: a folder (or a path whose nearest
@@ -146,6 +148,9 @@ std::unique_ptr<Dataset> open_bag(const RunOptions& o) {
 // The input: a dataset folder, with --video one video file per camera of the --rig
 // calibration, or a ROS bag. Checked as a whole before any file is opened.
 std::unique_ptr<Dataset> open_input(const RunOptions& o) {
+  if (o.live.any_source())
+    return open_live(o.live, {o.dataset, o.video, o.topics, o.gt, o.format, o.rig, o.fps_given, o.fps});
+  refuse_live_only_options(o.live);
   if (o.video.empty() && is_bag(o.dataset)) return open_bag(o);
   if (!o.topics.empty()) {
     throw Error("--topics: only with a ROS bag (a file ending in .bag), not with " +
@@ -204,8 +209,9 @@ void run(const RunOptions& o) {
     options.set(kv.substr(0, eq), kv.substr(eq + 1), "--set");
   }
   auto dataset = open_input(o);
-  // What messages name the input by: the folder or bag, or the video files as given.
-  const std::string source = o.video.empty() ? o.dataset : o.video;
+  // What messages name the input by: the folder or bag, the video files as given, the cameras.
+  const bool live = dataset->is_live();
+  const std::string source = live ? o.live.source_text() : o.video.empty() ? o.dataset : o.video;
   const Rig& rig = dataset->rig();
   if ((o.oracle_depth || o.oracle_poses) && dataset->format() != DatasetFormat::kSynth &&
       !(o.oracle_poses && dataset->has_gt_poses()))
@@ -218,18 +224,24 @@ void run(const RunOptions& o) {
       dataset->has_gt_rig_params())
     options.rig_model = dataset->gt_rig_model();
   options.validate(o.config.empty() ? "options" : o.config);
-  const std::vector<size_t> frames = parse_frames(o.frames, dataset->size());
+  // A live run has no index: --frames N stops it after N frames (live_frames, 0: no limit).
+  const size_t live_frames = live ? parse_live_frames(o.frames) : 0;
+  const std::vector<size_t> frames = live ? std::vector<size_t>{} : parse_frames(o.frames, dataset->size());
   check_out_folder(o.out);
 
   vk::Context ctx(vk::ContextOptions::from_env());
   check_rig_fits_device(ctx, rig, options.tracker, source);
   if (!o.quiet) {
     std::cerr << "flexvo run: " << dataset_format_name(dataset->format())
-              << (!o.video.empty()    ? " files "
+              << (live                ? " "
+                  : !o.video.empty()  ? " files "
                   : is_bag(o.dataset) ? " bag "
                                       : " dataset ")
-              << source << ", " << rig.num_cameras() << " camera(s), frames " << frames.front()
-              << ".." << frames.back();
+              << source << ", " << rig.num_cameras() << " camera(s), ";
+    if (live)
+      std::cerr << (live_frames ? std::to_string(live_frames) + " frames" : "until Ctrl-C or a camera ends");
+    else
+      std::cerr << "frames " << frames.front() << ".." << frames.back();
     if (frames.size() > 1 && frames[1] - frames[0] > 1)
       std::cerr << " every " << frames[1] - frames[0] << " (" << frames.size() << " frames)";
     std::cerr << ", device " << ctx.info().name << "\n";
@@ -246,7 +258,8 @@ void run(const RunOptions& o) {
   writer.set_rig(odo.pinhole_rig());
   writer.set_param_names(odo.rig_model().param_names());
   writer.set_rig_model(odo.rig_model().name());
-  writer.set_frames_planned(frames.size());
+  writer.set_frames_planned(live ? live_frames : frames.size());
+  if (live) writer.set_live();
   // The estimate starts at the ground truth's first pose where there is one.
   const Eigen::Isometry3d world_from_start = dataset->has_gt_poses()
                                                  ? dataset->gt_world_from_rig(frames.front())
@@ -257,13 +270,27 @@ void run(const RunOptions& o) {
   writer.start();
   size_t done = 0;
   int stopped_by = 0;
+  std::string live_note;  // a live run's drop counts, said at the end
   {
     StopSignals signals;
-    Progress progress(frames.size(), isatty(STDERR_FILENO) && !o.quiet, o.quiet);
+    Progress progress(live ? live_frames : frames.size(), isatty(STDERR_FILENO) && !o.quiet, o.quiet);
+    FrameDrops dropped;  // a live run's, so far
     try {
-      for (size_t i : frames) {
+      for (size_t k = 0; live ? live_frames == 0 || k < live_frames : k < frames.size(); ++k) {
         if (g_signal) break;
-        FrameBundle bundle = dataset->frame(i);
+        const size_t i = live ? k : frames[k];
+        FrameBundle bundle;
+        if (live) {
+          FrameDrops since;
+          auto next = dataset->next(&since, [] { return g_signal != 0; });
+          dropped.add(since);
+          progress.set_note(drops_text(dropped));
+          writer.set_frame_drops(since.total_queue_full(), since.total_unpaired());
+          if (!next) break;
+          bundle = std::move(*next);
+        } else {
+          bundle = dataset->frame(i);
+        }
         FrameOracle oracle;
         const FrameOracle* use = nullptr;
         if (o.oracle_depth) {
@@ -285,8 +312,14 @@ void run(const RunOptions& o) {
         progress.update(done, odometry_status_name(r.status));
       }
       odo.finish();
+      if (live) {
+        dataset->close();  // final counts: what the queues still held is dropped
+        const FrameDrops total = dataset->drops_total();
+        writer.set_drop_totals(total.queue_full, total.unpaired, dataset->frames_captured());
+        live_note = "flexvo run: " + drops_text(total) + " of the frames the cameras gave\n";
+      }
       // A signal after the last frame changes nothing: the run is complete.
-      if (done < frames.size()) stopped_by = g_signal;
+      if (live ? live_frames == 0 || done < live_frames : done < frames.size()) stopped_by = g_signal;
       writer.finish(stopped_by == SIGINT    ? "interrupted (SIGINT)"
                     : stopped_by == SIGTERM ? "terminated (SIGTERM)"
                                             : "finished");
@@ -300,11 +333,11 @@ void run(const RunOptions& o) {
   if (stopped_by) {
     std::cerr << "\nflexvo run: " << (stopped_by == SIGINT ? "interrupted (SIGINT)" : "terminated (SIGTERM)")
               << " after " << done << " frame(s); the files in " << o.out
-              << " are complete for those frames\n";
+              << " are complete for those frames\n" << (o.quiet ? "" : live_note);
     throw ExitStatus{128 + stopped_by};
   }
   if (!o.quiet)
-    std::cerr << "flexvo run: " << done << " frames, " << odo.keyframe_count() << " keyframes -> "
+    std::cerr << live_note << "flexvo run: " << done << " frames, " << odo.keyframe_count() << " keyframes -> "
               << o.out << "\n";
 }
 
@@ -313,7 +346,9 @@ void run(const RunOptions& o) {
 void register_run(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();
   auto* cmd = app.add_subcommand(
-      "run", "Run the odometry on a dataset (KITTI, EuRoC, synthetic), video files or a ROS bag");
+      "run",
+      "Run the odometry on a dataset (KITTI, EuRoC, synthetic), video files, a ROS bag or live "
+      "cameras");
   cmd->add_option("dataset", o->dataset,
                   "Dataset folder, or a ROS 1 bag (FILE.bag, with --topics and --rig); or --video "
                   "instead");
@@ -321,8 +356,8 @@ void register_run(CLI::App& app) {
                   "Video files instead of a dataset folder, one per camera in rig order, "
                   "comma-separated (left.mkv,right.mkv); frames are paired in lockstep");
   cmd->add_option("--rig", o->rig,
-                  "With --video or a bag: the cameras' calibration, any format `flexvo rig show` "
-                  "reads (EuRoC: sensor.yaml files, comma-separated)");
+                  "With --video, a bag or live cameras: the cameras' calibration, any format "
+                  "`flexvo rig show` reads (EuRoC: sensor.yaml files, comma-separated)");
   cmd->add_option("--topics", o->topics,
                   "With a ROS bag: its image topics (sensor_msgs/Image or CompressedImage), one "
                   "per camera in rig order, comma-separated (/cam0/image_raw,/cam1/image_raw); "
@@ -332,22 +367,26 @@ void register_run(CLI::App& app) {
                   "trajectory starts at the ground truth's first pose (flexvo eval --gt)");
   auto* fps = cmd->add_option(
       "--fps", o->fps,
-      "With --video: frame i is at i / F seconds (default: the container's timestamps)");
+      "With --video or live cameras: frame i is at i / F seconds (default: the container's or "
+      "the capture's timestamps)");
+  add_live_options(cmd, &o->live);
   cmd->add_option("--out", o->out, "Output folder (created)")->required();
   cmd->add_option("--format", o->format, "Dataset layout: auto, kitti, euroc, synth, middlebury")
       ->capture_default_str();
   cmd->add_option("--config", o->config, "Options YAML (keys as printed at start-up)");
   cmd->add_option("--pairs", o->pairs, "Camera pairs: L2L, intra, all, each optionally +S, or a list like 0-0,0-1");
   cmd->add_option("--rig-model", o->rig_model, "rigid, stereo5, stereo3, free_rotation (default: stereo3 for stereo, rigid otherwise)");
-  cmd->add_option("--frames", o->frames, "Frames A:B (B exclusive) or A:B:S (every S-th)");
+  cmd->add_option("--frames", o->frames,
+                  "Frames A:B (B exclusive) or A:B:S (every S-th); live cameras: a count N");
   cmd->add_option("--set", o->sets, "Override one option, key=value (repeatable), e.g. tracker.huber_k=2");
   cmd->add_flag("--oracle-depth", o->oracle_depth, "Synthetic data: keyframes take the true inverse depth (tracking only)");
   cmd->add_flag("--oracle-poses", o->oracle_poses, "Synthetic data: poses come from the truth (mapping only)");
   cmd->add_option("--rig-params", o->rig_params, "With --oracle-poses: true (GT rig parameters) or rest")
       ->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "No progress output");
-  cmd->callback([o, fps] {
+  cmd->callback([o, fps, cmd] {
     o->fps_given = fps->count() > 0;
+    note_given(cmd, &o->live);
     run(*o);
   });
 }

@@ -323,6 +323,12 @@ void RunWriter::add_frame(int index, const OdometryResult& r) {
     j["rss_mib"] = resident_mib();
     j["counters"] = nlohmann::json::object();
     for (const auto& [k, v] : r.counters) j["counters"][k] = v;
+    if (live_) {
+      j["dropped"] = {{"queue_full", frame_queue_full_}, {"unpaired", frame_unpaired_}};
+      queue_full_ += frame_queue_full_;
+      unpaired_ += frame_unpaired_;
+      frame_queue_full_ = frame_unpaired_ = 0;
+    }
     frames_jsonl_.write(j.dump() + "\n");
     frames_jsonl_.flush();
 
@@ -420,7 +426,29 @@ void RunWriter::write_summary(bool complete, const std::string* stopped) {
   }
   s["counters_total"] = nlohmann::json::object();
   for (const auto& [k, v] : counters_total_) s["counters_total"][k] = v;
+  if (live_) {
+    s["dropped"] = {{"queue_full", queue_full_}, {"unpaired", unpaired_}};
+    s["cameras"] = nlohmann::json::array();
+    for (size_t c = 0; c < cam_captured_.size(); ++c) {
+      s["cameras"].push_back({{"captured", cam_captured_[c]},
+                              {"queue_full", cam_queue_full_[c]},
+                              {"unpaired", cam_unpaired_[c]}});
+    }
+  }
   write_file_atomic(dir_ / "summary.json", s.dump(2) + "\n");
+}
+
+void RunWriter::set_drop_totals(const std::vector<int64_t>& queue_full,
+                                const std::vector<int64_t>& unpaired,
+                                const std::vector<int64_t>& captured) {
+  cam_queue_full_ = queue_full;
+  cam_unpaired_ = unpaired;
+  cam_captured_ = captured;
+  cam_queue_full_.resize(captured.size(), 0);
+  cam_unpaired_.resize(captured.size(), 0);
+  queue_full_ = unpaired_ = 0;
+  for (int64_t v : queue_full) queue_full_ += v;
+  for (int64_t v : unpaired) unpaired_ += v;
 }
 
 void RunWriter::finish(const std::string& stopped) {
@@ -461,7 +489,12 @@ void Progress::update(size_t done, const char* status) {
   last_ms_ = t;
   const double fps = done / std::max(1e-3, (t - start_ms_) / 1000.0);
   const double eta = fps > 0 ? (total_ - done) / fps : 0;
-  if (terminal_) {
+  if (total_ == 0) {
+    if (terminal_)
+      std::fprintf(stderr, "\rframe %zu  %.1f fps  %-14s %s  ", done, fps, status, note_.c_str());
+    else
+      std::fprintf(stderr, "frame %zu  %.1f fps  status %s  %s\n", done, fps, status, note_.c_str());
+  } else if (terminal_) {
     const int width = 30;
     const int filled = int(width * double(done) / std::max<size_t>(1, total_));
     std::fprintf(stderr, "\r[%.*s%*s] %zu/%zu  %.1f fps  ETA %.0f s  %-14s", filled,

@@ -83,6 +83,18 @@ class RunWriter : public OdometryObserver {
   // "validation_messages"; null when validation is off).
   void set_validation_counter(std::function<size_t()> count) { validation_count_ = std::move(count); }
 
+  // A live run (cameras): each line of frames.jsonl gets "dropped", the frames dropped since the
+  // previous line by reason (set_frame_drops before add_frame), and summary.json gets "dropped",
+  // the run's totals, and "cameras", per camera the frames captured and dropped (set_drop_totals
+  // at the end; until then the totals of the lines).
+  void set_live() { live_ = true; }
+  void set_frame_drops(int64_t queue_full, int64_t unpaired) {
+    frame_queue_full_ = queue_full;
+    frame_unpaired_ = unpaired;
+  }
+  void set_drop_totals(const std::vector<int64_t>& queue_full, const std::vector<int64_t>& unpaired,
+                       const std::vector<int64_t>& captured);
+
   // Creates the folder, removes every file an earlier run (or its evaluation) left there,
   // opens the per-frame files and writes summary.json with "complete": false.
   void start();
@@ -122,6 +134,10 @@ class RunWriter : public OdometryObserver {
   long cloud_count_offset_ = 0;
   size_t cloud_points_ = 0;
 
+  bool live_ = false;
+  int64_t frame_queue_full_ = 0, frame_unpaired_ = 0, queue_full_ = 0, unpaired_ = 0;
+  std::vector<int64_t> cam_queue_full_, cam_unpaired_, cam_captured_;
+
   // Run totals for summary.json (no per-frame results are kept).
   size_t frames_ = 0, since_summary_ = 0;
   int keyframes_ = 0, keyframes_written_ = 0, lost_ = 0, reinit_ = 0, weak_ = 0;
@@ -131,16 +147,19 @@ class RunWriter : public OdometryObserver {
 };
 
 // A progress bar on a terminal (frames, fps, ETA, status); plain lines every few seconds
-// otherwise.
+// otherwise. total 0: a live run of unknown length (frames and fps, no bar or ETA).
 class Progress {
  public:
   Progress(size_t total, bool terminal, bool quiet);
   void update(size_t done, const char* status);
   void done();
+  // Shown after the status from the next update on (a live run's drop counts).
+  void set_note(std::string note) { note_ = std::move(note); }
 
  private:
   size_t total_;
   bool terminal_, quiet_;
+  std::string note_;
   double start_ms_, last_ms_ = -1e18;
   std::map<std::string, int> statuses_;
 };
