@@ -237,6 +237,7 @@ TEST(CliLive, SigtermStopsAnEndlessRun) {
   EXPECT_EQ(std::stoi(text.substr(at + 3)), 143) << text;
   const auto summary = read_json(out / "summary.json");
   EXPECT_EQ(summary["stopped"], "terminated (SIGTERM)");
+  EXPECT_TRUE(summary["frames_planned"].is_null()) << summary.dump();  // no --frames
   EXPECT_GE(summary["frames"].get<int>(), 3);
   expect_counts_add_up(summary, read_lines(out / "frames.jsonl"));
 }

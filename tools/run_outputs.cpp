@@ -404,7 +404,9 @@ void RunWriter::write_summary(bool complete, const std::string* stopped) {
   // null while the run goes on: a summary that stays so belongs to a killed run.
   s["stopped"] = stopped ? nlohmann::json(*stopped) : nlohmann::json(nullptr);
   s["frames"] = frames_;
-  s["frames_planned"] = frames_planned_;
+  // A live run without --frames has no planned count.
+  s["frames_planned"] = live_ && frames_planned_ == 0 ? nlohmann::json(nullptr)
+                                                      : nlohmann::json(frames_planned_);
   s["keyframes"] = keyframes_;
   s["keyframes_written"] = keyframes_written_;
   s["cloud_points"] = cloud_points_;
