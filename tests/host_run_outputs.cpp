@@ -1,6 +1,7 @@
 // The outputs of `flexvo run` without a device: RunWriter fed with made-up frame results and
 // keyframes (files valid after every frame, stale files removed, sigma and counter columns,
-// streamed cloud), checked writes (a full disk, a file-size limit), and the --frames parser.
+// streamed cloud, a live run's drop counts), checked writes (a full disk, a file-size limit), and
+// the --frames parser.
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 
@@ -88,6 +89,58 @@ std::pair<size_t, size_t> cloud_counts(const fs::path& path) {
   EXPECT_NE(end, std::string::npos);
   const size_t count = std::stoul(text.substr(at + 15));
   return {count, text.size() - end - 11};
+}
+
+// A live run: each frames.jsonl line counts the drops since the line before, the summary the
+// running totals until the source's final per-camera counts replace them; a run of folders has
+// neither.
+TEST(RunOutputs, LiveRunsCountDroppedFrames) {
+  const Rig rig = two_cameras();
+  const fs::path dir = test::temp_dir("run_outputs_live") / "run";
+  RunWriter w(dir);
+  configure(w, rig);
+  w.set_frames_planned(0);
+  w.set_live();
+  w.start();
+  EXPECT_TRUE(read_json(dir / "summary.json")["frames_planned"].is_null());
+  const std::vector<std::pair<int64_t, int64_t>> drops = {{0, 1}, {3, 0}, {2, 2}};
+  for (int i = 0; i < 3; ++i) {
+    w.set_frame_drops(drops[i].first, drops[i].second);
+    w.add_frame(i, frame_result(i));
+    if (i == 0) {  // the first frame's summary: the totals so far
+      const auto first = read_json(dir / "summary.json");
+      EXPECT_EQ(first["dropped"]["queue_full"], 0);
+      EXPECT_EQ(first["dropped"]["unpaired"], 1);
+    }
+  }
+  const auto lines = lines_of(dir / "frames.jsonl");
+  ASSERT_EQ(lines.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    const auto j = nlohmann::json::parse(lines[i]);
+    EXPECT_EQ(j["dropped"]["queue_full"], drops[i].first) << i;
+    EXPECT_EQ(j["dropped"]["unpaired"], drops[i].second) << i;
+  }
+  w.set_drop_totals({3, 4}, {2, 3}, {13, 15});
+  w.finish("interrupted (SIGINT)");
+  auto s = read_json(dir / "summary.json");
+  EXPECT_EQ(s["dropped"]["queue_full"], 7);
+  EXPECT_EQ(s["dropped"]["unpaired"], 5);
+  ASSERT_EQ(s["cameras"].size(), 2u);
+  EXPECT_EQ(s["cameras"][1]["captured"], 15);
+  EXPECT_EQ(s["cameras"][1]["queue_full"], 4);
+  EXPECT_EQ(s["cameras"][1]["unpaired"], 3);
+
+  const fs::path folder_run = test::temp_dir("run_outputs_not_live") / "run";
+  RunWriter f(folder_run);
+  configure(f, rig);
+  f.start();
+  f.add_frame(0, frame_result(0));
+  f.finish("finished");
+  EXPECT_FALSE(nlohmann::json::parse(lines_of(folder_run / "frames.jsonl")[0]).contains("dropped"));
+  s = read_json(folder_run / "summary.json");
+  EXPECT_FALSE(s.contains("dropped"));
+  EXPECT_FALSE(s.contains("cameras"));
+  EXPECT_EQ(s["frames_planned"], 9);
 }
 
 TEST(RunOutputs, EveryFileValidAfterEveryFrame) {
