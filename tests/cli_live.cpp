@@ -2,7 +2,7 @@
 // two live cameras (the run pairs their frames, counts every drop, stops on SIGTERM), a fast
 // pipeline against the slower odometry (the queue drops, the counts add up), a synthetic
 // sequence replayed through GStreamer without drops (exactly the folder run's trajectory), and
-// bad input refused by name before --out is touched.
+// bad input refused by name before --out is touched; and the library's live source itself.
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "support/test_support.h"
+#include "vo/io/dataset.h"
 
 namespace flexvo {
 namespace {
@@ -31,11 +32,10 @@ TEST(CliLive, HelpDocumentsTheLiveOptions) {
 TEST(CliLive, BuiltWithoutVideoInputSaysSo) {
   const auto out = test::temp_dir("cli_live_missing") / "out";
   std::string text;
-  EXPECT_NE(test::run_command(cli() + " run --camera 0,1 --rig rig.yaml --out " + out.string(),
-                              &text),
-            0);
-  EXPECT_NE(text.find("error: --camera: this OpenCV has no V4L2 video backend"),
-            std::string::npos)
+  EXPECT_NE(
+      test::run_command(cli() + " run --camera 0,1 --rig rig.yaml --out " + out.string(), &text),
+      0);
+  EXPECT_NE(text.find("error: --camera: this OpenCV has no V4L2 video backend"), std::string::npos)
       << text;
   EXPECT_FALSE(fs::exists(out));
 }
@@ -77,10 +77,11 @@ const Sequence& sequence() {
     s.folder = test::temp_dir("cli_live_data");
     s.rig = s.folder / "rig.yaml";
     std::string out;
-    EXPECT_EQ(test::run_command(cli() + " synth --preset kitti-like --frames " + std::to_string(kFrames) +
-                                        " --size 320x96 --quiet --out " + s.folder.string(),
-                                &out),
-              0)
+    EXPECT_EQ(
+        test::run_command(cli() + " synth --preset kitti-like --frames " + std::to_string(kFrames) +
+                              " --size 320x96 --quiet --out " + s.folder.string(),
+                          &out),
+        0)
         << out;
     for (int c = 0; c < 2; ++c) {
       s.raw.push_back(s.folder / ("cam" + std::to_string(c) + ".gray"));
@@ -90,7 +91,8 @@ const Sequence& sequence() {
         std::snprintf(name, sizeof(name), "image_%d/%06d.png", c, i);
         const cv::Mat img = cv::imread((s.folder / name).string(), cv::IMREAD_GRAYSCALE);
         EXPECT_EQ(img.size(), cv::Size(320, 96)) << name;
-        raw.write(reinterpret_cast<const char*>(img.data), static_cast<std::streamsize>(img.total()));
+        raw.write(reinterpret_cast<const char*>(img.data),
+                  static_cast<std::streamsize>(img.total()));
       }
     }
     return s;
@@ -225,8 +227,8 @@ TEST(CliLive, SigtermStopsAnEndlessRun) {
   const std::string cam =
       " --gstreamer \"videotestsrc is-live=true ! video/x-raw,format=GRAY8,width=320,height=96,"
       "framerate=30/1 ! appsink\"";
-  const std::string script = cli() + " run" + cam + cam + " --rig " + seq.rig.string() +
-                             " --out " + out.string() + kRunOptions +
+  const std::string script = cli() + " run" + cam + cam + " --rig " + seq.rig.string() + " --out " +
+                             out.string() + kRunOptions +
                              " & pid=$!; for i in $(seq 1200); do n=$(cat " + jl +
                              " 2>/dev/null | wc -l); [ \"$n\" -ge 3 ] && break; sleep 0.05; "
                              "done; kill -TERM $pid; wait $pid; echo \"rc=$?\"";
@@ -262,16 +264,16 @@ TEST(CliLive, BadInputIsRefusedBeforeTheOutputFolder) {
        "--gstreamer #2: cannot open the GStreamer pipeline '" + bad_pipeline +
            "' (an element, property or caps GStreamer does not know, or no appsink at its end; "
            "OpenCV's warning above tells which)"},
-      {cam + rig + o,
-       seq.rig.string() + ": has 2 camera(s) but 1 camera source(s) were given (expected one per "
+      {cam + rig + o, seq.rig.string() +
+                          ": has 2 camera(s) but 1 camera source(s) were given (expected one per "
                           "camera, in rig order)"},
       {cam + test_camera(5, 30, false, "64x48") + rig + o,
        "--gstreamer #2: frames are 64x48 but the calibration of cam1 says 320x96"},
-      {cam + cam + o, "--gstreamer: needs --rig FILE (the calibration of the cameras, one "
-                      "--gstreamer entry per camera)"},
-      {folder + " --camera 0,1" + rig + o,
-       "--camera: excludes a dataset folder or bag ('" + seq.folder.string() +
-           "'); give one or the other"},
+      {cam + cam + o,
+       "--gstreamer: needs --rig FILE (the calibration of the cameras, one "
+       "--gstreamer entry per camera)"},
+      {folder + " --camera 0,1" + rig + o, "--camera: excludes a dataset folder or bag ('" +
+                                               seq.folder.string() + "'); give one or the other"},
       {" --video a.mkv,b.mkv --camera 0,1" + rig + o,
        "--camera: excludes --video; give one or the other"},
       {" --camera 0,1" + cam + rig + o,
@@ -301,7 +303,8 @@ TEST(CliLive, AMissingBackendIsNamed) {
   const std::string rest = " --rig " + seq.rig.string() + " --out " + out.string();
   for (const auto& [env, args, message] :
        {std::tuple<std::string, std::string, std::string>{
-            "OPENCV_VIDEOIO_PRIORITY_GSTREAMER=0", test_camera(5, 30, false) + test_camera(5, 30, false),
+            "OPENCV_VIDEOIO_PRIORITY_GSTREAMER=0",
+            test_camera(5, 30, false) + test_camera(5, 30, false),
             "--gstreamer: this OpenCV has no GStreamer video backend (cv::videoio_registry does "
             "not list it)"},
         {"OPENCV_VIDEOIO_PRIORITY_V4L2=0", " --camera 0,1",
@@ -313,6 +316,49 @@ TEST(CliLive, AMissingBackendIsNamed) {
         << env << "\nwant: " << message << "\ngot:  " << text;
     EXPECT_FALSE(fs::exists(out));
   }
+}
+
+// The library's live source (what `flexvo run` drives): no index, bundles from next() until the
+// stop predicate says so, within about a frame period, and captured = given + dropped.
+TEST(LiveSource, NextStopsWhenAskedAndAccountsForEveryFrame) {
+  const Sequence& seq = sequence();
+  const std::string pipeline =
+      "videotestsrc is-live=true ! video/x-raw,format=GRAY8,width=320,height=96,framerate=5/1 ! "
+      "appsink";
+  const Rig rig = load_rig(seq.rig);
+  auto live = open_cameras({{CameraSource::Kind::kGstreamer, pipeline, ""},
+                            {CameraSource::Kind::kGstreamer, pipeline, ""}},
+                           rig);
+  EXPECT_TRUE(live->is_live());
+  EXPECT_EQ(live->format(), DatasetFormat::kLive);
+  EXPECT_EQ(live->size(), 0u);
+  EXPECT_EQ(test::error_of([&] { live->frame(0); }),
+            "GStreamer pipeline 1: a live source has no frames by index (read them with next())");
+  const auto start = std::chrono::steady_clock::now();
+  const auto stop_at = start + std::chrono::milliseconds(600);
+  auto stop = [&] { return std::chrono::steady_clock::now() > stop_at; };
+  FrameDrops given;
+  int bundles = 0;
+  while (auto b = live->next(&given, stop)) {
+    EXPECT_EQ(b->index, bundles);
+    ASSERT_EQ(b->images.size(), 2u);
+    EXPECT_EQ(b->images[1].size(), cv::Size(320, 96));
+    ++bundles;
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(seconds, 0.6 + 1.0) << "stopping took more than a frame period and the grace";
+  EXPECT_GE(bundles, 1);
+  EXPECT_FALSE(live->next(nullptr, {}));  // closed
+  const FrameDrops total = live->drops_total();
+  const auto captured = live->frames_captured();
+  ASSERT_EQ(captured.size(), 2u);
+  for (size_t c = 0; c < 2; ++c)
+    EXPECT_EQ(captured[c], bundles + total.queue_full[c] + total.unpaired[c]) << c;
+  auto folder = open_dataset(seq.folder);
+  EXPECT_FALSE(folder->is_live());
+  EXPECT_EQ(test::error_of([&] { folder->next(nullptr, {}); }),
+            seq.folder.string() + ": not a live source (read its frames by index)");
 }
 
 #endif

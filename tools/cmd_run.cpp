@@ -149,7 +149,8 @@ std::unique_ptr<Dataset> open_bag(const RunOptions& o) {
 // calibration, or a ROS bag. Checked as a whole before any file is opened.
 std::unique_ptr<Dataset> open_input(const RunOptions& o) {
   if (o.live.any_source())
-    return open_live(o.live, {o.dataset, o.video, o.topics, o.gt, o.format, o.rig, o.fps_given, o.fps});
+    return open_live(o.live,
+                     {o.dataset, o.video, o.topics, o.gt, o.format, o.rig, o.fps_given, o.fps});
   refuse_live_only_options(o.live);
   if (o.video.empty() && is_bag(o.dataset)) return open_bag(o);
   if (!o.topics.empty()) {
@@ -226,7 +227,8 @@ void run(const RunOptions& o) {
   options.validate(o.config.empty() ? "options" : o.config);
   // A live run has no index: --frames N stops it after N frames (live_frames, 0: no limit).
   const size_t live_frames = live ? parse_live_frames(o.frames) : 0;
-  const std::vector<size_t> frames = live ? std::vector<size_t>{} : parse_frames(o.frames, dataset->size());
+  const std::vector<size_t> frames =
+      live ? std::vector<size_t>{} : parse_frames(o.frames, dataset->size());
   check_out_folder(o.out);
 
   vk::Context ctx(vk::ContextOptions::from_env());
@@ -239,7 +241,8 @@ void run(const RunOptions& o) {
                                       : " dataset ")
               << source << ", " << rig.num_cameras() << " camera(s), ";
     if (live)
-      std::cerr << (live_frames ? std::to_string(live_frames) + " frames" : "until Ctrl-C or a camera ends");
+      std::cerr << (live_frames ? std::to_string(live_frames) + " frames"
+                                : "until Ctrl-C or a camera ends");
     else
       std::cerr << "frames " << frames.front() << ".." << frames.back();
     if (frames.size() > 1 && frames[1] - frames[0] > 1)
@@ -273,7 +276,8 @@ void run(const RunOptions& o) {
   std::string live_note;  // a live run's drop counts, said at the end
   {
     StopSignals signals;
-    Progress progress(live ? live_frames : frames.size(), isatty(STDERR_FILENO) && !o.quiet, o.quiet);
+    Progress progress(live ? live_frames : frames.size(), isatty(STDERR_FILENO) && !o.quiet,
+                      o.quiet);
     FrameDrops dropped;  // a live run's, so far
     try {
       for (size_t k = 0; live ? live_frames == 0 || k < live_frames : k < frames.size(); ++k) {
@@ -319,7 +323,8 @@ void run(const RunOptions& o) {
         live_note = "flexvo run: " + drops_text(total) + " of the frames the cameras gave\n";
       }
       // A signal after the last frame changes nothing: the run is complete.
-      if (live ? live_frames == 0 || done < live_frames : done < frames.size()) stopped_by = g_signal;
+      if (live ? live_frames == 0 || done < live_frames : done < frames.size())
+        stopped_by = g_signal;
       writer.finish(stopped_by == SIGINT    ? "interrupted (SIGINT)"
                     : stopped_by == SIGTERM ? "terminated (SIGTERM)"
                                             : "finished");
@@ -331,14 +336,16 @@ void run(const RunOptions& o) {
   }
   report_validation_messages(ctx);
   if (stopped_by) {
-    std::cerr << "\nflexvo run: " << (stopped_by == SIGINT ? "interrupted (SIGINT)" : "terminated (SIGTERM)")
+    std::cerr << "\nflexvo run: "
+              << (stopped_by == SIGINT ? "interrupted (SIGINT)" : "terminated (SIGTERM)")
               << " after " << done << " frame(s); the files in " << o.out
-              << " are complete for those frames\n" << (o.quiet ? "" : live_note);
+              << " are complete for those frames\n"
+              << (o.quiet ? "" : live_note);
     throw ExitStatus{128 + stopped_by};
   }
   if (!o.quiet)
-    std::cerr << live_note << "flexvo run: " << done << " frames, " << odo.keyframe_count() << " keyframes -> "
-              << o.out << "\n";
+    std::cerr << live_note << "flexvo run: " << done << " frames, " << odo.keyframe_count()
+              << " keyframes -> " << o.out << "\n";
 }
 
 }  // namespace

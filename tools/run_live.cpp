@@ -53,8 +53,8 @@ std::vector<std::string> split_cameras(const std::string& list) {
     const size_t end = list.find(',', begin);
     items.push_back(list.substr(begin, end == std::string::npos ? end : end - begin));
     if (items.back().empty())
-      throw Error("--camera: expected comma-separated device indices or paths, found an empty "
-                  "one in '" + list + "'");
+      throw Error("--camera: expected comma-separated device indices or paths, found an "
+                  "empty one in '" + list + "'");
     if (end == std::string::npos) return items;
     begin = end + 1;
   }
@@ -100,8 +100,8 @@ std::unique_ptr<Dataset> open_live(const LiveArgs& a, const OtherInputs& other) 
     for (size_t i = 0; i < a.pipelines.size(); ++i) {
       if (a.pipelines[i].empty())
         throw Error("--gstreamer #" + std::to_string(i + 1) + ": empty pipeline");
-      sources.push_back(
-          {CameraSource::Kind::kGstreamer, a.pipelines[i], "--gstreamer #" + std::to_string(i + 1)});
+      sources.push_back({CameraSource::Kind::kGstreamer, a.pipelines[i],
+                         "--gstreamer #" + std::to_string(i + 1)});
     }
   }
   // The backend before the rig: a build without it cannot run any live command.

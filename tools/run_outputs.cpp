@@ -405,8 +405,8 @@ void RunWriter::write_summary(bool complete, const std::string* stopped) {
   s["stopped"] = stopped ? nlohmann::json(*stopped) : nlohmann::json(nullptr);
   s["frames"] = frames_;
   // A live run without --frames has no planned count.
-  s["frames_planned"] = live_ && frames_planned_ == 0 ? nlohmann::json(nullptr)
-                                                      : nlohmann::json(frames_planned_);
+  s["frames_planned"] =
+      live_ && frames_planned_ == 0 ? nlohmann::json(nullptr) : nlohmann::json(frames_planned_);
   s["keyframes"] = keyframes_;
   s["keyframes_written"] = keyframes_written_;
   s["cloud_points"] = cloud_points_;
@@ -495,7 +495,8 @@ void Progress::update(size_t done, const char* status) {
     if (terminal_)
       std::fprintf(stderr, "\rframe %zu  %.1f fps  %-14s %s  ", done, fps, status, note_.c_str());
     else
-      std::fprintf(stderr, "frame %zu  %.1f fps  status %s  %s\n", done, fps, status, note_.c_str());
+      std::fprintf(stderr, "frame %zu  %.1f fps  status %s  %s\n", done, fps, status,
+                   note_.c_str());
   } else if (terminal_) {
     const int width = 30;
     const int filled = int(width * double(done) / std::max<size_t>(1, total_));

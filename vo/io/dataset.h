@@ -159,7 +159,7 @@ struct CameraSource {
   enum class Kind { kV4l2, kGstreamer };
   Kind kind = Kind::kV4l2;
   std::string spec;  // "0", "/dev/video0", or the pipeline
-  // How errors name it (`flexvo run`: "--camera 0", "--gstreamer 2"); default "camera SPEC" or
+  // How errors name it (`flexvo run`: "--camera 0", "--gstreamer #2"); default "camera SPEC" or
   // "GStreamer pipeline N" (counted from 1).
   std::string name;
 };

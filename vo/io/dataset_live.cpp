@@ -120,9 +120,7 @@ OpenedCamera open_camera(const CameraSource& src, const CameraCalibration& calib
 // (a grab() that does not return, see ~LiveDataset) keeps it alive.
 struct Shared {
   Shared(size_t cameras, const LiveOptions& o)
-      : queues(cameras, o.queue_frames, o.drop_when_full),
-        captured(cameras),
-        queue_full(cameras) {}
+      : queues(cameras, o.queue_frames, o.drop_when_full), captured(cameras), queue_full(cameras) {}
   FrameQueues queues;
   std::atomic<bool> stop{false};
   std::vector<std::atomic<int64_t>> captured, queue_full;
@@ -169,7 +167,8 @@ void capture_loop(const std::shared_ptr<Shared>& s, size_t cam, cv::VideoCapture
     }
     cv::Mat gray = dataset_detail::to_gray8(img);
     if (gray.empty()) {
-      fail("frame " + std::to_string(k) + ": unsupported pixel type (expected 8-bit grey or colour)");
+      fail("frame " + std::to_string(k) +
+           ": unsupported pixel type (expected 8-bit grey or colour)");
       break;
     }
     if (gray.cols != calib.width || gray.rows != calib.height) {
@@ -204,9 +203,9 @@ class LiveDataset final : public Dataset {
     for (auto& s : sources_) {
       if (s.kind == CameraSource::Kind::kGstreamer) ++gstreamer;
       if (s.name.empty())
-        s.name = s.kind == CameraSource::Kind::kV4l2 ? "camera " + s.spec
-                                                     : "GStreamer pipeline " +
-                                                           std::to_string(gstreamer);
+        s.name = s.kind == CameraSource::Kind::kV4l2
+                     ? "camera " + s.spec
+                     : "GStreamer pipeline " + std::to_string(gstreamer);
     }
     root_ = sources_.front().name;
     double slowest = 0;
@@ -249,8 +248,8 @@ class LiveDataset final : public Dataset {
     bool got = false;
     while (!got) {
       if (stop && stop()) break;
-      const auto r = shared_->queues.next(std::chrono::milliseconds(50), tolerance_ns_, &frames,
-                                          &unpaired);
+      const auto r =
+          shared_->queues.next(std::chrono::milliseconds(50), tolerance_ns_, &frames, &unpaired);
       if (r == FrameQueues::Next::kEnded) break;
       got = r == FrameQueues::Next::kBundle;
     }
@@ -332,7 +331,7 @@ class LiveDataset final : public Dataset {
   std::shared_ptr<Shared> shared_;
   std::vector<std::thread> threads_;
   std::vector<std::future<void>> done_;
-  FrameDrops reported_;           // given out by next() so far
+  FrameDrops reported_;            // given out by next() so far
   std::vector<int64_t> leftover_;  // queued when the source closed
   size_t count_ = 0;
   bool closed_ = false;
