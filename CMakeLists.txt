@@ -90,6 +90,27 @@ endif()
 if(NOT FLEXVO_HAVE_ROSBAG)
   message(STATUS "flexvo: building without ROS bag input (librosbag-storage-dev or libsensor-msgs-dev not found, or FLEXVO_ROSBAG=OFF)")
 endif()
+# The viewer (`flexvo view`, `flexvo run --view`, tools/view/) needs Debian's libcpp-httplib-dev
+# (a header plus a shared library, found through pkg-config) and libjs-three (three.js r111 and
+# its OrbitControls, embedded into the binary at build time: no CDN, no runtime lookup); where
+# either is missing flexvo builds without it and says so when it is asked for.
+option(FLEXVO_VIEWER "Build the browser viewer when cpp-httplib and three.js are installed" ON)
+set(FLEXVO_HAVE_VIEWER OFF)
+if(FLEXVO_VIEWER)
+  find_package(PkgConfig QUIET)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(FLEXVO_HTTPLIB QUIET IMPORTED_TARGET cpp-httplib)
+  endif()
+  find_file(FLEXVO_THREE_JS three.min.js PATHS /usr/share/javascript/three NO_DEFAULT_PATH)
+  find_file(FLEXVO_ORBIT_CONTROLS_JS OrbitControls.js
+    PATHS /usr/share/javascript/three/examples/js/controls NO_DEFAULT_PATH)
+  if(FLEXVO_HTTPLIB_FOUND AND FLEXVO_THREE_JS AND FLEXVO_ORBIT_CONTROLS_JS)
+    set(FLEXVO_HAVE_VIEWER ON)
+  endif()
+endif()
+if(NOT FLEXVO_HAVE_VIEWER)
+  message(STATUS "flexvo: building without the viewer (libcpp-httplib-dev or libjs-three not found, or FLEXVO_VIEWER=OFF)")
+endif()
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Threads REQUIRED)

@@ -58,6 +58,11 @@ foreach(binary flexvo_test_host flexvo_test_cli)
     target_compile_definitions(${binary} PRIVATE FLEXVO_HAVE_VIDEOIO)
   endif()
 endforeach()
+# The viewer tests (cli_view.cpp) need to know whether flexvo has the viewer; they drive
+# Debian's chromium through tests/browser/page_check.py and skip where it is missing.
+if(TARGET flexvo_test_cli AND FLEXVO_HAVE_VIEWER)
+  target_compile_definitions(flexvo_test_cli PRIVATE FLEXVO_HAVE_VIEWER)
+endif()
 # The ROS bag tests write their input with librosbag_storage (tests/support/rosbag_writer.h), in
 # a C++17 object library like the reader's (vo/io/CMakeLists.txt).
 if(FLEXVO_HAVE_ROSBAG AND (TARGET flexvo_test_host OR TARGET flexvo_test_cli))

@@ -19,6 +19,10 @@
 #include "vo/device_limits.h"
 #include "vo/io/dataset.h"
 #include "vo/odometry.h"
+#ifdef FLEXVO_HAVE_VIEWER
+#include "tools/view/live_view.h"
+#include "tools/view/view_server.h"
+#endif
 
 namespace flexvo::cli {
 namespace {
@@ -72,7 +76,11 @@ struct RunOptions {
   bool oracle_poses = false;
   std::string rig_params = "true";
   bool quiet = false;
+  bool view = false;       // --view: serve the viewer during the run
+  std::string view_port;   // its port; empty: kDefaultViewPort
 };
+
+constexpr const char* kDefaultViewPort = "8077";
 
 // --out, checked without creating or changing anything: a folder (or a path whose nearest
 // existing parent is a folder) this process may write.
@@ -220,6 +228,11 @@ void run(const RunOptions& o) {
   options.validate(o.config.empty() ? "options" : o.config);
   const std::vector<size_t> frames = parse_frames(o.frames, dataset->size());
   check_out_folder(o.out);
+#ifdef FLEXVO_HAVE_VIEWER
+  const int view_port = o.view ? view::parse_port(o.view_port.empty() ? kDefaultViewPort : o.view_port, "--view") : 0;
+#else
+  if (o.view) throw Error("--view: flexvo was built without the viewer (libcpp-httplib-dev or libjs-three not found)");
+#endif
 
   vk::Context ctx(vk::ContextOptions::from_env());
   check_rig_fits_device(ctx, rig, options.tracker, source);
@@ -242,7 +255,13 @@ void run(const RunOptions& o) {
   RunWriter writer(o.out);
   writer.set_device(ctx.info().name);
   if (ctx.validation_enabled()) writer.set_validation_counter([&ctx] { return ctx.validation_message_count(); });
+#ifdef FLEXVO_HAVE_VIEWER
+  // With --view the keyframes pass the viewer, which hands them to the writer first.
+  view::LiveView live(o.out, &writer, [&writer] { return writer.cloud_points(); });
+  Odometry odo(ctx, rig, options, o.view ? static_cast<OdometryObserver*>(&live) : &writer);
+#else
   Odometry odo(ctx, rig, options, &writer);
+#endif
   writer.set_rig(odo.pinhole_rig());
   writer.set_param_names(odo.rig_model().param_names());
   writer.set_rig_model(odo.rig_model().name());
@@ -255,6 +274,19 @@ void run(const RunOptions& o) {
 
   // Everything is checked: only now is --out touched.
   writer.start();
+#ifdef FLEXVO_HAVE_VIEWER
+  if (o.view) {
+    live.set_rig(odo.pinhole_rig(), &odo.rig_model());
+    live.set_world_from_start(world_from_start);
+    try {
+      const int port = live.start(view_port);
+      std::cerr << "flexvo run: viewer at http://127.0.0.1:" << port << "/" << std::endl;
+    } catch (const std::exception& e) {
+      writer.abandon(e.what());
+      throw;
+    }
+  }
+#endif
   size_t done = 0;
   int stopped_by = 0;
   {
@@ -281,15 +313,22 @@ void run(const RunOptions& o) {
         }
         const auto r = odo.track(bundle, use);
         writer.add_frame(bundle.index, r);
+#ifdef FLEXVO_HAVE_VIEWER
+        live.frame(bundle.index, r);
+#endif
         ++done;
         progress.update(done, odometry_status_name(r.status));
       }
       odo.finish();
       // A signal after the last frame changes nothing: the run is complete.
       if (done < frames.size()) stopped_by = g_signal;
-      writer.finish(stopped_by == SIGINT    ? "interrupted (SIGINT)"
-                    : stopped_by == SIGTERM ? "terminated (SIGTERM)"
-                                            : "finished");
+      const std::string stopped = stopped_by == SIGINT    ? "interrupted (SIGINT)"
+                                  : stopped_by == SIGTERM ? "terminated (SIGTERM)"
+                                                          : "finished";
+      writer.finish(stopped);
+#ifdef FLEXVO_HAVE_VIEWER
+      live.end(stopped);
+#endif
     } catch (const std::exception& e) {
       writer.abandon(e.what());
       throw;
@@ -297,6 +336,11 @@ void run(const RunOptions& o) {
     if (!stopped_by) progress.done();
   }
   report_validation_messages(ctx);
+#ifdef FLEXVO_HAVE_VIEWER
+  if (live.dropped() > 0)
+    std::cerr << "flexvo run: the viewer dropped " << live.dropped()
+              << " update(s) for a browser that did not keep up\n";
+#endif
   if (stopped_by) {
     std::cerr << "\nflexvo run: " << (stopped_by == SIGINT ? "interrupted (SIGINT)" : "terminated (SIGTERM)")
               << " after " << done << " frame(s); the files in " << o.out
@@ -346,8 +390,14 @@ void register_run(CLI::App& app) {
   cmd->add_option("--rig-params", o->rig_params, "With --oracle-poses: true (GT rig parameters) or rest")
       ->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "No progress output");
-  cmd->callback([o, fps] {
+  auto* view = cmd->add_option("--view", o->view_port,
+                               std::string("Serve the viewer (flexvo view) during the run, on "
+                                           "127.0.0.1:PORT (default ") +
+                                   kDefaultViewPort + "; 0: any free port)")
+                   ->expected(0, 1);
+  cmd->callback([o, fps, view] {
     o->fps_given = fps->count() > 0;
+    o->view = view->count() > 0;
     run(*o);
   });
 }

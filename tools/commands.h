@@ -20,5 +20,6 @@ void register_run(CLI::App& app);
 void register_bench_pipeline(CLI::App& bench);
 void register_track_bench(CLI::App& bench);
 void register_eval(CLI::App& app);
+void register_view(CLI::App& app);
 
 }  // namespace flexvo::cli

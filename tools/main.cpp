@@ -1,4 +1,4 @@
-// The `flexvo` command line: devices, bench, rig, synth, run, eval.
+// The `flexvo` command line: devices, bench, rig, synth, run, eval, view.
 #include <exception>
 #include <iostream>
 
@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   flexvo::cli::register_synth(app);
   flexvo::cli::register_run(app);
   flexvo::cli::register_eval(app);
+  flexvo::cli::register_view(app);
   // CLI11 only says "a subcommand is required" for a mistyped one: name it and the valid ones.
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;

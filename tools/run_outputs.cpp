@@ -153,7 +153,7 @@ void write_file_atomic(const fs::path& path, std::string_view text) {
 const std::vector<std::string>& run_output_files() {
   static const std::vector<std::string> files = {
       "trajectory_tum.txt", "trajectory_kitti.txt", "rig_params.csv", "frames.jsonl",
-      "summary.json", "summary.json.tmp", "cloud.ply",
+      "summary.json", "summary.json.tmp", "cloud.ply", "run_rig.yaml",
       // flexvo eval --run / eval depth
       "eval.json", "eval_series.json", "depth_eval.json", "plots/trajectory_top.png",
       "plots/translation_error.png", "plots/rig_params.png", "plots/depth_roc.png"};
@@ -257,6 +257,9 @@ void RunWriter::start() {
                "\nproperty float x\nproperty float y\nproperty float z\n"
                "property uchar intensity\nend_header\n");
   cloud_.flush();
+  // The pinhole rig the keyframe maps and the cloud refer to: `flexvo view` draws its cameras.
+  // (A writer without a rig, as in the host tests of the other files, writes none.)
+  if (rig_.num_cameras() > 0) save_rig(rig_, dir_ / "run_rig.yaml");
   started_ = true;
   write_summary(false, nullptr);
 }

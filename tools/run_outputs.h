@@ -1,5 +1,5 @@
 // Outputs of `flexvo run`: trajectories (TUM, KITTI), rig_params.csv, frames.jsonl, keyframe
-// depth maps (PFM + colour preview), cloud.ply, summary.json; the progress display; and the
+// depth maps (PFM + colour preview), cloud.ply, run_rig.yaml, summary.json; the progress display; and the
 // --frames parser.
 //
 // Crash safety: every per-frame file gets its line as the frame finishes (flushed), keyframe
@@ -99,6 +99,8 @@ class RunWriter : public OdometryObserver {
   void abandon(const std::string& message) noexcept;
 
   size_t frames_written() const { return frames_; }
+  // Points in cloud.ply so far (every keyframe written).
+  size_t cloud_points() const { return cloud_points_; }
   static constexpr size_t kSummaryEveryFrames = 20;
 
  private:

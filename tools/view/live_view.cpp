@@ -1,0 +1,93 @@
+// `flexvo run --view` (see live_view.h).
+#include "tools/view/live_view.h"
+
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "tools/view/run_view.h"
+#include "tools/view/view_server.h"
+
+namespace flexvo::view {
+
+using nlohmann::json;
+
+namespace {
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+std::vector<double> degrees(const Eigen::VectorXd& v) {
+  std::vector<double> out(size_t(v.size()));
+  for (Eigen::Index i = 0; i < v.size(); ++i) out[size_t(i)] = v[i] * kRadToDeg;
+  return out;
+}
+}  // namespace
+
+LiveView::LiveView(std::filesystem::path out, OdometryObserver* next,
+                   std::function<size_t()> cloud_points)
+    : out_(std::move(out)), next_(next), cloud_points_(std::move(cloud_points)) {}
+
+LiveView::~LiveView() = default;
+
+int LiveView::start(int port) {
+  const std::filesystem::path dir = out_;
+  server_ = std::make_unique<ViewServer>(
+      dir,
+      [dir] {
+        LoadOptions o;
+        o.live = true;
+        o.inline_data = false;
+        return load_run(dir, o).dump();
+      },
+      true);
+  return server_->start(port, "--view");
+}
+
+void LiveView::on_keyframe(const KeyframeEvent& e) {
+  if (next_) next_->on_keyframe(e);
+  if (!server_ || !model_) return;
+  const size_t points = cloud_points_();
+  char stem[32];
+  json images = json::array();
+  for (int c = 0; c < rig_.num_cameras(); ++c) {
+    std::snprintf(stem, sizeof(stem), "%06d_cam%d", e.frame_index, c);
+    images.push_back(std::string("api/file/keyframes/") + stem + "_invdepth.png");
+  }
+  json k = {{"frame", e.frame_index},
+            {"p", pose_json(world_from_start_ * e.world_from_rig)},
+            {"cams", cameras_json(rig_, *model_, e.rig_params)},
+            {"points", {points_sent_, points}},
+            {"images", images}};
+  points_sent_ = points;
+  server_->publish("keyframe", k.dump());
+}
+
+void LiveView::frame(int index, const OdometryResult& r) {
+  ++frames_;
+  if (!server_) return;
+  json f = {{"frame", index},
+            {"t", double(r.timestamp_ns) * 1e-9},
+            {"status", odometry_status_name(r.status)},
+            {"keyframe", r.is_keyframe},
+            {"ms", r.total_ms},
+            {"iterations", r.iterations},
+            {"residual_rms", r.residual_rms},
+            {"valid_share", r.valid_share},
+            {"p", pose_json(world_from_start_ * r.world_from_rig)},
+            {"params", degrees(r.rig_params)},
+            {"sigma", r.rig_params_sigma.size() == r.rig_params.size() && r.rig_params.size() > 0
+                          ? json(degrees(r.rig_params_sigma))
+                          : json(nullptr)}};
+  server_->publish("frame", f.dump());
+}
+
+void LiveView::end(const std::string& stopped) {
+  if (!server_) return;
+  server_->publish("end", json{{"stopped", stopped}, {"frames", frames_},
+                               {"points", cloud_points_()}, {"dropped", server_->dropped()}}
+                              .dump());
+  server_->stop();
+}
+
+size_t LiveView::dropped() const { return server_ ? server_->dropped() : 0; }
+
+}  // namespace flexvo::view
