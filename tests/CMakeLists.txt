@@ -63,6 +63,11 @@ endforeach()
 if(TARGET flexvo_test_cli AND FLEXVO_HAVE_VIEWER)
   target_compile_definitions(flexvo_test_cli PRIVATE FLEXVO_HAVE_VIEWER)
 endif()
+# The viewer's server (host_view_server.cpp): the bounded event queues, without a device.
+if(TARGET flexvo_test_host AND TARGET flexvo_view)
+  target_link_libraries(flexvo_test_host PRIVATE flexvo_view)
+  target_compile_definitions(flexvo_test_host PRIVATE FLEXVO_HAVE_VIEWER)
+endif()
 # The ROS bag tests write their input with librosbag_storage (tests/support/rosbag_writer.h), in
 # a C++17 object library like the reader's (vo/io/CMakeLists.txt).
 if(FLEXVO_HAVE_ROSBAG AND (TARGET flexvo_test_host OR TARGET flexvo_test_cli))

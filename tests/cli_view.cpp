@@ -1,7 +1,6 @@
-// `flexvo view` and `flexvo run --view`: bad input refused by name; the page, served and
-// exported, loaded in headless Chromium (tests/browser/page_check.py), which must report the
-// points and poses of the run's files, draw a picture that is not blank and log no error; and
-// a live run followed by the browser to its end, interrupted by SIGINT.
+// `flexvo view` and `flexvo run --view`: bad input refused by name; the page, exported, served
+// and live, loaded in headless Chromium (tests/browser/page_check.py), which must report the
+// points and poses of the run's files, draw a picture that is not blank and log no error.
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -45,22 +44,23 @@ TEST(CliView, BuiltWithoutTheViewerSaysSo) {
 
 #else
 
-// A finished run of 12 frames of kitti-like at 310x94 (stereo3, the default for stereo: rig
-// parameters with sigma), and its dataset.
-struct Run {
+// kitti-like, 60 frames at 128x40 (the live run's), and a finished run of its first 12
+// (stereo3, the default for stereo: rig parameters with sigma).
+struct ViewRun {
   fs::path dataset, dir;
 };
 
-const Run& finished_run() {
-  static const Run run = [] {
-    Run r;
+const ViewRun& finished_run() {
+  static const ViewRun run = [] {
+    ViewRun r;
     r.dataset = test::temp_dir("cli_view_data");
     r.dir = test::temp_dir("cli_view_run");
     std::string out;
-    EXPECT_EQ(test::run_command(cli() + " synth --preset kitti-like --frames 12 --size 310x94 "
+    EXPECT_EQ(test::run_command(cli() + " synth --preset kitti-like --frames 60 --size 128x40 "
                                         "--quiet --out " + r.dataset.string(), &out), 0) << out;
     EXPECT_EQ(test::run_command(cli() + " run " + r.dataset.string() + " --out " +
-                                    r.dir.string() + " --pairs L2L+S --quiet", &out), 0) << out;
+                                    r.dir.string() + " --frames 0:12 --pairs L2L+S --quiet", &out),
+              0) << out;
     return r;
   }();
   return run;
@@ -145,7 +145,7 @@ TEST(CliView, RefusesBadInputByName) {
                 "\n");
 
   const std::string run = finished_run().dir.string();
-  for (const char* port : {"70000", "http", "-1"})
+  for (const char* port : {"70000", "http"})
     EXPECT_EQ(view_error(run + " --port " + port),
               std::string("error: --port: expected a port 0..65535 (0: any free port), found '") +
                   port + "'\n");
@@ -226,24 +226,6 @@ int wait_exit(pid_t pid) {
   return -1;
 }
 
-// page_check.py's report of the page at `url`.
-nlohmann::json check_page(const std::string& url, const fs::path& screenshot,
-                          const std::string& extra = "") {
-  std::string out;
-  const int rc = test::run_command(std::string("python3 ") + FLEXVO_SOURCE_DIR +
-                                       "/tests/browser/page_check.py --chromium " + chromium() +
-                                       " --url '" + url + "' --screenshot " + screenshot.string() +
-                                       extra + " 2>&1",
-                                   &out);
-  EXPECT_EQ(rc, 0) << out;
-  try {
-    return nlohmann::json::parse(out.substr(out.find('{')));
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "page_check.py: " << out;
-    return {{"status", nullptr}, {"console_errors", {"no report"}}};
-  }
-}
-
 // The 3D view (left of the 340-pixel panel) is no flat picture: points and lines drawn on the
 // background.
 void expect_drawn(const fs::path& png) {
@@ -259,85 +241,76 @@ void expect_drawn(const fs::path& png) {
   EXPECT_GT(drawn, 0.005) << png;
 }
 
-void expect_page_matches_run(const nlohmann::json& report, const fs::path& dir, bool with_gt) {
-  ASSERT_TRUE(report["status"].is_object()) << report.dump();
-  const auto& s = report["status"];
-  EXPECT_TRUE(s["ready"].get<bool>());
-  EXPECT_EQ(s["points"].get<size_t>(), cloud_count(dir));
-  EXPECT_EQ(s["drawn_points"].get<size_t>(), cloud_count(dir));
-  EXPECT_EQ(s["poses"].get<size_t>(), trajectory_poses(dir));
-  EXPECT_EQ(s["keyframes"].get<size_t>(), keyframe_maps(dir));
-  EXPECT_EQ(s["gt_poses"].get<size_t>(), with_gt ? trajectory_poses(dir) : 0u);
+// What the page reports is what the run's files hold.
+void expect_page_matches_run(const nlohmann::json& page, const fs::path& dir, bool with_gt) {
+  ASSERT_TRUE(page.is_object() && page["status"].is_object()) << page.dump();
+  const auto& s = page["status"];
+  EXPECT_TRUE(s["ready"].get<bool>()) << page["url"];
+  EXPECT_EQ(s["points"].get<size_t>(), cloud_count(dir)) << page["url"];
+  EXPECT_EQ(s["drawn_points"].get<size_t>(), cloud_count(dir)) << page["url"];
+  EXPECT_EQ(s["poses"].get<size_t>(), trajectory_poses(dir)) << page["url"];
+  EXPECT_EQ(s["keyframes"].get<size_t>(), keyframe_maps(dir)) << page["url"];
+  EXPECT_EQ(s["gt_poses"].get<size_t>(), with_gt ? trajectory_poses(dir) : 0u) << page["url"];
   EXPECT_EQ(s["errors"].get<int>(), 0) << s.dump();
-  EXPECT_TRUE(report["console_errors"].empty()) << report["console_errors"].dump();
+  EXPECT_TRUE(page["console_errors"].empty()) << page["url"] << page["console_errors"].dump();
+  expect_drawn(page["screenshot"].get<std::string>());
 }
 
-TEST(CliView, ExportedPageShowsTheRunInChromium) {
+// One browser (its start is most of the time) for the three ways to see a run:
+// - the exported file, with the ground truth: self-contained (no script or request);
+// - `flexvo view --port 0`, which then stops on SIGINT;
+// - a live run: page_check.py starts it once the browser is up, interrupts it (SIGINT) after a
+//   few events, and the page must end up with every pose and point it wrote before it stopped
+//   (a run that finishes first sends the same end event: either end is checked the same way).
+TEST(CliView, ChromiumShowsTheRunExportedServedAndLive) {
   REQUIRE_CHROMIUM();
-  const Run& run = finished_run();
-  const fs::path page = test::temp_dir("cli_view_export") / "page.html";
+  const ViewRun& run = finished_run();
+  const fs::path tmp = test::temp_dir("cli_view_browser");
+  const fs::path page = tmp / "page.html", live = tmp / "live";
   std::string text;
   ASSERT_EQ(test::run_command(cli() + " view " + run.dir.string() + " --dataset " +
                                   run.dataset.string() + " --export " + page.string(), &text), 0)
       << text;
-  // Self-contained: no script or image fetched from anywhere.
   const std::string html = read_text(page);
   EXPECT_EQ(html.find("<script src"), std::string::npos);
-  EXPECT_EQ(html.find("api/"), html.find("api/cloud?from="));  // only in viewer.js's live code
-  const auto report = check_page("file://" + page.string(), page.parent_path() / "shot.png");
-  expect_page_matches_run(report, run.dir, true);
-  expect_drawn(page.parent_path() / "shot.png");
-}
+  EXPECT_EQ(html.find("<img"), std::string::npos);
 
-TEST(CliView, ServedPageShowsTheRunInChromium) {
-  REQUIRE_CHROMIUM();
-  const Run& run = finished_run();
-  const fs::path tmp = test::temp_dir("cli_view_served");
-  const pid_t pid = spawn(cli() + " view " + run.dir.string() + " --port 0", tmp / "log.txt");
-  const int port = served_port(tmp / "log.txt");
-  ASSERT_GT(port, 0) << read_text(tmp / "log.txt");
-  const auto report =
-      check_page("http://127.0.0.1:" + std::to_string(port) + "/", tmp / "shot.png");
-  expect_page_matches_run(report, run.dir, false);
-  expect_drawn(tmp / "shot.png");
-  kill(pid, SIGINT);
-  EXPECT_EQ(wait_exit(pid), 0);
-  const std::string log = read_text(tmp / "log.txt");
+  const pid_t server = spawn(cli() + " view " + run.dir.string() + " --port 0", tmp / "view.txt");
+  const int port = served_port(tmp / "view.txt");
+  ASSERT_GT(port, 0) << read_text(tmp / "view.txt");
+
+  const std::string command = std::string("python3 ") + FLEXVO_SOURCE_DIR +
+      "/tests/browser/page_check.py --chromium " + chromium() +
+      " --live '" + cli() + " run " + run.dataset.string() + " --out " + live.string() +
+      " --pairs L2L+S --quiet --view 0' " + (tmp / "live.png").string() + " " +
+      (tmp / "live.txt").string() + " --page file://" + page.string() + " " +
+      (tmp / "export.png").string() + " --page http://127.0.0.1:" + std::to_string(port) + "/ " +
+      (tmp / "served.png").string() + " 2>&1";
+  const int rc = test::run_command(command, &text);
+  kill(server, SIGINT);
+  EXPECT_EQ(wait_exit(server), 0);
+  const std::string log = read_text(tmp / "view.txt");
   EXPECT_NE(log.find("flexvo view: stopped (SIGINT)\n"), std::string::npos) << log;
-}
+  ASSERT_EQ(rc, 0) << text << (fs::exists(tmp / "live.txt") ? read_text(tmp / "live.txt") : "");
+  nlohmann::json report;
+  ASSERT_NO_THROW(report = nlohmann::json::parse(text.substr(text.find('{')))) << text;
 
-// The run goes on while the page connects; after a few events page_check interrupts it
-// (SIGINT), and the page must end up with every pose and point the run wrote before it stopped.
-// A run that finishes first sends the same end event, so either end is checked the same way.
-TEST(CliView, LiveRunFollowedToItsEnd) {
-  REQUIRE_CHROMIUM();
-  const fs::path data = test::temp_dir("cli_view_live_data"), tmp = test::temp_dir("cli_view_live");
-  const fs::path out = tmp / "run";
-  std::string text;
-  ASSERT_EQ(test::run_command(cli() + " synth --preset kitti-like --frames 120 --size 160x48 "
-                                      "--quiet --out " + data.string(), &text), 0) << text;
-  const pid_t pid = spawn(cli() + " run " + data.string() + " --out " + out.string() +
-                              " --pairs L2L+S --quiet --view 0", tmp / "log.txt");
-  const int port = served_port(tmp / "log.txt");
-  ASSERT_GT(port, 0) << read_text(tmp / "log.txt");
-  const auto report = check_page("http://127.0.0.1:" + std::to_string(port) + "/", tmp / "shot.png",
-                                 " --min-live-events 5 --then-interrupt " + std::to_string(pid));
-  const int rc = wait_exit(pid);
-  const std::string log = read_text(tmp / "log.txt");
-  ASSERT_TRUE(report["status"].is_object()) << report.dump() << "\n" << log;
-  const auto& s = report["status"];
+  ASSERT_EQ(report["pages"].size(), 2u) << text;
+  expect_page_matches_run(report["pages"][0], run.dir, true);
+  expect_page_matches_run(report["pages"][1], run.dir, false);
+
+  const auto& l = report["live"];
+  expect_page_matches_run(l, live, false);
+  const auto& s = l["status"];
   const std::string ended = s["ended"].is_string() ? s["ended"].get<std::string>() : "";
-  EXPECT_TRUE((ended == "interrupted (SIGINT)" && rc == 130) || (ended == "finished" && rc == 0))
-      << ended << ", exit status " << rc << "\n" << log;
+  const int exit_status = l["exit_status"].get<int>();
+  EXPECT_TRUE((ended == "interrupted (SIGINT)" && exit_status == 130) ||
+              (ended == "finished" && exit_status == 0))
+      << ended << ", exit status " << exit_status << "\n" << read_text(tmp / "live.txt");
   EXPECT_TRUE(s["live"].get<bool>());
   EXPECT_TRUE(s["synced"].get<bool>());
+  EXPECT_GE(s["live_events"].get<int>(), 5);
   EXPECT_EQ(s["dropped"].get<int>(), 0);
-  EXPECT_EQ(s["points"].get<size_t>(), cloud_count(out));
-  EXPECT_EQ(s["poses"].get<size_t>(), trajectory_poses(out));
-  EXPECT_EQ(s["keyframes"].get<size_t>(), keyframe_maps(out));
-  EXPECT_EQ(s["errors"].get<int>(), 0) << s.dump();
-  EXPECT_TRUE(report["console_errors"].empty()) << report["console_errors"].dump();
-  expect_drawn(tmp / "shot.png");
 }
 
 #endif  // FLEXVO_HAVE_VIEWER

@@ -1,21 +1,25 @@
 #!/usr/bin/env python3
-"""Loads a viewer page in headless Chromium and reports what it rendered (tests/cli_view.cpp).
+"""Loads viewer pages in headless Chromium and reports what they rendered (tests/cli_view.cpp).
 
-Drives Chromium through its DevTools protocol over --remote-debugging-pipe (file descriptors 3
-and 4, messages ended by NUL; no WebSocket client needed): opens the page, waits until its
-status line (#flexvo-status, JSON) says ready (and, with --min-live-events, that many live
-events), saves a screenshot and prints one JSON object:
-  {"status": <the page's status>, "console_errors": [...], "screenshot": PATH}
+Drives one Chromium through its DevTools protocol over --remote-debugging-pipe (file
+descriptors 3 and 4, messages ended by NUL; no WebSocket client needed): opens each page in a
+tab, waits until its status line (#flexvo-status, JSON) says ready, saves a screenshot and
+prints one JSON object:
+  {"live": {...}, "pages": [{"url", "status": <the page's status>, "console_errors": [...],
+                             "screenshot"}, ...]}
 console_errors holds console.error calls, uncaught exceptions and error log entries (failed
-requests among them). Exit status 0 when the page got there, 1 on a timeout or a browser
-failure (the reason on stderr). Only the Python standard library.
+requests among them). A live run is started only once the browser is up, so that a short run
+outlasts the browser's start. Exit status 0 when every page got there, 1 on a timeout or a
+browser failure (the reason on stderr). Only the Python standard library.
 """
 import argparse
 import base64
 import fcntl
 import json
 import os
+import re
 import select
+import shlex
 import signal
 import subprocess
 import sys
@@ -108,67 +112,101 @@ def console_errors(events):
     return errors
 
 
+STATUS = "(function(){var e=document.getElementById('flexvo-status');return e?e.textContent:'';})()"
+URL = re.compile(r"http://127\.0\.0\.1:[0-9]+/")
+
+
+def page_status(browser, session):
+    r = browser.call("Runtime.evaluate", {"expression": STATUS, "returnByValue": True}, session=session)
+    try:
+        return json.loads(r.get("result", {}).get("value") or "")
+    except ValueError:
+        return None
+
+
+def check(browser, url, screenshot, timeout, min_live_events=0, run=None):
+    """Opens url in a tab of its own, waits until the page is ready (and has that many live
+    events; with a run: interrupts it and waits until the page is synced), saves the screenshot."""
+    target = browser.call("Target.createTarget", {"url": "about:blank"})["targetId"]
+    session = browser.call("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
+    for domain in ("Runtime", "Log", "Page"):
+        browser.call(domain + ".enable", session=session)
+    browser.call("Page.navigate", {"url": url}, session=session)
+    deadline = time.monotonic() + timeout
+    status, interrupted = None, False
+    while True:
+        status = page_status(browser, session)
+        if status and status.get("errors"):
+            break
+        if status and status.get("synced"):
+            break  # a live run that ended (by itself or interrupted): all it wrote is here
+        if status and status.get("ready") and status.get("live_events", 0) >= min_live_events:
+            if run is None or status.get("synced"):
+                break
+            if not interrupted:
+                run.send_signal(signal.SIGINT)  # a run that has finished has sent its end event
+                interrupted = True
+        if time.monotonic() > deadline:
+            raise TimeoutError("%s: not ready after %.0f s; status: %s" % (url, timeout, status))
+        time.sleep(0.1)
+    # One more frame drawn after the last update, then the picture.
+    browser.call("Runtime.evaluate", {"expression": "new Promise(function(r){requestAnimationFrame("
+                                                    "function(){requestAnimationFrame(r);});})",
+                                      "awaitPromise": True}, session=session)
+    shot = browser.call("Page.captureScreenshot", {"format": "png"}, session=session)
+    with open(screenshot, "wb") as f:
+        f.write(base64.b64decode(shot["data"]))
+    browser.call("Runtime.evaluate", {"expression": "1"}, session=session)  # events in flight
+    mine = [e for e in browser.events if e.get("sessionId") == session]
+    browser.call("Target.closeTarget", {"targetId": target})
+    return {"url": url, "status": status, "console_errors": console_errors(mine),
+            "screenshot": screenshot}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--chromium", default="chromium")
-    ap.add_argument("--url", required=True)
-    ap.add_argument("--screenshot", required=True)
-    ap.add_argument("--min-live-events", type=int, default=0)
-    ap.add_argument("--then-interrupt", type=int, default=0, metavar="PID",
-                    help="after the live events: SIGINT to this process (the run), then wait until "
-                         "the page holds everything it wrote (status.synced)")
+    ap.add_argument("--page", nargs=2, action="append", default=[], metavar=("URL", "PNG"),
+                    help="a page to load and its screenshot (repeatable)")
+    ap.add_argument("--live", nargs=3, metavar=("COMMAND", "PNG", "LOG"),
+                    help="once the browser is up: start COMMAND (a flexvo run --view; output to "
+                         "LOG), open the URL it prints, wait for --min-live-events events, "
+                         "interrupt it (SIGINT) and wait until the page holds all it wrote")
+    ap.add_argument("--min-live-events", type=int, default=5)
     ap.add_argument("--timeout", type=float, default=30)
     a = ap.parse_args()
     browser = Browser(a.chromium, 1000, 640)
-    status = None
+    report = {"pages": []}
+    run = None
     try:
-        target = browser.call("Target.createTarget", {"url": "about:blank"})["targetId"]
-        session = browser.call("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
-        for domain in ("Runtime", "Log", "Page"):
-            browser.call(domain + ".enable", session=session)
-        browser.call("Page.navigate", {"url": a.url}, session=session)
-        deadline = time.monotonic() + a.timeout
-        interrupted = False
-        expression = "(function(){var e=document.getElementById('flexvo-status');return e?e.textContent:'';})()"
-        while True:
-            r = browser.call("Runtime.evaluate", {"expression": expression, "returnByValue": True},
-                             session=session)
-            text = r.get("result", {}).get("value") or ""
-            try:
-                status = json.loads(text)
-            except ValueError:
-                status = None
-            if status and status.get("ready") and status.get("live_events", 0) >= a.min_live_events:
-                if not a.then_interrupt or status.get("synced"):
-                    break
-                if not interrupted:
-                    try:
-                        os.kill(a.then_interrupt, signal.SIGINT)
-                    except ProcessLookupError:
-                        pass  # the run has finished by itself: it sent its end event
-                    interrupted = True
-            if status and status.get("errors"):
-                break
-            if time.monotonic() > deadline:
-                print("page_check: %s: not ready after %.0f s; status: %s" % (a.url, a.timeout, text),
-                      file=sys.stderr)
-                return 1
-            time.sleep(0.1)
-        # One more frame drawn after the last update, then the picture.
-        browser.call("Runtime.evaluate", {"expression": "new Promise(function(r){requestAnimationFrame(function(){requestAnimationFrame(r);});})",
-                                          "awaitPromise": True}, session=session)
-        shot = browser.call("Page.captureScreenshot", {"format": "png"}, session=session)
-        with open(a.screenshot, "wb") as f:
-            f.write(base64.b64decode(shot["data"]))
-        # Events that arrived while waiting for the last answer.
-        browser.call("Runtime.evaluate", {"expression": "1"}, session=session)
+        browser.call("Target.getTargets")  # the browser is up
+        if a.live:
+            command, png, log = a.live
+            with open(log, "wb") as out:
+                run = subprocess.Popen(shlex.split(command), stdout=out, stderr=subprocess.STDOUT)
+            deadline = time.monotonic() + a.timeout
+            url = None
+            while url is None:
+                with open(log, "r", errors="replace") as f:
+                    m = URL.search(f.read())
+                url = m.group(0) if m else None
+                if url is None and (run.poll() is not None or time.monotonic() > deadline):
+                    raise RuntimeError("the run printed no viewer URL (exit status %s)" % run.poll())
+                time.sleep(0.05)
+            live = check(browser, url, png, a.timeout, a.min_live_events, run)
+            live["exit_status"] = run.wait(timeout=a.timeout)
+            report["live"] = live
+        for url, png in a.page:
+            report["pages"].append(check(browser, url, png, a.timeout))
     except Exception as e:
-        print("page_check: %s: %s" % (a.url, e), file=sys.stderr)
+        print("page_check: %s" % e, file=sys.stderr)
         return 1
     finally:
+        if run is not None and run.poll() is None:
+            run.kill()
+            run.wait()
         browser.close()
-    print(json.dumps({"status": status, "console_errors": console_errors(browser.events),
-                      "screenshot": a.screenshot}))
+    print(json.dumps(report))
     return 0
 
 

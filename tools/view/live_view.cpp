@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "tools/view/run_view.h"
 #include "tools/view/view_server.h"
@@ -11,6 +13,7 @@
 namespace flexvo::view {
 
 using nlohmann::json;
+namespace fs = std::filesystem;
 
 namespace {
 constexpr double kRadToDeg = 180.0 / M_PI;
@@ -39,6 +42,21 @@ int LiveView::start(int port) {
         return load_run(dir, o).dump();
       },
       true);
+  // A keyframe's points and previews go with its event, read from the files as it is sent:
+  // after the run's end the page needs nothing more from the server.
+  server_->set_expand([dir](const std::string& event, const std::string& data) {
+    if (event != "keyframe") return data;
+    json k = json::parse(data);
+    k["cloud"] = base64(read_cloud_range(dir / "cloud.ply", k["points"][0], k["points"][1]));
+    for (auto& image : k["images"]) {
+      std::ifstream in(dir / "keyframes" / fs::path(image.get<std::string>()).filename(),
+                       std::ios::binary);
+      std::ostringstream bytes;
+      bytes << in.rdbuf();
+      if (in) image = "data:image/png;base64," + base64(bytes.str());
+    }
+    return k.dump();
+  });
   return server_->start(port, "--view");
 }
 

@@ -71,7 +71,12 @@ ViewServer::ViewServer(fs::path run_dir, std::function<std::string()> document, 
     int yes = 1;
     ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
   });
-  s.set_keep_alive_timeout(2);
+  // One request per connection: httplib waits out an idle keep-alive connection's timeout
+  // before its thread ends, which would hold stop() that long; a local page makes a handful.
+  s.set_keep_alive_max_count(1);
+  // A browser that takes nothing for 1 s is closed: its thread would otherwise wait in a
+  // blocked write, and stop() with it.
+  s.set_write_timeout(1);
   s.Get("/", [live](const httplib::Request&, httplib::Response& res) {
     res.set_content(served_page(live), "text/html; charset=utf-8");
   });
@@ -125,18 +130,33 @@ ViewServer::ViewServer(fs::path run_dir, std::function<std::string()> document, 
     res.set_chunked_content_provider(
         "text/event-stream",
         [this, client](size_t, httplib::DataSink& sink) {
-          std::string out;
-          bool last = false;
+          Event e;
+          bool have = false, last = false;
           {
             std::unique_lock<std::mutex> lock(mutex_);
             // A comment every 2 s when idle: a closed browser shows as a failed write.
             wake_.wait_for(lock, std::chrono::seconds(2),
                            [&] { return stopping_ || !client->queue.empty(); });
-            for (; !client->queue.empty(); client->queue.pop_front()) out += client->queue.front();
-            last = stopping_;
+            if (!client->queue.empty()) {
+              e = std::move(client->queue.front());
+              client->queue.pop_front();
+              have = true;
+            }
+            last = stopping_ && client->queue.empty();
           }
-          if (out.empty() && !last) out = ":\n\n";
-          if (!out.empty() && !sink.write(out.data(), out.size())) return false;
+          std::string out = ":\n\n";
+          if (have) {
+            std::string data = e.data;
+            if (expand_) {
+              try {
+                data = expand_(e.name, e.data);
+              } catch (const std::exception&) {
+                // sent as it is: the page fetches what it lacks
+              }
+            }
+            out = "event: " + e.name + "\ndata: " + data + "\n\n";
+          }
+          if ((have || !last) && !sink.write(out.data(), out.size())) return false;
           if (last) sink.done();
           return true;
         },
@@ -165,7 +185,7 @@ int ViewServer::start(int port, const std::string& option) {
 }
 
 void ViewServer::publish(const std::string& event, const std::string& data) {
-  std::string message = "event: " + event + "\ndata: " + data + "\n\n";
+  const Event message{event, data};
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (stopping_) return;
@@ -188,8 +208,9 @@ void ViewServer::stop() {
   }
   wake_.notify_all();
   if (thread_.joinable()) {
-    // The event streams send what is queued and end (above) before the sockets close.
-    for (int i = 0; i < 50; ++i) {
+    // The event streams send what is queued and end (above) before the sockets close; a
+    // stalled browser is closed by the write timeout (1 s) meanwhile.
+    for (int i = 0; i < 300; ++i) {
       {
         std::lock_guard<std::mutex> lock(mutex_);
         if (clients_.empty()) break;
@@ -204,6 +225,13 @@ void ViewServer::stop() {
 size_t ViewServer::dropped() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return dropped_;
+}
+
+size_t ViewServer::queued() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  size_t n = 0;
+  for (const auto& c : clients_) n += c->queue.size();
+  return n;
 }
 
 size_t ViewServer::clients() const {

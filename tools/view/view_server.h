@@ -4,7 +4,9 @@
 //
 // Every browser gets a bounded queue of events: publish() never blocks and never lets memory
 // grow with a slow or stalled browser; when a queue is full its oldest event is dropped and
-// counted (the page refetches the cloud by range, so a dropped keyframe costs no points).
+// counted (the page refetches the cloud by range, so a dropped keyframe costs no points while
+// the run goes on). The queues hold short notices; the expansion (set_expand: a keyframe's
+// points and previews) is made on the server's thread as the event is sent, one at a time.
 #pragma once
 
 #include <condition_variable>
@@ -38,23 +40,33 @@ class ViewServer {
   // Binds 127.0.0.1:port (0: any free one) and serves from a thread of its own; returns the
   // port. Throws flexvo::Error "<option>: cannot listen on 127.0.0.1:<port>: <reason>".
   int start(int port, const std::string& option);
+  // What an event's data becomes on the wire (called on the server's threads); before start().
+  using Expand = std::function<std::string(const std::string& event, const std::string& data)>;
+  void set_expand(Expand expand) { expand_ = std::move(expand); }
   // Queues `data` (one line of JSON) as event `event` for every connected browser.
   void publish(const std::string& event, const std::string& data);
-  // Sends what is queued, closes the event streams and joins every server thread. Idempotent.
+  // Sends what is queued (a browser that takes nothing for a second is closed), ends the event
+  // streams and joins every server thread. Idempotent.
   void stop();
 
   size_t dropped() const;
   size_t clients() const;
+  // Events waiting in the browsers' queues now (at most kQueueLimit each).
+  size_t queued() const;
   static constexpr size_t kQueueLimit = 256;
 
  private:
+  struct Event {
+    std::string name, data;
+  };
   struct Client {
-    std::deque<std::string> queue;
+    std::deque<Event> queue;
   };
 
   std::filesystem::path dir_;
   std::function<std::string()> document_;
   bool live_;
+  Expand expand_;
   std::unique_ptr<httplib::Server> server_;
   std::thread thread_;
   mutable std::mutex mutex_;

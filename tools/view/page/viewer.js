@@ -198,16 +198,19 @@
   }
 
   var cloudChain = Promise.resolve();
-  function fetchCloudTo(end) {
-    cloudChain = cloudChain.then(function () {
-      if (end <= S.count) return null;
-      return fetch('api/cloud?from=' + S.count + '&to=' + end).then(function (r) {
-        if (!r.ok) throw new Error('api/cloud: HTTP ' + r.status);
-        return r.arrayBuffer();
-      }).then(function (b) { addPointBuffer(b); updateView(); });
-    });
+  // Points arrive in order: every step waits for the one before (a failed one is logged).
+  function chainCloud(step) {
+    cloudChain = cloudChain.then(step).catch(function (e) { console.error(String(e)); });
     return cloudChain;
   }
+  function fetchPointsTo(end) {
+    if (end <= S.count) return null;
+    return fetch('api/cloud?from=' + S.count + '&to=' + end).then(function (r) {
+      if (!r.ok) throw new Error('api/cloud: HTTP ' + r.status);
+      return r.arrayBuffer();
+    }).then(function (b) { addPointBuffer(b); updateView(); });
+  }
+  function fetchCloudTo(end) { return chainCloud(function () { return fetchPointsTo(end); }); }
 
   // ---- timeline, panels --------------------------------------------------------------------
   function frameAt(i) { return S.frames[i] ? S.frames[i].frame : -1; }
@@ -331,7 +334,30 @@
     if (doc.cloud.data) addPointBuffer(decodeBase64(doc.cloud.data));
   }
 
+  // Settings from the address's #fragment (a link to a view): colour=depth, flex=K,
+  // points=SIZE, rigs=0, gt=0.
+  function applyFragment() {
+    location.hash.replace(/^#/, '').split('&').forEach(function (kv) {
+      var p = kv.split('='), v = decodeURIComponent(p[1] || '');
+      if (p[0] === 'colour' && (v === 'depth' || v === 'intensity')) {
+        S.colour = v;
+        document.querySelector('input[name=colour][value=' + v + ']').checked = true;
+      } else if (p[0] === 'flex' && Number(v) >= 1) {
+        S.flex = Number(v);
+        $('flex').value = v;
+        $('flex-value').textContent = v;
+      } else if (p[0] === 'points' && Number(v) >= 1) {
+        cloudMaterial.size = Number(v);
+        $('point-size').value = v;
+      } else if (p[0] === 'rigs' || p[0] === 'gt') {
+        $(p[0] === 'rigs' ? 'show-rigs' : 'show-gt').checked = v !== '0';
+      }
+    });
+  }
+
   function start() {
+    applyFragment();
+    colourPoints(0, S.count);
     resize();
     frameScene();
     S.ready = true;
@@ -346,10 +372,26 @@
     if (S.gt) S.gt.push(S.gt[S.gt.length - 1]);  // no ground truth live: hold the last pose
   }
 
+  // A keyframe's event brings its points (cloud: base64) when they follow those the page holds;
+  // after dropped events the page fetches the gap while the run goes on.
   function onKeyframe(k) {
     for (var i = 0; i < S.keyframes.length; ++i) if (S.keyframes[i].frame === k.frame) return;
     S.keyframes.push(k);
-    fetchCloudTo(k.points[1]);
+    var cloud = k.cloud;
+    delete k.cloud;
+    chainCloud(function () {
+      if (cloud === undefined || k.points[0] !== S.count) return fetchPointsTo(k.points[1]);
+      addPointBuffer(decodeBase64(cloud));
+      return null;
+    });
+  }
+
+  // Live events come at the run's frame rate: the view follows at most 4 times a second, so
+  // that a browser drawing in software (no GPU) takes little of the run's CPU.
+  var liveTimer = null;
+  function liveUpdate() {
+    if (liveTimer !== null) return;
+    liveTimer = setTimeout(function () { liveTimer = null; updateView(); }, 250);
   }
 
   function listen(buffered) {
@@ -364,10 +406,10 @@
         S.dropped = data.dropped;
         es.close();
         $('live').textContent = 'run ' + data.stopped + ' (' + data.frames + ' frames)';
-        // Synced: every frame and point the run wrote is here.
-        fetchCloudTo(data.points).then(function () { S.synced = true; updateView(); });
+        // Synced: every frame and point the run wrote is here (the server is gone now).
+        chainCloud(function () { S.synced = S.count === data.points; updateView(); });
       }
-      updateView();
+      liveUpdate();
     };
     ['frame', 'keyframe', 'end'].forEach(function (kind) {
       es.addEventListener(kind, function (e) { handle(kind, JSON.parse(e.data)); });
