@@ -81,7 +81,7 @@ TEST(CliRun, WritesEveryOutput) {
             std::string::npos)
       << text;
   for (const char* f : {"trajectory_tum.txt", "trajectory_kitti.txt", "rig_params.csv",
-                        "frames.jsonl", "cloud.ply", "summary.json",
+                        "frames.jsonl", "cloud.ply", "summary.json", "run_rig.yaml",
                         "keyframes/000000_cam0_invdepth.pfm", "keyframes/000000_cam1_invdepth.png"})
     EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
   const auto summary = read_json(out / "summary.json");
