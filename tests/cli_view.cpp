@@ -177,6 +177,7 @@ TEST(CliView, RefusesAPortInUse) {
   EXPECT_EQ(test::run_command(cli() + " run " + finished_run().dataset.string() + " --out " +
                                   out.string() + " --quiet --view " + port, &text), 1);
   EXPECT_EQ(text, "error: --view: cannot listen on 127.0.0.1:" + port + ": Address already in use\n");
+  EXPECT_FALSE(fs::exists(out));
   ::close(s);
 }
 

@@ -229,7 +229,9 @@ void run(const RunOptions& o) {
   const std::vector<size_t> frames = parse_frames(o.frames, dataset->size());
   check_out_folder(o.out);
 #ifdef FLEXVO_HAVE_VIEWER
-  const int view_port = o.view ? view::parse_port(o.view_port.empty() ? kDefaultViewPort : o.view_port, "--view") : 0;
+  const int view_port =
+      o.view ? view::parse_port(o.view_port.empty() ? kDefaultViewPort : o.view_port, "--view") : 0;
+  if (o.view) view::check_port(view_port, "--view");
 #else
   if (o.view) throw Error("--view: flexvo was built without the viewer (libcpp-httplib-dev or libjs-three not found)");
 #endif

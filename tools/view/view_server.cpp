@@ -61,6 +61,13 @@ int parse_port(const std::string& text, const std::string& option) {
   return std::stoi(text);
 }
 
+void check_port(int port, const std::string& option) {
+  if (port == 0) return;
+  const std::string why = bind_error(port);
+  if (!why.empty())
+    throw Error(option + ": cannot listen on " + kHost + ":" + std::to_string(port) + ": " + why);
+}
+
 ViewServer::ViewServer(fs::path run_dir, std::function<std::string()> document, bool live)
     : dir_(std::move(run_dir)), document_(std::move(document)), live_(live),
       server_(std::make_unique<httplib::Server>()) {
@@ -171,9 +178,7 @@ ViewServer::~ViewServer() { stop(); }
 
 int ViewServer::start(int port, const std::string& option) {
   if (port != 0) {
-    const std::string why = bind_error(port);
-    if (!why.empty())
-      throw Error(option + ": cannot listen on " + kHost + ":" + std::to_string(port) + ": " + why);
+    check_port(port, option);
     if (!server_->bind_to_port(kHost, port))
       throw Error(option + ": cannot listen on " + kHost + ":" + std::to_string(port));
   } else {

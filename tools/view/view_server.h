@@ -27,6 +27,9 @@ namespace flexvo::view {
 
 // "PORT" -> 0..65535 (0: any free port); throws flexvo::Error naming `option`.
 int parse_port(const std::string& text, const std::string& option);
+// Throws ViewServer::start's error now when 127.0.0.1:port cannot be bound (a port in use), so
+// that a run can refuse it before it touches anything.
+void check_port(int port, const std::string& option);
 
 class ViewServer {
  public:

@@ -386,12 +386,12 @@
     });
   }
 
-  // Live events come at the run's frame rate: the view follows at most 4 times a second, so
-  // that a browser drawing in software (no GPU) takes little of the run's CPU.
+  // Live events come at the run's frame rate: the view follows once a second, so that a
+  // browser drawing in software (no GPU, as in CI) takes little of the run's CPU.
   var liveTimer = null;
   function liveUpdate() {
     if (liveTimer !== null) return;
-    liveTimer = setTimeout(function () { liveTimer = null; updateView(); }, 250);
+    liveTimer = setTimeout(function () { liveTimer = null; updateView(); }, 1000);
   }
 
   function listen(buffered) {
