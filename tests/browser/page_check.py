@@ -39,6 +39,9 @@ class Browser:
             w = fcntl.fcntl(from_browser_w, fcntl.F_DUPFD, 10)
             os.dup2(r, 3)
             os.dup2(w, 4)
+            # Nothing else of ours: a browser process that outlives us must not hold a pipe
+            # of the caller's open (it would wait for its end).
+            os.closerange(5, os.sysconf("SC_OPEN_MAX"))
 
         # --no-sandbox: CI runs as root. SwiftShader: WebGL without a GPU.
         args = [chromium, "--headless", "--no-sandbox", "--remote-debugging-pipe",
