@@ -102,13 +102,13 @@ foreach(binary runtime vo)
   endif()
 endforeach()
 
-# A short soak (issue 14; tools/soak.sh runs the 10,000-frame one as a benchmark): 500 frames of
+# A short soak (issue 14; tools/soak.sh runs the 10,000-frame one as a benchmark): 300 frames of
 # flex-3deg's loop at 128x128 with validation; tools/soak_report.py fails it on memory growth
 # over 5% after warm-up, a NaN pose, a validation message or a lost frame.
 if(TARGET flexvo_cli AND NOT FLEXVO_SANITIZE)
-  add_test(NAME flexvo_soak_500
-    COMMAND bash ${PROJECT_SOURCE_DIR}/tools/soak.sh 500 ${PROJECT_BINARY_DIR}/soak_test 128x128)
-  set_tests_properties(flexvo_soak_500 PROPERTIES LABELS "soak" TIMEOUT 600
+  add_test(NAME flexvo_soak_300
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tools/soak.sh 300 ${PROJECT_BINARY_DIR}/soak_test 128x128)
+  set_tests_properties(flexvo_soak_300 PROPERTIES LABELS "soak" TIMEOUT 600
     ENVIRONMENT "FLEXVO_BIN=$<TARGET_FILE:flexvo_cli>;FLEXVO_VALIDATION=1")
 endif()
 

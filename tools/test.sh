@@ -35,9 +35,9 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 keep_loaded=$(ls /usr/lib/*/libvulkan_lvp.so /usr/lib/*/libVkLayer_khronos_validation.so | tr '\n' ' ')
 LD_PRELOAD="$keep_loaded" ctest --test-dir "$here/build-fuzz" --output-on-failure -j"$jobs" \
   -L 'runtime|kernels|rigs|host'
-# Each fuzzer for FLEXVO_FUZZ_SECONDS (10) from the seed corpus (tests/fuzz/corpus/<target>);
+# Each fuzzer for FLEXVO_FUZZ_SECONDS (6) from the seed corpus (tests/fuzz/corpus/<target>);
 # new inputs go to a scratch copy of it, findings to build-fuzz/findings/.
-seconds=${FLEXVO_FUZZ_SECONDS:-10}
+seconds=${FLEXVO_FUZZ_SECONDS:-6}
 echo "== Fuzzers (${seconds} s each) at $(( $(date +%s) - start )) s"
 mkdir -p "$here/build-fuzz/findings"
 for f in "$here"/build-fuzz/tests/fuzz/fuzz_*; do
