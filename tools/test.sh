@@ -32,7 +32,10 @@ echo "== Sanitizer tests: runtime, kernels, rigs, host at $(( $(date +%s) - star
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0"
 export LSAN_OPTIONS="suppressions=$here/tests/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-keep_loaded=$(ls /usr/lib/*/libvulkan_lvp.so /usr/lib/*/libVkLayer_khronos_validation.so | tr '\n' ' ')
+# Only the multiarch folder's copies: chromium (the viewer's browser test) ships its own
+# validation layer, built with libc++, under /usr/lib/chromium; preloading that one makes every
+# exception of ours foreign to it.
+keep_loaded=$(ls /usr/lib/*-linux-gnu*/libvulkan_lvp.so /usr/lib/*-linux-gnu*/libVkLayer_khronos_validation.so | tr '\n' ' ')
 LD_PRELOAD="$keep_loaded" ctest --test-dir "$here/build-fuzz" --output-on-failure -j"$jobs" \
   -L 'runtime|kernels|rigs|host'
 # Each fuzzer for FLEXVO_FUZZ_SECONDS (6) from the seed corpus (tests/fuzz/corpus/<target>);
