@@ -5,8 +5,9 @@
 // kernels from this source. depth_search_select (FLEXVO_SEARCH_SELECT): one invocation per
 // (keyframe pixel, pair) works out the pixel's epipolar segment and either writes its rejection
 // or appends the pixel to its pair's list (one list of pixels with a prior, one without).
-// depth_search: one invocation per listed pixel, dispatched indirectly with the sizes the
-// select pass wrote, searches the segment. Together they write one DepthObs per keyframe pixel
+// depth_search_prior (FLEXVO_SEARCH_PRIOR, the list with prior) and depth_search (the list
+// without): one invocation per listed pixel, dispatched indirectly with the sizes the select
+// pass wrote, searches the segment. Together they write one DepthObs per keyframe pixel
 // and pair. The split keeps every SIMD lane of the search busy: in a dispatch over all pixels
 // most lanes of a vector had rejected their pixel and waited for the few that search, and
 // short prior searches waited for long searches without prior (docs/decisions.md, "Search
@@ -72,68 +73,53 @@ struct LineMatch {
   int ib, is;                        // best sample and that second, -1 if none
 };
 
-// A window of up to 16 samples in four vec4 registers, filled by pushing into the last slot,
-// and one loop-based line_ssd for every window size and pass rather than unrolled copies: on
-// lavapipe a kernel's cost per invocation grows with its code even where that code does not
-// run (an immediately returning search cost 200 ms per KITTI static stereo with three
-// unrolled array-based copies, 89 ms like this, 30 ms without line_ssd).
+// A window of up to 16 samples in vec4 registers, filled by pushing into the last slot (15),
+// and one loop-based line search per window type rather than unrolled copies: on lavapipe a
+// kernel's cost per invocation grows with its code even where that code does not run (an
+// immediately returning search cost 200 ms per KITTI static stereo with three unrolled
+// array-based copies, 89 ms like this, 30 ms without the line search). Windows of at most 8
+// samples (a prior's 5, the coarse pass's 7) keep slots 8..15 only (Window8): half the
+// registers and arithmetic, and the same sums (the slots left out are masked to zero in a
+// Window16).
+struct Window8 { vec4 a2, a3; };
 struct Window16 { vec4 a0, a1, a2, a3; };
-// Shifts every sample one slot down and puts v into slot 15.
+Window8 window8_zero() { return Window8(vec4(0.0), vec4(0.0)); }
+Window16 window16_zero() { return Window16(vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0)); }
+// Shift every sample one slot down and put v into slot 15.
+void push(inout Window8 w, float v) {
+  w.a2 = vec4(w.a2.yzw, w.a3.x);
+  w.a3 = vec4(w.a3.yzw, v);
+}
 void push(inout Window16 w, float v) {
   w.a0 = vec4(w.a0.yzw, w.a1.x);
   w.a1 = vec4(w.a1.yzw, w.a2.x);
   w.a2 = vec4(w.a2.yzw, w.a3.x);
   w.a3 = vec4(w.a3.yzw, v);
 }
-// Sum of squared differences over slots first..15.
-float ssd16(Window16 w, Window16 r, float first) {
+// Sums of squared differences over slots first..15 (Window8: first >= 8).
+float window_ssd(Window8 w, Window8 r, float first) {
+  const vec4 lane = vec4(8.0, 9.0, 10.0, 11.0);
+  const vec4 d2 = (w.a2 - r.a2) * step(first, lane), d3 = (w.a3 - r.a3) * step(first, lane + 4.0);
+  return dot(d2, d2) + dot(d3, d3);
+}
+float window_ssd(Window16 w, Window16 r, float first) {
   const vec4 lane = vec4(0.0, 1.0, 2.0, 3.0);
   const vec4 d0 = (w.a0 - r.a0) * step(first, lane), d1 = (w.a1 - r.a1) * step(first, lane + 4.0);
   const vec4 d2 = (w.a2 - r.a2) * step(first, lane + 8.0), d3 = (w.a3 - r.a3) * step(first, lane + 12.0);
   return dot(d0, d0) + dot(d1, d1) + dot(d2, d2) + dot(d3, d3);
 }
 
-// SSD of the 2 hw + 1 (<= 15) keyframe samples around pix (spaced step_i) against every
-// position start + i ej, i in [0, steps), of the frame line; positions in the coordinates of
-// the levels li / lj.
-LineMatch line_ssd(int hw, Level li, Level lj, vec2 pix, vec2 step_i, vec2 start, vec2 ej,
-                   int steps) {
-  const int nw = 2 * hw + 1;
-  Window16 ref = Window16(vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
-  for (int k = 0; k < nw; ++k) push(ref, sample_key(li, pix + float(k - hw) * step_i));
-  // Sliding window along the line; second best excludes the best's neighbours:
-  // min over [0, best-2] (running min lagged by 2) and over [best+2, end].
-  Window16 win = Window16(vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
-  for (int k = 0; k < nw - 1; ++k) push(win, sample_frame(lj, start + float(k - hw) * ej));
-  float best = 1e30, best_prev = 1e30, best_next = 1e30, left = 1e30, right = 1e30;
-  float lag1 = 1e30, lag2 = 1e30, running = 1e30;  // SSD at i-1, i-2; min over [0, i-3]
-  int ib = -1, running_i = -1, left_i = -1, right_i = -1;
-  for (int i = 0; i < steps; ++i) {
-    push(win, sample_frame(lj, start + float(i + hw) * ej));
-    const float e = ssd16(win, ref, float(16 - nw));
-    if (lag2 < running) {  // now min over [0, i-2]
-      running = lag2;
-      running_i = i - 2;
-    }
-    if (i == ib + 1) best_next = e;
-    if (e < best) {
-      best = e;
-      ib = i;
-      best_prev = lag1;
-      left = running;
-      left_i = running_i;
-      right = 1e30;
-      right_i = -1;
-      best_next = 1e30;
-    } else if (i >= ib + 2 && e < right) {
-      right = e;
-      right_i = i;
-    }
-    lag2 = lag1;
-    lag1 = e;
-  }
-  return LineMatch(best, best_prev, best_next, min(left, right), ib, left <= right ? left_i : right_i);
-}
+#define LINE_SSD_NAME line_ssd8
+#define LINE_SSD_WINDOW Window8
+#define LINE_SSD_ZERO window8_zero
+#include "depth_line_ssd.glsl"
+#undef LINE_SSD_NAME
+#undef LINE_SSD_WINDOW
+#undef LINE_SSD_ZERO
+#define LINE_SSD_NAME line_ssd16
+#define LINE_SSD_WINDOW Window16
+#define LINE_SSD_ZERO window16_zero
+#include "depth_line_ssd.glsl"
 
 bool inside(vec2 q, float margin, DepthCamera c) {
   return q.x >= margin && q.y >= margin && q.x <= float(c.width) - 1.0 - margin &&
@@ -330,7 +316,11 @@ void main() {
   // them; the better is the match and the other is its second best for the ambiguity test
   // (as a whole-line search would have it, where the coarse pass found the right two).
   // Cost: (steps / 2) (hw + 1) + 14 (2 hw + 1) instead of steps (2 hw + 1).
+#ifdef FLEXVO_SEARCH_PRIOR
+  const bool two_pass = false;  // the list of pixels with prior
+#else
   const bool two_pass = s.validity <= 0 && p.coarse_min_steps > 0 && steps >= p.coarse_min_steps;
+#endif
   int lo_f = 0, n_f = steps;  // the level-0 window of the result
   LineMatch lm, other;        // the result, and the refined coarse second (two_pass)
   other.ib = -1;
@@ -343,9 +333,16 @@ void main() {
     const int lo = coarse ? 0 : pass == 1 ? lo_a : lo_b;
     const int np = coarse ? (steps - 1) / 2 + 1 : (pass == 1 ? hi_a : hi_b) - lo + 1;
     count_terms(z, uint(np) * uint(2 * hwp + 1));
-    const LineMatch m = line_ssd(hwp, coarse ? level1(ci) : level0(ci), coarse ? level1(cj) : level0(cj),
-                                 coarse ? 0.5 * pix - 0.25 : pix, step_i,
-                                 coarse ? 0.5 * start - 0.25 : start + float(lo) * ej, ej, np);
+    // Windows of at most 8 samples in a Window8: a prior's, the coarse pass's.
+    const Level li = coarse ? level1(ci) : level0(ci), lj = coarse ? level1(cj) : level0(cj);
+    const vec2 pix_p = coarse ? 0.5 * pix - 0.25 : pix;
+    const vec2 start_p = coarse ? 0.5 * start - 0.25 : start + float(lo) * ej;
+#ifdef FLEXVO_SEARCH_PRIOR
+    const LineMatch m = line_ssd8(hwp, li, lj, pix_p, step_i, start_p, ej, np);
+#else
+    const LineMatch m = coarse ? line_ssd8(hwp, li, lj, pix_p, step_i, start_p, ej, np)
+                               : line_ssd16(hwp, li, lj, pix_p, step_i, start_p, ej, np);
+#endif
     if (coarse) {
       if (m.ib <= 0 || m.ib >= np - 1) {  // no verified minimum (see below)
         emit(o, FLEXVO_OBS_BAD_MATCH, depth_nan(), depth_nan(), s0 + float(2 * m.ib), 2 * m.ib);

@@ -115,6 +115,9 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
                   " one depth search dispatch covers");
   select_ = vk::Kernel(ctx, {"depth_search_select", DEPTH_SEARCH_BINDINGS,
                              sizeof(gpu::DepthSearchParams), kLocal2d, {}});
+  // The list of pixels with prior and the list without have kernels of their own.
+  search_prior_ = vk::Kernel(ctx, {"depth_search_prior", DEPTH_SEARCH_BINDINGS,
+                                   sizeof(gpu::DepthSearchParams), {FLEXVO_SEARCH_GROUP, 1, 1}, {}});
   search_ = vk::Kernel(ctx, {"depth_search", DEPTH_SEARCH_BINDINGS,
                              sizeof(gpu::DepthSearchParams), {FLEXVO_SEARCH_GROUP, 1, 1}, {}});
   fuse_ = vk::Kernel(ctx, {"depth_fuse", DEPTH_FUSE_BINDINGS, sizeof(gpu::DepthFuseParams),
@@ -308,7 +311,7 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
   stream_.dispatch(select_, buffers, params, select_.groups_for(max_w_, max_h_, num_pairs));
   // The two lists write disjoint observations: the second dispatch may overlap the first.
   params.list = 0;
-  stream_.dispatch_indirect(search_, buffers, params, search_lists_, 0);
+  stream_.dispatch_indirect(search_prior_, buffers, params, search_lists_, 0);
   params.list = 1;
   stream_.dispatch_indirect_concurrent(search_, buffers, params, search_lists_,
                                        3 * sizeof(uint32_t));

@@ -176,7 +176,7 @@ class Mapper {
   std::vector<gpu::DepthPair> last_pairs_;
   size_t last_pair_count_ = 0;
 
-  vk::Kernel select_, search_, fuse_, regularise_, prop_zbuf_, prop_write_;
+  vk::Kernel select_, search_prior_, search_, fuse_, regularise_, prop_zbuf_, prop_write_;
   // search_lists_: the indirect dispatch sizes and list lengths (depth_layouts.h), search_items_:
   // the listed pixels, one slot per observation.
   vk::Buffer key_intensity_, key_gradient_, frame_intensity_, state_, state_tmp_, cams_buf_,
