@@ -19,7 +19,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string cli() { return test::cli_path().string(); }
+using test::cli;
 
 // A closed loop in the x-z plane (camera-style: y down), radius 5 m, 200 frames at 10 Hz.
 std::vector<StampedPose> loop_trajectory() {

@@ -17,7 +17,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string cli() { return test::cli_path().string(); }
+using test::cli;
 
 TEST(CliLive, HelpDocumentsTheLiveOptions) {
   std::string text;

@@ -10,7 +10,7 @@
 namespace flexvo {
 namespace {
 
-std::string cli() { return test::cli_path().string(); }
+using test::cli;
 
 TEST(CliRig, KittiBaseline) {
   FLEXVO_REQUIRE_DATA(dir, "kitti06_f0-50");

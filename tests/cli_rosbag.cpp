@@ -21,7 +21,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string cli() { return test::cli_path().string(); }
+using test::cli;
 
 TEST(CliRosbag, HelpDocumentsTheBagOptions) {
   std::string text;

@@ -15,7 +15,7 @@
 namespace flexvo {
 namespace {
 
-std::string cli() { return test::cli_path().string(); }
+using test::cli;
 
 nlohmann::json read_json(const std::filesystem::path& path) {
   std::ifstream in(path);

@@ -11,7 +11,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string cli() { return test::cli_path().string(); }
+using test::cli;
 
 TEST(CliSynth, ListsPresets) {
   std::string out;

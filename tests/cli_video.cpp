@@ -15,7 +15,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string cli() { return test::cli_path().string(); }
+using test::cli;
 
 TEST(CliVideo, HelpDocumentsTheVideoOptions) {
   std::string text;

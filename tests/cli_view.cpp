@@ -30,7 +30,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::read_text;
 
-std::string cli() { return test::cli_path().string(); }
+using test::cli;
 
 #ifndef FLEXVO_HAVE_VIEWER
 

@@ -96,6 +96,7 @@ std::filesystem::path temp_dir(const std::string& name) {
 }
 
 std::filesystem::path cli_path() { return std::filesystem::path(FLEXVO_CLI); }
+std::string cli() { return cli_path().string(); }
 
 std::string read_text(const std::filesystem::path& path) {
   std::ifstream in(path);

@@ -49,6 +49,8 @@ std::filesystem::path temp_dir(const std::string& name);
 
 // Path of a program built by this project (e.g. the flexvo CLI), from the FLEXVO_CLI define.
 std::filesystem::path cli_path();
+// The same as a string, for command lines.
+std::string cli();
 
 // The message of the flexvo::Error that f throws, or "(no error)": for exact-message tests.
 inline std::string error_of(const std::function<void()>& f) {
