@@ -112,6 +112,13 @@ Rig load_kitti(const fs::path& path) {
       cal.width = size->width;
       cal.height = size->height;
     } else {
+      // No image_K/ beside the file: the size comes from the principal point at its centre.
+      if (!(cal.cx >= 0 && cal.cy >= 0 && cal.cx < 5e5 && cal.cy < 5e5))
+        throw Error(file + ": " + field +
+                    ": expected a principal point in [0, 500000) to take the image size from "
+                    "(there is no image_" +
+                    std::to_string(k) + "/ beside the file), found cx " + num(cal.cx) + ", cy " +
+                    num(cal.cy));
       cal.width = static_cast<int>(std::lround(2.0 * cal.cx + 1.0));
       cal.height = static_cast<int>(std::lround(2.0 * cal.cy + 1.0));
     }

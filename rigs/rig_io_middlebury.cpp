@@ -81,8 +81,9 @@ Rig load_middlebury(const fs::path& path) {
   };
   auto integer = [&](const std::string& key) {
     const double v = scalar(key, true);
-    if (v != std::floor(v))
-      throw Error(file + ": " + key + ": expected a positive integer, found " + num(v));
+    if (v != std::floor(v) || v > 1e6)
+      throw Error(file + ": " + key + ": expected a positive integer up to 1000000, found " +
+                  num(v));
     return static_cast<int>(v);
   };
   Rig rig;

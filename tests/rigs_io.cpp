@@ -325,6 +325,12 @@ TEST_F(RigBadInput, Kitti) {
             "calib.txt: P1[11]: expected a finite number, found nan");
   EXPECT_EQ(error_of("P1: 700 0 600 -380 0 700 180 0 0 0 1 0\n", "calib.txt"),
             "calib.txt: P0: expected a row 'P0: <12 numbers>', found none");
+  // Found by fuzz_rig: a size from an absurd principal point overflowed int.
+  EXPECT_EQ(error_of("P0: 700 0 6e300 0 0 700 180 0 0 0 1 0\n"
+                     "P1: 700 0 6e300 -380 0 700 180 0 0 0 1 0\n",
+                     "calib.txt"),
+            "calib.txt: P0: expected a principal point in [0, 500000) to take the image size "
+            "from (there is no image_0/ beside the file), found cx 6e+300, cy 180");
 }
 
 TEST_F(RigBadInput, Middlebury) {
@@ -339,6 +345,10 @@ TEST_F(RigBadInput, Middlebury) {
                      "doffs=0\nbaseline=1\nwidth=741\nheight=500\n",
                      "calib.txt"),
             "calib.txt: cam0: expected a 3x3 matrix [f 0 cx; 0 f cy; 0 0 1], found 6 numbers");
+  // Found by fuzz_rig: a width beyond int was cast to int.
+  EXPECT_EQ(error_of(cams + "doffs=31.086\nbaseline=193\nwidth=7.41333e+127\nheight=500\n",
+                     "calib.txt"),
+            "calib.txt: width: expected a positive integer up to 1000000, found 7.41333e+127");
 }
 
 TEST_F(RigBadInput, Euroc) {

@@ -38,10 +38,14 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 keep_loaded=$(ls /usr/lib/*-linux-gnu*/libvulkan_lvp.so /usr/lib/*-linux-gnu*/libVkLayer_khronos_validation.so | tr '\n' ' ')
 LD_PRELOAD="$keep_loaded" ctest --test-dir "$here/build-fuzz" --output-on-failure -j"$jobs" \
   -L 'runtime|kernels|rigs|host'
-# Each fuzzer for FLEXVO_FUZZ_SECONDS (6) from the seed corpus (tests/fuzz/corpus/<target>);
-# new inputs go to a scratch copy of it, findings to build-fuzz/findings/.
-seconds=${FLEXVO_FUZZ_SECONDS:-6}
-echo "== Fuzzers (${seconds} s each) at $(( $(date +%s) - start )) s"
+# Each fuzzer for FLEXVO_FUZZ_RUNS inputs (4000) from the seed corpus (tests/fuzz/corpus/<target>,
+# which also keeps every input a fuzzer once failed on) with the fixed FLEXVO_FUZZ_SEED (1): the
+# same inputs on every run, so CI passes or fails for the code, not for the luck of a random
+# seed; another seed (or more runs) explores further. New inputs go to a scratch copy of the
+# corpus, findings to build-fuzz/findings/.
+runs=${FLEXVO_FUZZ_RUNS:-4000}
+seed=${FLEXVO_FUZZ_SEED:-1}
+echo "== Fuzzers (${runs} inputs each, seed ${seed}) at $(( $(date +%s) - start )) s"
 mkdir -p "$here/build-fuzz/findings"
 for f in "$here"/build-fuzz/tests/fuzz/fuzz_*; do
   [ -x "$f" ] || continue
@@ -49,7 +53,7 @@ for f in "$here"/build-fuzz/tests/fuzz/fuzz_*; do
   corpus=$(mktemp -d)
   cp -r "$here/tests/fuzz/corpus/$name/." "$corpus/"
   log="$here/build-fuzz/findings/$name.log"
-  if ! "$f" -max_total_time="$seconds" -max_len=8192 -rss_limit_mb=2048 \
+  if ! "$f" -runs="$runs" -seed="$seed" -max_len=8192 -rss_limit_mb=2048 \
       -artifact_prefix="$here/build-fuzz/findings/$name-" "$corpus" >"$log" 2>&1; then
     tail -n 40 "$log"
     echo "fuzzer $name found a problem (input in build-fuzz/findings/)" >&2
