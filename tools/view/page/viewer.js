@@ -394,8 +394,12 @@
     liveTimer = setTimeout(function () { liveTimer = null; updateView(); }, 1000);
   }
 
-  function listen(buffered) {
+  // onOpen runs once, when the stream is open: the server has then registered this page, so
+  // every event after that moment reaches it (or at once if the stream cannot open).
+  function listen(buffered, onOpen) {
     var es = new EventSource('api/events');
+    var opened = function () { if (onOpen) { var f = onOpen; onOpen = null; f(); } };
+    es.onopen = opened;
     var handle = function (kind, data) {
       S.liveEvents++;
       if (!S.ready) { buffered.push([kind, data]); return; }
@@ -415,6 +419,7 @@
       es.addEventListener(kind, function (e) { handle(kind, JSON.parse(e.data)); });
     });
     es.onerror = function () {
+      opened();
       if (S.ended === null && es.readyState === EventSource.CLOSED) $('live').textContent = 'connection to the run lost';
     };
     return handle;
@@ -448,19 +453,28 @@
     start();
     return;
   }
-  // Live: the events first, then the run as it is on disk; events the document already holds
-  // are skipped, so none falls between the two.
-  var buffered = [], handle = window.flexvoLive ? listen(buffered) : null;
-  if (handle) $('live').textContent = 'live: the run is going on';
-  fetch('api/run').then(function (r) {
-    if (!r.ok) return r.text().then(function (t) { throw new Error('api/run: ' + t); });
-    return r.json();
-  }).then(function (doc) {
-    load(doc);
-    return fetchCloudTo(doc.cloud.count).then(function () {
-      start();
-      buffered.forEach(function (e) { handle(e[0], e[1]); });
-      buffered.length = 0;
-    });
-  }).catch(function (e) { console.error(String(e)); updateStatus(); });
+  // Live: the event stream first, and once it is open (the server publishes to this page from
+  // then on) the run as it is on disk; events the document already holds are skipped, so none
+  // falls between the two. (Fetching the run before the stream was open lost the frames written
+  // in between: a page one pose short under load.)
+  var buffered = [], handle = null;
+  if (window.flexvoLive) {
+    handle = listen(buffered, loadRun);
+    $('live').textContent = 'live: the run is going on';
+  } else {
+    loadRun();
+  }
+  function loadRun() {
+    fetch('api/run').then(function (r) {
+      if (!r.ok) return r.text().then(function (t) { throw new Error('api/run: ' + t); });
+      return r.json();
+    }).then(function (doc) {
+      load(doc);
+      return fetchCloudTo(doc.cloud.count).then(function () {
+        start();
+        buffered.forEach(function (e) { handle(e[0], e[1]); });
+        buffered.length = 0;
+      });
+    }).catch(function (e) { console.error(String(e)); updateStatus(); });
+  }
 })();
