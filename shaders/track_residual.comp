@@ -1,7 +1,7 @@
 // Tracking residuals (§3.2, eq. 5): for every enabled pair (grid y) and block of keyframe points
 // (grid x), warps each point into frame camera j with camj_from_cami, samples the frame's
-// intensity and gradient bilinearly, forms r = I_j(warp) - (a I_i + b), its Huber weight and the
-// 6-vector Jacobian of the left perturbation of camj_from_cami, and writes one per-workgroup
+// intensity and gradient bilinearly, forms r = I_j(warp) - (a I_i + b), its weight (Huber, times
+// the point's depth-variance weight, LSD-SLAM's eqs. 13-14) and the 6-vector Jacobian of the left perturbation of camj_from_cami, and writes one per-workgroup
 // partial of the TRACK_WIDTH-float layout (track_layouts.h). Compiled once per variant
 // (shaders/CMakeLists.txt): TRACK_WIDTH = TRACK_WIDTH_POSE or TRACK_WIDTH_BRIGHT, and
 // FLEXVO_SUBGROUP for the subgroup reduction.
@@ -22,6 +22,7 @@ layout(std430, binding = TRACK_RESIDUAL_GRADIENT) readonly buffer Gradient { vec
 layout(std430, binding = TRACK_RESIDUAL_PAIRS) readonly buffer Pairs { TrackPair pairs[]; };
 layout(std430, binding = TRACK_RESIDUAL_PARTIALS) writeonly buffer Partials { float partials[]; };
 layout(std430, binding = TRACK_RESIDUAL_DEBUG) writeonly buffer Debug { float debug_out[]; };
+layout(std430, binding = TRACK_RESIDUAL_POINT_VAR) readonly buffer PointVar { float point_var[]; };
 layout(push_constant) uniform Push { TrackResidualParams p; };
 
 void main() {
@@ -70,10 +71,21 @@ void main() {
         const vec2 g = w00 * gradient[i00] + w10 * gradient[i10] + w01 * gradient[i01] +
                        w11 * gradient[i11];
         r = Ij - (pr.gain * pt.w + pr.bias);
-        const float ar = abs(r);
-        w = ar <= k ? 1.0 : k / ar;
         // d r / d xi for the left perturbation X_j <- exp(xi) X_j, [v; w] order.
         const float gu = g.x * pr.fx, gv = g.y * pr.fy;
+        // Depth-variance weight: the residual's variance is sigma_I^2 + (d r / d idepth)^2 var;
+        // q moves by t per unit of inverse depth, so d(u, v) / d idepth = f (t - x t_z) / q_z.
+        float f = 1.0;
+        const float dvar = point_var[pr.point_offset + local];
+        if (pr.noise_var > 0.0 && dvar > 0.0) {
+          const float drdd = (gu * (t.x - x * t.z) + gv * (t.y - y * t.z)) / q.z;
+          f = pr.noise_var / (pr.noise_var + drdd * drdd * dvar);
+        }
+        // Huber on the raw residual: a photometric outlier (an occlusion, a moving car) is
+        // one whatever its point's depth certainty (docs/decisions.md, "Depth-variance
+        // weighting": Huber on sqrt(f) r made nearly every residual an inlier).
+        const float ar = abs(r);
+        w = f * (ar <= k ? 1.0 : k / ar);
         J[0] = gu * idz;
         J[1] = gv * idz;
         J[2] = -(gu * x + gv * y) * idz;
@@ -84,7 +96,8 @@ void main() {
         for (int i = 0; i < 6; ++i)
           for (int j = i; j < 6; ++j) v[n++] += J[i] * w * J[j];
         for (int i = 0; i < 6; ++i) v[TRACK_SUM_G + i] += J[i] * w * r;
-        v[TRACK_SUM_ENERGY] += w * (2.0 - w) * r * r;
+        // f 2 rho_huber(r) = f hw (2 - hw) r^2 with hw = w / f.
+        v[TRACK_SUM_ENERGY] += w * (2.0 - w / f) * r * r;
         v[TRACK_SUM_COUNT] += 1.0;
 #if TRACK_WIDTH == TRACK_WIDTH_BRIGHT
         const float ja = -pt.w;  // d r / d a; d r / d b = -1

@@ -72,5 +72,18 @@ TEST(OptionsSet, PanResettleKeyframes) {
             "--set: pan_resettle_keyframes: expected an integer >= 0 (0: off), found -2");
 }
 
+TEST(OptionsSet, DepthVarianceWeighting) {
+  OdometryOptions o;
+  EXPECT_EQ(o.tracker.depth_variance_weighting, "cross");
+  for (const char* v : {"off", "all", "cross"}) {
+    o.set("tracker.depth_variance_weighting", v, "--set");
+    EXPECT_EQ(o.tracker.depth_variance_weighting, v);
+    EXPECT_NO_THROW(o.validate("--set"));
+  }
+  o.set("tracker.depth_variance_weighting", "true", "--set");
+  EXPECT_EQ(test::error_of([&] { o.validate("--set"); }),
+            "--set: tracker.depth_variance_weighting: expected off, cross or all, got 'true'");
+}
+
 }  // namespace
 }  // namespace flexvo

@@ -190,6 +190,9 @@ struct RunSpec {
   Eigen::Isometry3d start_offset = Eigen::Isometry3d::Identity();  // applied to the GT start
   bool start_from_truth = false;
   std::optional<RigPrior> prior;  // rig-parameter prior of every frame
+  std::string depth_variance_weighting = "off";
+  // Keyframe depth and its variance instead of the true depth (empty: true, variance 0).
+  std::vector<cv::Mat> kf_depth, kf_var;
 };
 
 // Keyframe = frame 0 with true depth and true rig parameters (as the model can express them);
@@ -205,6 +208,7 @@ Errors run(const Sequence& seq, const RunSpec& r, int first = 1, int last = -1) 
   opt.tracking_pairs = r.pairs;
   opt.estimate_brightness = r.brightness;
   opt.levels = 4;
+  opt.depth_variance_weighting = r.depth_variance_weighting;
   Tracker tracker(ctx, seq.rig, *model, opt);
   const int levels = 4;
   GpuFrame kf(ctx, ops, seq.rig, levels), fr(ctx, ops, seq.rig, levels);
@@ -214,7 +218,8 @@ Errors run(const Sequence& seq, const RunSpec& r, int first = 1, int last = -1) 
   stream.submit_and_wait();
   // Oracle keyframe rig parameters where the tracked model is the ground truth's.
   const Eigen::VectorXd theta_kf = r.model == seq.gt_model ? seq.theta[0] : model->rest_params();
-  tracker.set_keyframe(kf, seq.inv_depth[0], theta_kf);
+  tracker.set_keyframe(kf, r.kf_depth.empty() ? seq.inv_depth[0] : r.kf_depth, theta_kf,
+                       r.kf_var);
   Errors e;
   Eigen::Isometry3d guess = Eigen::Isometry3d::Identity();
   Eigen::VectorXd theta = theta_kf;
@@ -332,6 +337,52 @@ TEST(TrackAccuracy, RigParametersThePairsCannotSeeStayAtTheirPrior) {
   const Errors ea = run(seq, all, 1, 4);
   for (const auto& res : ea.results)
     for (int i = 0; i < 3; ++i) EXPECT_LT(std::sqrt(res.theta_covariance(i, i)) / kDeg, 0.05);
+}
+
+// Depth-variance weighting (docs/decisions.md): a keyframe whose inverse depth is 0.02 1/m too
+// large over the right half of both cameras (an offset, which is what a toe-in does to static
+// stereo), with a variance that says so (sigma 0.02 1/m), and exact elsewhere (sigma 0.0005).
+// Unweighted, the cross-camera pairs re-measure the wrong depth as a pan and pull pan off;
+// weighted ("cross"), those points count for less and pan stays nearer the truth.
+TEST(TrackAccuracy, UncertainWrongDepthPullsPanLessWhenWeighted) {
+  const Sequence& seq = sequence(paper_720p());
+  std::vector<cv::Mat> depth, var;
+  for (int c = 0; c < 2; ++c) {
+    cv::Mat d = seq.inv_depth[0][c].clone(), v(d.size(), CV_32F);
+    for (int y = 0; y < d.rows; ++y)
+      for (int x = 0; x < d.cols; ++x) {
+        const bool wrong = x > d.cols / 2;
+        const float s = wrong ? 0.02f : 0.0005f;  // 1/m
+        if (wrong) d.at<float>(y, x) += 0.02f;
+        v.at<float>(y, x) = s * s;
+      }
+    depth.push_back(d);
+    var.push_back(v);
+  }
+  auto pan_rms = [&](const Errors& e) {
+    std::vector<double> pan;
+    for (const auto& t : e.theta_err_deg) pan.push_back(t(1));
+    return rms(pan);
+  };
+  RunSpec r;  // RunSpec's weighting is off
+  r.model = "stereo3";
+  const Errors truth = run(seq, r);
+  r.kf_depth = depth;
+  r.kf_var = var;
+  const Errors off = run(seq, r);
+  print("paper-720p stereo3, wrong depth, off", off);
+  r.depth_variance_weighting = "cross";
+  const Errors cross = run(seq, r);
+  print("paper-720p stereo3, wrong depth, cross", cross);
+  test::diagf(
+      "[ track ] paper-720p stereo3 pan rms error: true depth %.4f deg; half the depth off by "
+      "0.02 1/m: unweighted %.4f, weighted (cross) %.4f deg\n",
+      pan_rms(truth), pan_rms(off), pan_rms(cross));
+  // Measured: 0.0279 unweighted, 0.0055 weighted (0.0019 with the true depth). The rig
+  // rotation gains too (0.039 -> 0.025 deg); translation does not: the same-camera pairs,
+  // unweighted, see the wrong depth as a wrong scale either way.
+  EXPECT_LT(pan_rms(cross), 0.5 * pan_rms(off));
+  EXPECT_LT(rms(cross.rot_deg), rms(off.rot_deg));
 }
 
 TEST(TrackAccuracy, AsymmetricFlexFreeRotationRecoversEachCamera) {

@@ -103,6 +103,18 @@ TEST(TrackPointSelect, PoolInverseDepthMeansAndRejectsEdges) {
   EXPECT_NEAR(p.at<float>(0, 0), 0.475f, 1e-6);
   EXPECT_NEAR(p.at<float>(0, 1), 0.5f, 1e-6);
   EXPECT_TRUE(std::isnan(p.at<float>(1, 2)));
+  // With variances: the mean of the valid children's, NaN where the depth is.
+  cv::Mat v(4, 6, CV_32F, cv::Scalar(0.01f));
+  v.at<float>(0, 1) = 0.05f;  // block (0,0): (0.01 + 0.05 + 0.01 + 0.01) / 4
+  v.at<float>(0, 2) = 7.0f;   // under the NaN depth: not counted
+  cv::Mat pd, pv;
+  pool_inverse_depth(d, v, 0.25, &pd, &pv);
+  EXPECT_EQ(pd.at<float>(0, 0), p.at<float>(0, 0));
+  EXPECT_EQ(pd.at<float>(0, 1), p.at<float>(0, 1));
+  EXPECT_NEAR(pv.at<float>(0, 0), 0.02f, 1e-7);
+  EXPECT_NEAR(pv.at<float>(0, 1), 0.01f, 1e-7);
+  EXPECT_TRUE(std::isnan(pv.at<float>(1, 2)));
+  EXPECT_TRUE(std::isnan(pd.at<float>(1, 2)));
 }
 
 TEST(TrackerApi, BadInputNamesTheProblem) {

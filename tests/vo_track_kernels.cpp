@@ -68,7 +68,19 @@ struct ParityCase {
   bool brightness;
   int level;
   const char* reduction;
+  bool depth_variance = false;  // weight residuals by a per-point depth variance
 };
+
+// A variance field that spans certain to very uncertain points (sigma 0 to 40% of the depth).
+cv::Mat variance_field(const cv::Mat& depth) {
+  cv::Mat v(depth.size(), CV_32F);
+  for (int y = 0; y < depth.rows; ++y)
+    for (int x = 0; x < depth.cols; ++x) {
+      const double s = 0.4 * depth.at<float>(y, x) * x / depth.cols;
+      v.at<float>(y, x) = float(s * s);
+    }
+  return v;
+}
 
 class TrackKernelParity : public ::testing::TestWithParam<ParityCase> {};
 
@@ -83,7 +95,11 @@ TEST_P(TrackKernelParity, MatchesReference) {
   keyframe.upload_and_record(stream, {noise_image(W, Hh, 1), noise_image(W, Hh, 2)});
   frame.upload_and_record(stream, {noise_image(W, Hh, 3), noise_image(W, Hh, 4)});
   stream.submit_and_wait();
-  const KeyframePoints points(ctx, keyframe, {depth_field(W, Hh, 0), depth_field(W, Hh, 1)}, {});
+  const std::vector<cv::Mat> depth = {depth_field(W, Hh, 0), depth_field(W, Hh, 1)};
+  std::vector<cv::Mat> var;
+  if (pc.depth_variance) var = {variance_field(depth[0]), variance_field(depth[1])};
+  const KeyframePoints points(ctx, keyframe, depth, {}, var);
+  const double noise_var = pc.depth_variance ? 16.0 : 0.0;
 
   // All four pairs with distinct poses and brightness.
   std::vector<PairState> pairs;
@@ -105,6 +121,8 @@ TEST_P(TrackKernelParity, MatchesReference) {
   TrackKernels kernels(ctx, 64, 3, pc.reduction);
   kernels.record_frame(stream, frame);
   std::vector<float> debug;
+  // Per pair: the same-camera pairs unweighted, as the tracker's default "cross" has them.
+  for (auto& pr : pairs) pr.noise_var = pr.key_cam != pr.frame_cam ? noise_var : 0.0;
   const auto sums = kernels.evaluate(stream, points, frame, pc.level, pairs, pc.brightness, huber,
                                      &debug);
 
@@ -112,6 +130,7 @@ TEST_P(TrackKernelParity, MatchesReference) {
   for (int c = 0; c < 2; ++c) host.push_back(download_pyramid(frame.pyramid(c)));
   size_t debug_index = 0;
   double worst_h = 0, worst_g = 0, worst_r = 0, worst_j = 0;
+  int down_weighted = 0, near_certain = 0, total_valid = 0;  // reference f < 0.5, f > 0.95
   for (size_t p = 0; p < pairs.size(); ++p) {
     const auto& pr = pairs[p];
     const auto& hp = host[pr.frame_cam];
@@ -124,7 +143,7 @@ TEST_P(TrackKernelParity, MatchesReference) {
     const uint32_t off = points.offset(pr.key_cam, pc.level);
     for (uint32_t i = 0; i < points.count(pr.key_cam, pc.level); ++i) {
       const auto& q = points.packed()[off + i];
-      ref_points.push_back({q[0], q[1], q[2], q[3]});
+      ref_points.push_back({q[0], q[1], q[2], q[3], points.pixels()[off + i].inv_depth_var});
     }
     ASSERT_GT(ref_points.size(), 300u);
     // Per point. A float warp places the sample ~1e-5 px off (u ~ 100, float epsilon), which
@@ -134,7 +153,7 @@ TEST_P(TrackKernelParity, MatchesReference) {
     double jmax = 0;
     for (const auto& rp : ref_points) {
       ref_res.push_back(reference::track_residual(rp, pr.camj_from_cami, cam, image, pr.gain,
-                                                  pr.bias, huber));
+                                                  pr.bias, huber, pr.noise_var));
       if (ref_res.back().valid) jmax = std::max(jmax, ref_res.back().J.cwiseAbs().maxCoeff());
     }
     int valid = 0;
@@ -143,6 +162,9 @@ TEST_P(TrackKernelParity, MatchesReference) {
       ASSERT_EQ(res.valid, d[2] != 0.0f);
       if (!res.valid) continue;
       ++valid;
+      ++total_valid;
+      down_weighted += res.f < 0.5;
+      near_certain += res.f > 0.95;
       worst_r = std::max(worst_r, std::abs(d[0] - res.r));
       EXPECT_NEAR(d[3], res.u, 1e-3);
       EXPECT_NEAR(d[4], res.v, 1e-3);
@@ -152,7 +174,7 @@ TEST_P(TrackKernelParity, MatchesReference) {
     EXPECT_GT(valid, 100) << "pair " << p;
     // Reduced sums.
     const auto ref = reference::track_pair_sums(ref_points, pr.camj_from_cami, cam, image, pr.gain,
-                                                pr.bias, huber, pc.brightness);
+                                                pr.bias, huber, pc.brightness, pr.noise_var);
     const PairSystem a = unpack_pair_sums(sums[p], pc.brightness);
     const PairSystem b = unpack_pair_sums(ref, pc.brightness);
     EXPECT_EQ(a.count, b.count);
@@ -176,10 +198,18 @@ TEST_P(TrackKernelParity, MatchesReference) {
   }
   EXPECT_LE(worst_r, 2e-3);  // intensity units (of 255)
   EXPECT_LE(worst_j, 1e-4);
+  if (pc.depth_variance) {  // the weighting acted, both ways, on at least 5% of the points
+    EXPECT_GT(down_weighted, total_valid / 20);
+    EXPECT_GT(near_certain, total_valid / 20);
+  } else {
+    EXPECT_EQ(down_weighted, 0);
+  }
   test::diagf(
       "[ parity ] %s level %d brightness %d: max rel err H %.2e g %.2e; "
-      "per point |dr| %.2e, |dJ|/max|J| %.2e\n",
-      pc.reduction, pc.level, pc.brightness ? 1 : 0, worst_h, worst_g, worst_r, worst_j);
+      "per point |dr| %.2e, |dJ|/max|J| %.2e; depth-variance weight < 0.5 / > 0.95: %d / %d "
+      "of %d\n",
+      pc.reduction, pc.level, pc.brightness ? 1 : 0, worst_h, worst_g, worst_r, worst_j,
+      down_weighted, near_certain, total_valid);
   EXPECT_EQ(ctx.validation_message_count(), 0u);
 }
 
@@ -189,7 +219,9 @@ INSTANTIATE_TEST_SUITE_P(Levels, TrackKernelParity,
                                            ParityCase{true, 1, "shared"},
                                            ParityCase{false, 2, "shared"},
                                            ParityCase{false, 0, "subgroup"},
-                                           ParityCase{true, 1, "subgroup"}));
+                                           ParityCase{true, 1, "subgroup"},
+                                           ParityCase{true, 0, "shared", true},
+                                           ParityCase{false, 1, "shared", true}));
 
 // Smooth analytic images with exact gradients, so that numeric differences of the energy see
 // exactly the gradient the Jacobian uses.

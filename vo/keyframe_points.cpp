@@ -20,11 +20,16 @@ HostPyramid download_pyramid(const vk::GpuPyramid& pyramid) {
 
 KeyframePoints::KeyframePoints(vk::Context& ctx, const GpuFrame& keyframe,
                                const std::vector<cv::Mat>& inv_depth_per_cam,
-                               const PointSelectOptions& options) {
+                               const PointSelectOptions& options,
+                               const std::vector<cv::Mat>& var_per_cam) {
   const int cams = keyframe.num_cameras(), levels = keyframe.num_levels();
   if (static_cast<int>(inv_depth_per_cam.size()) != cams)
     throw Error("keyframe inverse depth: " + std::to_string(inv_depth_per_cam.size()) +
                 " map(s) for a rig of " + std::to_string(cams) + " camera(s)");
+  if (!var_per_cam.empty() && static_cast<int>(var_per_cam.size()) != cams)
+    throw Error("keyframe inverse-depth variance: " + std::to_string(var_per_cam.size()) +
+                " map(s) for a rig of " + std::to_string(cams) + " camera(s)");
+  std::vector<float> variances;
   offsets_.assign(cams, std::vector<uint32_t>(levels, 0));
   counts_.assign(cams, std::vector<uint32_t>(levels, 0));
   for (int c = 0; c < cams; ++c) {
@@ -36,12 +41,22 @@ KeyframePoints::KeyframePoints(vk::Context& ctx, const GpuFrame& keyframe,
                   std::to_string(depth.cols) + "x" + std::to_string(depth.rows) + " type " +
                   std::to_string(depth.type()) + ", expected CV_32F " +
                   std::to_string(pyr.sizes[0].width) + "x" + std::to_string(pyr.sizes[0].height));
+    cv::Mat var;
+    if (!var_per_cam.empty()) {
+      var = var_per_cam[c];
+      if (var.type() != CV_32F || var.size() != depth.size())
+        throw Error("keyframe inverse-depth variance of camera " + std::to_string(c) + ": got " +
+                    std::to_string(var.cols) + "x" + std::to_string(var.rows) + " type " +
+                    std::to_string(var.type()) + ", expected CV_32F " +
+                    std::to_string(depth.cols) + "x" + std::to_string(depth.rows));
+    }
     for (int l = 0; l < levels; ++l) {
-      if (l > 0) depth = pool_inverse_depth(depth, options.max_depth_spread);
+      if (l > 0) pool_inverse_depth(depth, var, options.max_depth_spread, &depth,
+                                    var.empty() ? nullptr : &var);
       const auto& s = pyr.sizes[l];
       const auto pts = select_points(pyr.intensity.data() + pyr.offsets[l],
                                      pyr.gradient.data() + 2 * size_t(pyr.offsets[l]), s.width,
-                                     s.height, depth, options);
+                                     s.height, depth, options, var);
       const PinholeLevel& k = keyframe.intrinsics(c)[l];
       offsets_[c][l] = static_cast<uint32_t>(packed_.size());
       counts_[c][l] = static_cast<uint32_t>(pts.size());
@@ -49,12 +64,15 @@ KeyframePoints::KeyframePoints(vk::Context& ctx, const GpuFrame& keyframe,
         packed_.push_back({static_cast<float>((p.x - k.cx) / k.fx),
                            static_cast<float>((p.y - k.cy) / k.fy), p.inv_depth, p.intensity});
         pixels_.push_back(p);
+        variances.push_back(p.inv_depth_var);
       }
     }
   }
   // An empty keyframe still gets a (tiny) buffer so the kernels always have a binding.
   buffer_ = vk::Buffer(ctx, std::max<size_t>(16, packed_.size() * sizeof(packed_[0])));
   if (!packed_.empty()) buffer_.upload(packed_.data(), packed_.size() * sizeof(packed_[0]));
+  var_buffer_ = vk::Buffer(ctx, std::max<size_t>(16, variances.size() * sizeof(float)));
+  if (!variances.empty()) var_buffer_.upload(variances.data(), variances.size() * sizeof(float));
 }
 
 }  // namespace flexvo

@@ -1,6 +1,7 @@
 // The keyframe's semi-dense tracking points of every camera and pyramid level, selected once
 // per keyframe and kept on the device in one buffer (vec4: normalised x, normalised y,
-// inverse depth, keyframe intensity), with per-(camera, level) offsets.
+// inverse depth, keyframe intensity), with per-(camera, level) offsets, and each point's
+// inverse-depth variance in a second buffer of one float per point (same index).
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -33,9 +34,11 @@ class KeyframePoints {
   KeyframePoints() = default;
   // inv_depth_per_cam: level-0 inverse depth per camera (CV_32F, NaN = none), pooled down the
   // pyramid for the coarser levels. Selects on the host from the keyframe's pyramids (read
-  // back once) and uploads all points into one device buffer.
+  // back once) and uploads all points into one device buffer. var_per_cam: the variance of
+  // each inverse depth (CV_32F, same size), pooled alike; empty: every variance is 0.
   KeyframePoints(vk::Context& ctx, const GpuFrame& keyframe,
-                 const std::vector<cv::Mat>& inv_depth_per_cam, const PointSelectOptions& options);
+                 const std::vector<cv::Mat>& inv_depth_per_cam, const PointSelectOptions& options,
+                 const std::vector<cv::Mat>& var_per_cam = {});
 
   int num_cameras() const { return static_cast<int>(offsets_.size()); }
   int num_levels() const { return offsets_.empty() ? 0 : static_cast<int>(offsets_[0].size()); }
@@ -46,12 +49,13 @@ class KeyframePoints {
   const std::vector<std::array<float, 4>>& packed() const { return packed_; }
   const std::vector<SelectedPoint>& pixels() const { return pixels_; }
   const vk::Buffer& buffer() const { return buffer_; }
+  const vk::Buffer& variance_buffer() const { return var_buffer_; }
 
  private:
   std::vector<std::vector<uint32_t>> offsets_, counts_;
   std::vector<std::array<float, 4>> packed_;
   std::vector<SelectedPoint> pixels_;
-  vk::Buffer buffer_;
+  vk::Buffer buffer_, var_buffer_;
 };
 
 }  // namespace flexvo

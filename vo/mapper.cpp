@@ -538,6 +538,22 @@ cv::Mat Mapper::download_channel(int cam, bool var) const {
   return out;
 }
 
+void Mapper::depth_and_variance(int cam, cv::Mat* inv_depth, cv::Mat* var) const {
+  const auto& c = cams_.at(cam);
+  const auto state =
+      state_.download_vector<gpu::DepthState>(size_t(c.width) * c.height, c.offset);
+  cv::Mat d(int(c.height), int(c.width), CV_32F), v(int(c.height), int(c.width), CV_32F);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (uint32_t i = 0; i < c.width * c.height; ++i) {
+    const auto& s = state[i];
+    const int y = int(i / c.width), x = int(i % c.width);
+    d.at<float>(y, x) = s.validity > 0 ? s.idepth : nan;
+    v.at<float>(y, x) = s.validity > 0 ? s.var : nan;
+  }
+  *inv_depth = d;
+  *var = v;
+}
+
 cv::Mat Mapper::inverse_depth(int cam) const { return download_channel(cam, false); }
 cv::Mat Mapper::variance(int cam) const { return download_channel(cam, true); }
 

@@ -120,6 +120,8 @@ class Mapper {
   // Inverse depth and variance of one keyframe camera, CV_32F, NaN where there is none.
   cv::Mat inverse_depth(int cam) const;
   cv::Mat variance(int cam) const;
+  // Both maps of one camera from one read-back.
+  void depth_and_variance(int cam, cv::Mat* inv_depth, cv::Mat* var) const;
   // GPU stage times of the last call (search, fusion, regularise, propagate, static_stereo).
   const std::vector<vk::StageTime>& stage_times() const { return times_; }
   const PairConfig& pairs() const { return pairs_; }

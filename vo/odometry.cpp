@@ -216,11 +216,18 @@ struct Odometry::Impl {
     return out;
   }
 
-  std::vector<cv::Mat> mapper_depth() {
-    std::vector<cv::Mat> d;
+  // The keyframe depth the tracker takes: inverse depth and its variance per camera.
+  struct DepthMaps {
+    std::vector<cv::Mat> idepth, var;
+  };
+  DepthMaps mapper_depth() {
+    DepthMaps d;
     for (int c = 0; c < rig.num_cameras(); ++c) {
-      d.push_back(mapper.inverse_depth(c));
-      bytes_read += double(d.back().total()) * sizeof(gpu::DepthState);
+      cv::Mat idepth, var;
+      mapper.depth_and_variance(c, &idepth, &var);
+      d.idepth.push_back(idepth);
+      d.var.push_back(var);
+      bytes_read += double(idepth.total()) * sizeof(gpu::DepthState);
     }
     return d;
   }
@@ -308,9 +315,9 @@ struct Odometry::Impl {
   void start_keyframe(const FrameBundle& bundle, const std::vector<cv::Mat>& images,
                       const Eigen::Isometry3d& world_from_rig,
                       const Eigen::VectorXd& theta, int id) {
-    const auto depth = mapper_depth();
-    tracker.set_keyframe(frame, depth, theta);
-    mean_idepth = mean_inverse_depth(depth);
+    const DepthMaps depth = mapper_depth();
+    tracker.set_keyframe(frame, depth.idepth, theta, depth.var);
+    mean_idepth = mean_inverse_depth(depth.idepth);
     world_from_kf = world_from_rig;
     theta_kf = theta;
     frames_since_kf = 0;
@@ -627,8 +634,11 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     add_mapper_counters(r);
     return mapper_depth();
   };
-  auto track_with = [&](const Eigen::VectorXd& th, const std::vector<cv::Mat>& depth) {
-    tracker.set_keyframe(key, depth, th);
+  // Tracked without the depth-variance weighting: the candidates are compared by their
+  // photometric error, and each candidate's own variances would weigh each differently (with
+  // them, paper-720p seed 10 settled its pan 0.05 deg off instead of 0.01).
+  auto track_with = [&](const Eigen::VectorXd& th, const DepthMaps& depth) {
+    tracker.set_keyframe(key, depth.idepth, th);
     TrackResult tr = tracker.track(frame, m.rigf_from_rigk, th + dtheta, nullptr);
     r.counters["initial_pan_candidates"] += 1;
     r.counters["track_points_evaluated"] += tr.points_evaluated;
@@ -642,13 +652,13 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // Static stereo once at the current pan; a pan change only rotates each camera about its
   // centre, so the matched pixel pairs stay and the coarse candidates re-triangulate them
   // (exact for the match, on the host, far cheaper than a search per candidate).
-  const std::vector<cv::Mat> depth0 = static_stereo(theta_kf0);
+  const DepthMaps depth0 = static_stereo(theta_kf0);
   // Coarse grid: re-triangulated depth. Fine grid (a fifth of the step, +-2 points around the
   // coarse best): static stereo searched again, which the re-triangulation only approximates
   // (regularisation and range clipping are not pan-invariant). Then a parabola.
   auto coarse = [&](double pan_offset) {
     const Eigen::VectorXd th = with_pan(pan_offset);
-    return score(track_with(th, retriangulate(depth0, theta_kf0, th)));
+    return score(track_with(th, {retriangulate(depth0.idepth, theta_kf0, th), {}}));
   };
   auto searched = [&](double pan_offset) {
     const Eigen::VectorXd th = with_pan(pan_offset);
@@ -688,12 +698,12 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   }
   if (!std::isfinite(fe[b])) best = 0.0;  // nothing tracked: keep the calibration's pan
   const Eigen::VectorXd th = with_pan(best);
-  const std::vector<cv::Mat> depth = static_stereo(th);
+  const DepthMaps depth = static_stereo(th);
   const TrackResult tr = track_with(th, depth);
   theta_kf = th;
   pending.rig_params = th;
   pending.cam_from_rig = cam_from_rig(th);
-  mean_idepth = mean_inverse_depth(depth);
+  mean_idepth = mean_inverse_depth(depth.idepth);
   m.rigf_from_rigk = tr.rigf_from_rigk;
   m.theta = tr.theta;
   m.world_from_rig = normalized(world_from_kf * m.rigf_from_rigk.inverse());

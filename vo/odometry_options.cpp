@@ -100,6 +100,7 @@ std::vector<Field> fields(OdometryOptions& o) {
       {"tracker.noise_sigma", &t.noise_sigma, nullptr},
       {"tracker.huber_k", &t.huber_k, nullptr},
       {"tracker.estimate_brightness", &t.estimate_brightness, nullptr},
+      {"tracker.depth_variance_weighting", &t.depth_variance_weighting, nullptr},
       {"tracker.apply_post_step", &t.apply_post_step, nullptr},
       {"tracker.ok_valid_share", &t.ok_valid_share, nullptr},
       {"tracker.weak_valid_share", &t.weak_valid_share, nullptr},

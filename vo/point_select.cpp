@@ -8,13 +8,18 @@
 
 namespace flexvo {
 
-cv::Mat pool_inverse_depth(const cv::Mat& inv_depth, double max_spread) {
+void pool_inverse_depth(const cv::Mat& inv_depth, const cv::Mat& var, double max_spread,
+                        cv::Mat* depth_out, cv::Mat* var_out) {
   assert(inv_depth.type() == CV_32F);
+  assert(var.empty() || (var.type() == CV_32F && var.size() == inv_depth.size()));
   const int w = std::max(1, inv_depth.cols / 2), h = std::max(1, inv_depth.rows / 2);
-  cv::Mat out(h, w, CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  cv::Mat out(h, w, CV_32F, cv::Scalar(nan));
+  cv::Mat out_var;
+  if (var_out) out_var = cv::Mat(h, w, CV_32F, cv::Scalar(nan));
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
-      double sum = 0, lo = std::numeric_limits<double>::infinity(), hi = 0;
+      double sum = 0, sum_var = 0, lo = std::numeric_limits<double>::infinity(), hi = 0;
       int n = 0;
       for (int dy = 0; dy < 2; ++dy)
         for (int dx = 0; dx < 2; ++dx) {
@@ -23,19 +28,31 @@ cv::Mat pool_inverse_depth(const cv::Mat& inv_depth, double max_spread) {
           const float d = inv_depth.at<float>(sy, sx);
           if (!(d > 0) || !std::isfinite(d)) continue;
           sum += d;
+          if (!var.empty()) sum_var += var.at<float>(sy, sx);
           lo = std::min<double>(lo, d);
           hi = std::max<double>(hi, d);
           ++n;
         }
-      if (n > 0 && hi - lo <= max_spread * hi) out.at<float>(y, x) = static_cast<float>(sum / n);
+      if (n > 0 && hi - lo <= max_spread * hi) {
+        out.at<float>(y, x) = static_cast<float>(sum / n);
+        if (var_out) out_var.at<float>(y, x) = static_cast<float>(sum_var / n);
+      }
     }
+  *depth_out = out;
+  if (var_out) *var_out = out_var;
+}
+
+cv::Mat pool_inverse_depth(const cv::Mat& inv_depth, double max_spread) {
+  cv::Mat out;
+  pool_inverse_depth(inv_depth, cv::Mat(), max_spread, &out, nullptr);
   return out;
 }
 
 std::vector<SelectedPoint> select_points(const float* intensity, const float* gradient, int width,
                                          int height, const cv::Mat& inv_depth,
-                                         const PointSelectOptions& options) {
+                                         const PointSelectOptions& options, const cv::Mat& var) {
   assert(inv_depth.cols == width && inv_depth.rows == height && inv_depth.type() == CV_32F);
+  assert(var.empty() || (var.type() == CV_32F && var.size() == inv_depth.size()));
   const int bs = options.block_size;
   const int bw = (width + bs - 1) / bs, bh = (height + bs - 1) / bs;
   std::vector<float> mag(size_t(width) * height);
@@ -93,7 +110,8 @@ std::vector<SelectedPoint> select_points(const float* intensity, const float* gr
     for (int x = 1; x < width - 1; ++x) {
       const size_t i = size_t(y) * width + x;
       if (!take[i]) continue;
-      out.push_back({float(x), float(y), inv_depth.at<float>(y, x), intensity[i]});
+      out.push_back({float(x), float(y), inv_depth.at<float>(y, x), intensity[i],
+                     var.empty() ? 0.0f : var.at<float>(y, x)});
     }
   return out;
 }

@@ -71,6 +71,14 @@ struct TrackerOptions {
   // different exposures stay independent; with L2L/intra that is one per frame camera).
   // On, as in LSD-SLAM's tracking (useAffineLightningEstimation).
   bool estimate_brightness = true;
+  // Weights residuals by their point's depth certainty, as LSD-SLAM does (its eqs. 13-14): the
+  // residual's variance is noise_sigma^2 + (d r / d inverse depth)^2 * variance, so a point
+  // whose depth is still uncertain counts for less (the Huber weight stays that of the raw
+  // residual). "cross": on the pairs of two different cameras, whose residuals re-measure the
+  // static stereo that made the depth and pull the rig parameters with its errors; "all": on
+  // every pair, which on real KITTI with L2L starves the forward translation of the only
+  // residuals that measure it; "off". docs/decisions.md, "Depth-variance weighting".
+  std::string depth_variance_weighting = "cross";
   // Runs the rig model's post_step (stereo3's pan correction) after each tracked frame. On:
   // pan_lambda decides whether it acts (0 by default; docs/decisions.md, "Pan correction off").
   bool apply_post_step = true;
@@ -119,6 +127,10 @@ struct TrackerOptions {
                  prefix + "workgroup_size",
                  "must be a power of two >= 8, got " + std::to_string(workgroup_size));
     check_option(!(points_per_invocation < 1), prefix + "points_per_invocation", "must be >= 1");
+    check_option(depth_variance_weighting == "off" || depth_variance_weighting == "cross" ||
+                     depth_variance_weighting == "all",
+                 prefix + "depth_variance_weighting",
+                 "expected off, cross or all, got '" + depth_variance_weighting + "'");
     check_option(reduction == "auto" || reduction == "subgroup" || reduction == "shared",
                  prefix + "reduction",
                  "expected auto, subgroup or shared, got '" + reduction + "'");

@@ -55,12 +55,15 @@ Tracker::Tracker(vk::Context& ctx, const Rig& rig, RigModel& model, const Tracke
 Tracker::~Tracker() = default;
 
 void Tracker::set_keyframe(const GpuFrame& keyframe, const std::vector<cv::Mat>& inv_depth_per_cam,
-                           const Eigen::VectorXd& theta_kf) {
+                           const Eigen::VectorXd& theta_kf,
+                           const std::vector<cv::Mat>& var_per_cam) {
   if (theta_kf.size() != model_.num_params())
     throw Error("set_keyframe: theta has " + std::to_string(theta_kf.size()) +
                 " value(s), the rig model " + model_.name() + " has " +
                 std::to_string(model_.num_params()));
-  points_ = KeyframePoints(ctx_, keyframe, inv_depth_per_cam, options_.points);
+  points_ = KeyframePoints(ctx_, keyframe, inv_depth_per_cam, options_.points,
+                           options_.depth_variance_weighting != "off" ? var_per_cam
+                                                                      : std::vector<cv::Mat>());
   theta_kf_ = theta_kf;
   brightness_.assign(pairs_.size(), Eigen::Vector2d(1.0, 0.0));
   has_keyframe_ = true;
@@ -84,6 +87,9 @@ Tracker::Evaluation Tracker::evaluate(const GpuFrame& frame, int level, const St
                        model_.cam_from_rig(ci, theta_kf_).inverse();
     s.gain = state.brightness[p].x();
     s.bias = state.brightness[p].y();
+    const std::string& dvw = options_.depth_variance_weighting;
+    if (dvw == "all" || (dvw == "cross" && ci != cj))
+      s.noise_var = options_.noise_sigma * options_.noise_sigma;
     states.push_back(s);
     jacobians.push_back(pair_jacobian(model_, ci, theta_kf_, cj, state.theta, state.rigf_from_rigk));
     ev.points += points_.count(ci, level);

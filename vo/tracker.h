@@ -74,8 +74,10 @@ class Tracker {
   // Selects the keyframe's points (per camera and level) and uploads them. inv_depth_per_cam:
   // level-0 inverse depth per camera (CV_32F, NaN = none), kept plain on the host so the depth
   // mapper can hand over its maps. theta_kf: the keyframe's rig parameters. Resets brightness.
+  // var_per_cam: the variance of each inverse depth (same maps' size), for the depth-variance
+  // weighting (TrackerOptions::depth_variance_weighting); empty: every point counts as certain.
   void set_keyframe(const GpuFrame& keyframe, const std::vector<cv::Mat>& inv_depth_per_cam,
-                    const Eigen::VectorXd& theta_kf);
+                    const Eigen::VectorXd& theta_kf, const std::vector<cv::Mat>& var_per_cam = {});
 
   // prior: optional Gaussian prior on theta (without one, a parameter the tracked pairs cannot
   // see is held only by the LM damping). start_level >= 0 starts the coarse-to-fine descent at

@@ -37,6 +37,7 @@ gpu::TrackPair make_track_pair(const PairState& pair, const PinholeLevel& k, uin
   p.image_offset = image_offset;
   p.point_offset = point_offset;
   p.point_count = point_count;
+  p.noise_var = static_cast<float>(pair.noise_var);
   return p;
 }
 
@@ -132,7 +133,8 @@ std::vector<PairSums> TrackKernels::evaluate(vk::Stream& stream, const KeyframeP
                      {TRACK_RESIDUAL_GRADIENT, &frame_gradient_},
                      {TRACK_RESIDUAL_PAIRS, &pairs_},
                      {TRACK_RESIDUAL_PARTIALS, &partials_},
-                     {TRACK_RESIDUAL_DEBUG, &debug_}},
+                     {TRACK_RESIDUAL_DEBUG, &debug_},
+                     {TRACK_RESIDUAL_POINT_VAR, &points.variance_buffer()}},
                     rp, {max_groups, static_cast<uint32_t>(pairs.size()), 1});
   stream.dispatch(brightness ? reduce_bright_ : reduce_pose_,
                   {{TRACK_REDUCE_PAIRS, &pairs_},

@@ -21,7 +21,7 @@
 
 namespace flexvo {
 
-static_assert(sizeof(gpu::TrackPair) == 100, "TrackPair must match track_layouts.h");
+static_assert(sizeof(gpu::TrackPair) == 104, "TrackPair must match track_layouts.h");
 static_assert(sizeof(gpu::TrackResidualParams) == 16, "TrackResidualParams: track_layouts.h");
 static_assert(sizeof(gpu::TrackReduceParams) == 8, "TrackReduceParams: track_layouts.h");
 
@@ -38,6 +38,8 @@ struct PairState {
   int key_cam = 0, frame_cam = 0;
   Eigen::Isometry3d camj_from_cami = Eigen::Isometry3d::Identity();
   double gain = 1, bias = 0;
+  // > 0: weight this pair's residuals by their points' depth variance (TrackPair::noise_var).
+  double noise_var = 0;
 };
 
 class TrackKernels {

@@ -16,7 +16,8 @@ namespace flexvo::gpu {
 #define TRACK_RESIDUAL_PAIRS 3
 #define TRACK_RESIDUAL_PARTIALS 4
 #define TRACK_RESIDUAL_DEBUG 5
-#define TRACK_RESIDUAL_BINDINGS 6
+#define TRACK_RESIDUAL_POINT_VAR 6
+#define TRACK_RESIDUAL_BINDINGS 7
 // track_reduce.comp:
 #define TRACK_REDUCE_PAIRS 0
 #define TRACK_REDUCE_PARTIALS 1
@@ -39,8 +40,8 @@ namespace flexvo::gpu {
 #define TRACK_SUM_G_AB 44       // 2: J_ab^T W r
 #define TRACK_WIDTH_BRIGHT 46
 
-// Per-point debug record (parity tests only): r, W, valid, u, v (warped pixel in frame camera
-// j), inverse depth in camera j, J[0..5].
+// Per-point debug record (parity tests only): r, W (Huber times depth-variance weight), valid,
+// u, v (warped pixel in frame camera j), inverse depth in camera j, J[0..5].
 #define TRACK_DEBUG_WIDTH 12
 
 // One enabled camera pair (keyframe camera ci, frame camera cj) at one pyramid level.
@@ -54,6 +55,10 @@ struct TrackPair {
   uint point_count;
   uint partial_offset;   // first per-workgroup partial (in records) of this pair
   uint debug_offset;     // first debug record of this pair (when debug output is on)
+  // Photometric variance sigma_I^2 of one residual (intensity units^2) for the weighting by
+  // depth variance: W *= sigma_I^2 / (sigma_I^2 + (d r / d idepth)^2 var), the Huber weight
+  // taken of the raw residual. 0: this pair is not weighted by depth variance.
+  float noise_var;
 };
 
 // track_residual*.comp push constants. Grid: x = point block of a pair, y = pair.

@@ -35,7 +35,7 @@ double huber_rho(double r, double k) {
 
 TrackResidual track_residual(const TrackPoint& p, const Eigen::Isometry3d& camj_from_cami,
                              const TrackCamera& cam, const TrackImage& image, double gain,
-                             double bias, double huber) {
+                             double bias, double huber, double noise_var) {
   TrackResidual out;
   const Eigen::Vector3d X_i = Eigen::Vector3d(p.xn, p.yn, 1.0) / p.inv_depth;
   const Eigen::Vector3d X_j = camj_from_cami * X_i;
@@ -51,12 +51,19 @@ TrackResidual track_residual(const TrackPoint& p, const Eigen::Isometry3d& camj_
   Eigen::Vector2d g;
   image.sample(out.u, out.v, &I, &g);
   out.r = I - (gain * p.intensity + bias);
-  out.w = std::abs(out.r) <= huber ? 1.0 : huber / std::abs(out.r);
   // Chain rule: d r / d pixel (the gradient) * d pixel / d X_j * d X_j / d xi with
   // d X_j / d xi = [I, -hat(X_j)] for the left perturbation [v; w].
   Eigen::Matrix<double, 2, 3> dpix_dX;
   dpix_dX << cam.fx / X_j.z(), 0, -cam.fx * X_j.x() / (X_j.z() * X_j.z()), 0, cam.fy / X_j.z(),
       -cam.fy * X_j.y() / (X_j.z() * X_j.z());
+  if (noise_var > 0 && p.inv_depth_var > 0) {
+    // d X_i / d inv_depth = -(xn, yn, 1) / inv_depth^2, rotated into camera j.
+    const Eigen::Vector3d dX_dd =
+        camj_from_cami.linear() * (-Eigen::Vector3d(p.xn, p.yn, 1.0) / (p.inv_depth * p.inv_depth));
+    const double drdd = g.dot(dpix_dX * dX_dd);
+    out.f = noise_var / (noise_var + drdd * drdd * p.inv_depth_var);
+  }
+  out.w = out.f * (std::abs(out.r) <= huber ? 1.0 : huber / std::abs(out.r));
   Eigen::Matrix<double, 3, 6> dX_dxi;
   dX_dxi.leftCols<3>().setIdentity();
   dX_dxi.rightCols<3>() = -hat(X_j);
@@ -67,11 +74,12 @@ TrackResidual track_residual(const TrackPoint& p, const Eigen::Isometry3d& camj_
 PairSums track_pair_sums(const std::vector<TrackPoint>& points,
                          const Eigen::Isometry3d& camj_from_cami, const TrackCamera& cam,
                          const TrackImage& image, double gain, double bias, double huber,
-                         bool brightness) {
+                         bool brightness, double noise_var) {
   PairSums s;
   s.fill(0.0);
   for (const auto& p : points) {
-    const TrackResidual res = track_residual(p, camj_from_cami, cam, image, gain, bias, huber);
+    const TrackResidual res =
+        track_residual(p, camj_from_cami, cam, image, gain, bias, huber, noise_var);
     if (!res.valid) continue;
     const Vec6& J = res.J;
     const double w = res.w, r = res.r;
@@ -79,7 +87,7 @@ PairSums track_pair_sums(const std::vector<TrackPoint>& points,
     for (int i = 0; i < 6; ++i)
       for (int j = i; j < 6; ++j) s[n++] += J(i) * w * J(j);
     for (int i = 0; i < 6; ++i) s[TRACK_SUM_G + i] += J(i) * w * r;
-    s[TRACK_SUM_ENERGY] += 2.0 * huber_rho(r, huber);
+    s[TRACK_SUM_ENERGY] += 2.0 * res.f * huber_rho(r, huber);
     s[TRACK_SUM_COUNT] += 1;
     if (brightness) {
       const Eigen::Vector2d jab(-p.intensity, -1.0);
@@ -113,8 +121,9 @@ double track_energy(const TrackProblem& pb, const TrackState& st) {
     const double b = pb.brightness ? st.brightness[p].y() : 0.0;
     for (const auto& pt : pb.points[pr.key_cam]) {
       const TrackResidual res = track_residual(pt, T, pb.cameras[pr.frame_cam],
-                                               pb.images[pr.frame_cam], a, b, pb.huber);
-      if (res.valid) e += huber_rho(res.r, pb.huber);
+                                               pb.images[pr.frame_cam], a, b, pb.huber,
+                                               pb.noise_var);
+      if (res.valid) e += res.f * huber_rho(res.r, pb.huber);
     }
   }
   return e;
@@ -133,7 +142,7 @@ void track_system(const TrackProblem& pb, const TrackState& st, Eigen::MatrixXd&
     const double b = pb.brightness ? st.brightness[p].y() : 0.0;
     const PairSums sums =
         track_pair_sums(pb.points[pr.key_cam], pair_pose(pb, st, pr), pb.cameras[pr.frame_cam],
-                        pb.images[pr.frame_cam], a, b, pb.huber, pb.brightness);
+                        pb.images[pr.frame_cam], a, b, pb.huber, pb.brightness, pb.noise_var);
     const Mat6X A = pair_jacobian(*pb.model, pr.key_cam, pb.theta_kf, pr.frame_cam, st.theta,
                                   st.rigf_from_rigk);
     add_pair_system(unpack_pair_sums(sums, pb.brightness), A, pb.brightness ? 6 + k + 2 * p : -1,
