@@ -38,13 +38,13 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 keep_loaded=$(ls /usr/lib/*-linux-gnu*/libvulkan_lvp.so /usr/lib/*-linux-gnu*/libVkLayer_khronos_validation.so | tr '\n' ' ')
 LD_PRELOAD="$keep_loaded" ctest --test-dir "$here/build-fuzz" --output-on-failure -j"$jobs" \
   -L 'runtime|kernels|rigs|host'
-# Each fuzzer for FLEXVO_FUZZ_RUNS inputs (4000) from the seed corpus (tests/fuzz/corpus/<target>,
+# Each fuzzer for FLEXVO_FUZZ_RUNS inputs (10000) from the seed corpus (tests/fuzz/corpus/<target>,
 # which also keeps every input a fuzzer once failed on), with the random seed FLEXVO_FUZZ_SEED
 # (1): a count rather than a time limit, so a slow machine does the same work. The inputs still
 # differ a little from run to run (coverage feedback also sees the scratch file names the
 # targets write), so another seed or more runs explores further. New inputs go to a scratch
 # copy of the corpus, findings to build-fuzz/findings/.
-runs=${FLEXVO_FUZZ_RUNS:-4000}
+runs=${FLEXVO_FUZZ_RUNS:-10000}
 seed=${FLEXVO_FUZZ_SEED:-1}
 echo "== Fuzzers (${runs} inputs each, seed ${seed}) at $(( $(date +%s) - start )) s"
 mkdir -p "$here/build-fuzz/findings"
