@@ -1,8 +1,9 @@
 // Tracking residuals (§3.2, eq. 5): for every enabled pair (grid y) and block of keyframe points
 // (grid x), warps each point into frame camera j with camj_from_cami, samples the frame's
 // intensity and gradient bilinearly, forms r = I_j(warp) - (a I_i + b), its weight (Huber, times
-// the point's depth-variance weight, LSD-SLAM's eqs. 13-14) and the 6-vector Jacobian of the left perturbation of camj_from_cami, and writes one per-workgroup
-// partial of the TRACK_WIDTH-float layout (track_layouts.h). Compiled once per variant
+// the point's depth-variance weight, LSD-SLAM's eqs. 13-14) and the 6-vector Jacobian of the
+// left perturbation of camj_from_cami, and writes one per-workgroup partial of the
+// TRACK_WIDTH-float layout (track_layouts.h). Compiled once per variant
 // (shaders/CMakeLists.txt): TRACK_WIDTH = TRACK_WIDTH_POSE or TRACK_WIDTH_BRIGHT, and
 // FLEXVO_SUBGROUP for the subgroup reduction.
 #version 450
