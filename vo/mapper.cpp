@@ -525,19 +525,6 @@ void Mapper::set_depth(const std::vector<cv::Mat>& idepth, const std::vector<cv:
   upload_state(state);
 }
 
-cv::Mat Mapper::download_channel(int cam, bool var) const {
-  const auto& c = cams_.at(cam);
-  const auto state =
-      state_.download_vector<gpu::DepthState>(size_t(c.width) * c.height, c.offset);
-  cv::Mat out(int(c.height), int(c.width), CV_32F);
-  for (uint32_t i = 0; i < c.width * c.height; ++i) {
-    const auto& s = state[i];
-    out.at<float>(int(i / c.width), int(i % c.width)) =
-        s.validity > 0 ? (var ? s.var : s.idepth) : std::numeric_limits<float>::quiet_NaN();
-  }
-  return out;
-}
-
 void Mapper::depth_and_variance(int cam, cv::Mat* inv_depth, cv::Mat* var) const {
   const auto& c = cams_.at(cam);
   const auto state =
@@ -550,11 +537,20 @@ void Mapper::depth_and_variance(int cam, cv::Mat* inv_depth, cv::Mat* var) const
     d.at<float>(y, x) = s.validity > 0 ? s.idepth : nan;
     v.at<float>(y, x) = s.validity > 0 ? s.var : nan;
   }
-  *inv_depth = d;
-  *var = v;
+  if (inv_depth) *inv_depth = d;
+  if (var) *var = v;
 }
 
-cv::Mat Mapper::inverse_depth(int cam) const { return download_channel(cam, false); }
-cv::Mat Mapper::variance(int cam) const { return download_channel(cam, true); }
+cv::Mat Mapper::inverse_depth(int cam) const {
+  cv::Mat d;
+  depth_and_variance(cam, &d, nullptr);
+  return d;
+}
+
+cv::Mat Mapper::variance(int cam) const {
+  cv::Mat v;
+  depth_and_variance(cam, nullptr, &v);
+  return v;
+}
 
 }  // namespace flexvo

@@ -120,7 +120,7 @@ class Mapper {
   // Inverse depth and variance of one keyframe camera, CV_32F, NaN where there is none.
   cv::Mat inverse_depth(int cam) const;
   cv::Mat variance(int cam) const;
-  // Both maps of one camera from one read-back.
+  // Both maps of one camera from one read-back (either pointer may be null).
   void depth_and_variance(int cam, cv::Mat* inv_depth, cv::Mat* var) const;
   // GPU stage times of the last call (search, fusion, regularise, propagate, static_stereo).
   const std::vector<vk::StageTime>& stage_times() const { return times_; }
@@ -166,7 +166,6 @@ class Mapper {
                                      const Eigen::Isometry3d& rigf_from_rigk,
                                      const std::vector<Eigen::Isometry3d>& cam_from_rig_f) const;
   void submit();
-  cv::Mat download_channel(int cam, bool var) const;
 
   Rig rig_;
   MapperOptions options_;

@@ -305,9 +305,11 @@ struct Odometry::Impl {
     if (!observer || !has_keyframe) return;
     KeyframeEvent e = pending;
     for (int c = 0; c < rig.num_cameras(); ++c) {
-      e.inverse_depth.push_back(mapper.inverse_depth(c));
-      e.variance.push_back(mapper.variance(c));
-      bytes_read += 2.0 * double(e.variance.back().total()) * sizeof(gpu::DepthState);
+      cv::Mat idepth, var;
+      mapper.depth_and_variance(c, &idepth, &var);
+      e.inverse_depth.push_back(idepth);
+      e.variance.push_back(var);
+      bytes_read += double(var.total()) * sizeof(gpu::DepthState);
     }
     observer->on_keyframe(e);
   }
