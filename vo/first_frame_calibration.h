@@ -7,6 +7,11 @@
 #include <vector>
 
 #include "rigs/rig_model.h"
+#include "runtime/buffer.h"
+#include "runtime/context.h"
+#include "runtime/kernel.h"
+#include "runtime/stream.h"
+#include "stereo_match_layouts.h"
 #include "vo/camera_pairs.h"
 #include "vo/frame.h"
 
@@ -25,16 +30,32 @@ struct StereoMatch {
 // around the rest epipolar line, then fit theta to the matches' epipolar distance
 // (Gauss-Newton, Huber, weak prior towards theta0; pan kept at theta0, static stereo cannot
 // see it). No parameters, or fewer than 30 matches: theta0.
-Eigen::VectorXd calibrate_static_params(const GpuFrame& frame, const RigModel& model,
+class StaticPairMatcher;
+Eigen::VectorXd calibrate_static_params(StaticPairMatcher& matcher, const GpuFrame& frame,
+                                        const RigModel& model,
                                         const std::vector<CameraPair>& pairs,
                                         const Eigen::VectorXd& theta0);
 
-// Its two halves. The matcher: per 16 px cell of camera i the most textured pixel, its 7x7
-// patch searched by ZNCC in camera j in a band of +-12 px around the epipolar line of theta0;
-// kept when distinct (best >= 0.9, the runner-up 0.02 below), sub-pixel by parabolas.
-std::vector<StereoMatch> match_static_pairs(const GpuFrame& frame, const RigModel& model,
-                                            const std::vector<CameraPair>& pairs,
-                                            const Eigen::VectorXd& theta0);
+// Its two halves. The matcher (shaders/stereo_match.comp, one invocation per cell; CPU
+// reference tests/reference/stereo_match_reference.h): per 16 px cell of camera i the most
+// textured pixel, its 7x7 patch searched by ZNCC in camera j in a band of +-12 px around the
+// epipolar line of theta0 and from -2 to max(8, width / 3) px along it; kept when distinct
+// (best >= 0.9, the runner-up 0.02 below), sub-pixel by parabolas. Matches in pair, then cell
+// order; `cells`, when given, receives every cell's record (valid or not) in that order.
+class StaticPairMatcher {
+ public:
+  explicit StaticPairMatcher(vk::Context& ctx);
+  std::vector<StereoMatch> match(const GpuFrame& frame, const RigModel& model,
+                                 const std::vector<CameraPair>& pairs,
+                                 const Eigen::VectorXd& theta0,
+                                 std::vector<gpu::StereoMatchCell>* cells = nullptr);
+
+ private:
+  vk::Context& ctx_;
+  vk::Kernel kernel_;
+  vk::Stream stream_;
+  vk::Buffer out_;
+};
 // The fit: theta minimising the matches' epipolar distance in pixels (fx[c]: camera c's focal
 // length), Huber-weighted, with a weak prior towards theta0 and every pan parameter kept at
 // theta0. Fewer than 30 matches, no parameters, or a fit that is not finite: theta0.

@@ -268,10 +268,17 @@ struct Odometry::Impl {
 
   // The rig parameters a new map starts from: rest, fitted to the current frame's static pairs
   // when calibrate_first_frame is on (the first frame, and a re-initialisation after a runaway).
-  Eigen::VectorXd calibrated_rest_params() const {
+  // Its wall time is the frame's stage "calibrate".
+  Eigen::VectorXd calibrated_rest_params(OdometryResult& r) {
     const Eigen::VectorXd rest = model->rest_params();
-    if (!options.calibrate_first_frame) return rest;
-    return calibrate_static_params(frame, *model, mapper.pairs().static_pairs, rest);
+    if (!options.calibrate_first_frame || model->num_params() == 0) return rest;
+    const auto t0 = std::chrono::steady_clock::now();
+    if (!matcher) matcher = std::make_unique<StaticPairMatcher>(ctx);  // built on first use
+    const Eigen::VectorXd theta =
+        calibrate_static_params(*matcher, frame, *model, mapper.pairs().static_pairs, rest);
+    r.counters["submissions"] += 1;
+    r.times.ms["calibrate"] += ms_since(t0);
+    return theta;
   }
 
   void make_first_keyframe(const Eigen::VectorXd& theta, const FrameOracle* oracle) {
@@ -345,6 +352,7 @@ struct Odometry::Impl {
   vk::Stream stream;
   Tracker tracker;
   Mapper mapper;
+  std::unique_ptr<StaticPairMatcher> matcher;  // the first-frame calibration's
   std::mt19937 rng;
   RigPriorFilter prior;
   bool pan_settled = false;  // settle_initial_pan ran (or does not apply)
@@ -481,7 +489,7 @@ void Odometry::Impl::initialise(const FrameBundle& bundle, const std::vector<cv:
       given.pose ? *oracle->world_from_rig : Eigen::Isometry3d::Identity();
   const Eigen::VectorXd theta = given.theta  ? *oracle->rig_params
                                 : given.depth ? model->rest_params()
-                                              : calibrated_rest_params();
+                                              : calibrated_rest_params(r);
   const auto t0 = std::chrono::steady_clock::now();
   make_first_keyframe(theta, oracle);
   add_mapper_counters(r);  // the first static stereo
@@ -749,7 +757,7 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
     // depth comes from static stereo alone, so the next keyframe settles pan again, as the
     // first keyframe's does (docs/decisions.md, "Re-initialisation").
     if (m.runaway && !oracle_fields(oracle).theta) {
-      m.theta = calibrated_rest_params();
+      m.theta = calibrated_rest_params(r);
       prior.reset(m.theta);
     }
     if (!oracle) pan_settled = false;

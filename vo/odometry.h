@@ -126,7 +126,7 @@ enum class OdometryStatus { kInitialising, kOk, kWeak, kLost, kReinitialised };
 const char* odometry_status_name(OdometryStatus status);
 
 struct StageTimes {
-  std::map<std::string, double> ms;  // wall ms per stage: upload, track, map, keyframe
+  std::map<std::string, double> ms;  // wall ms per stage: upload, calibrate, track, map, keyframe
 };
 
 struct OdometryResult {
