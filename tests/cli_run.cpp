@@ -132,7 +132,8 @@ TEST(CliBench, RunTimesAGivenDataset) {
             0)
       << text;
   for (const char* want : {"device: ", " frame ", " track ", " map ", " map.search ", "work per frame",
-                           "track_points_evaluated", "map_temporal_pixels_searched", "submissions"})
+                           "track_points_evaluated", "map_temporal_pixels_searched",
+                           "map_temporal_pixels_without_prior", "submissions"})
     EXPECT_NE(text.find(want), std::string::npos) << want << "\n" << text;
   ASSERT_NE(test::run_command(cli() + " bench run --dataset " + dataset().string() + " --frames 0:1",
                               &text),

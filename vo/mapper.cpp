@@ -223,9 +223,18 @@ void Mapper::submit() {
       terms += double(x.ssd_terms_lo) + 4294967296.0 * double(x.ssd_terms_hi);
     }
     const std::string kind = pending_static_ ? "static" : "temporal";
+    // Each pair's two list lengths: the pixels searched around a prior, and those searched
+    // over the whole range (coarse to fine), which cost several times more per pixel.
+    const auto lists = search_lists_.download_vector<uint32_t>(
+        FLEXVO_SEARCH_LIST_HEADER + 2 * size_t(last_pair_count_));
+    double without_prior = 0;
+    for (size_t q = 0; q < last_pair_count_; ++q)
+      without_prior += lists[FLEXVO_SEARCH_LIST_HEADER + 2 * q + 1];
     counters_["map_" + kind + "_pixels_searched"] += searched;
+    counters_["map_" + kind + "_pixels_without_prior"] += without_prior;
     counters_["map_" + kind + "_ssd_terms"] += terms;
-    counters_["bytes_read_back"] += double(c.size() * sizeof(gpu::DepthSearchCounters));
+    counters_["bytes_read_back"] += double(c.size() * sizeof(gpu::DepthSearchCounters) +
+                                           lists.size() * sizeof(uint32_t));
     pending_counters_ = false;
   }
 }

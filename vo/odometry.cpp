@@ -663,14 +663,22 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // centre, so the matched pixel pairs stay and the coarse candidates re-triangulate them
   // (exact for the match, on the host, far cheaper than a search per candidate).
   const DepthMaps depth0 = static_stereo(theta_kf0);
+  // The candidate at the current pan is depth0 itself, searched and tracked once for both grids.
+  double score0 = NAN;
+  auto at_current_pan = [&]() {
+    if (std::isnan(score0)) score0 = score(track_with(theta_kf0, depth0));
+    return score0;
+  };
   // Coarse grid: re-triangulated depth. Fine grid (a fifth of the step, +-2 points around the
   // coarse best): static stereo searched again, which the re-triangulation only approximates
   // (regularisation and range clipping are not pan-invariant). Then a parabola.
   auto coarse = [&](double pan_offset) {
+    if (pan_offset == 0.0) return at_current_pan();
     const Eigen::VectorXd th = with_pan(pan_offset);
     return score(track_with(th, {retriangulate(depth0.idepth, theta_kf0, th), {}}));
   };
   auto searched = [&](double pan_offset) {
+    if (pan_offset == 0.0) return at_current_pan();
     const Eigen::VectorXd th = with_pan(pan_offset);
     return score(track_with(th, static_stereo(th)));
   };
