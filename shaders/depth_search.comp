@@ -255,7 +255,7 @@ int segment(uint x, uint y, DepthPair pr, DepthCamera ci, DepthCamera cj, DepthS
   sg.step_i = ei / scale;
   sg.g = key_g[ci.offset + y * ci.width + x];
   sg.ge = dot(sg.g, ei);
-  if (abs(sg.ge) < p.min_epl_grad) return FLEXVO_OBS_SKIPPED;
+  if (abs(sg.ge) < (sg.prior ? p.min_epl_grad : p.min_epl_grad_new)) return FLEXVO_OBS_SKIPPED;
   if (!inside(pix - float(hw) * sg.step_i, 0.0, ci) || !inside(pix + float(hw) * sg.step_i, 0.0, ci))
     return FLEXVO_OBS_OUT_OF_IMAGE;
   return FLEXVO_SEARCH_GO;

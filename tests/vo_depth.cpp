@@ -446,6 +446,36 @@ TEST(DepthKernels, SearchFusionRegularisationMatchReference) {
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
 }
 
+// mapper.min_epl_gradient_new: a pixel without prior needs more gradient along its line before
+// its whole line is searched; the kernel and the reference skip the same pixels.
+TEST(DepthKernels, GradientThresholdForNewPixelsMatchesReference) {
+  Gpu gpu;
+  const Scene scene = test_scene();
+  const Rig rig = stereo_rig(157, 101, 140, 0.12);
+  const Frames key = render_rig(scene, rig, Eigen::Isometry3d::Identity());
+  auto key_frame = gpu.frame(rig, key.images);
+  auto searched = [&](double threshold) {
+    MapperOptions opt;
+    opt.pairs = "all+S";
+    opt.min_epl_gradient_new = threshold;
+    Mapper mapper(gpu.ctx, rig, opt);
+    mapper.set_keyframe(*key_frame, rest_poses(rig));
+    std::vector<MapperPair> stat;
+    for (const auto& p : mapper.pairs().static_pairs)
+      stat.push_back({p, rig.cam_from_rig(p.frame_cam) * rig.cam_from_rig(p.key_cam).inverse()});
+    mapper.search(nullptr, stat);
+    expect_search_parity(mapper, true);
+    size_t n = 0;
+    for (const auto& o : mapper.download_observations()) n += o.status != FLEXVO_OBS_SKIPPED;
+    return n;
+  };
+  const size_t all = searched(1.0), strict = searched(8.0);
+  test::diagf("pixels searched: %zu with threshold 1, %zu with 8\n", all, strict);
+  EXPECT_GT(strict, 0u);
+  EXPECT_LT(double(strict), 0.9 * double(all));
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
+}
+
 // Middlebury 2014 calib.txt: cam0=[f 0 cx; 0 f cy; 0 0 1], doffs, baseline (mm), width, height.
 struct MiddleburyCalib {
   double f = 0, cx0 = 0, cy0 = 0, cx1 = 0, doffs = 0, baseline_mm = 0;

@@ -46,6 +46,7 @@ void MapperOptions::validate(const std::string& prefix) const {
           "must be in (0, 2]");
   require(min_search_reach_px >= 3, "min_search_reach_px", "must be >= 3");
   require(min_epl_gradient >= 0, "min_epl_gradient", "must be >= 0");
+  require(min_epl_gradient_new >= 0, "min_epl_gradient_new", "must be >= 0");
   require(image_noise_sigma > 0, "image_noise_sigma", "must be > 0");
   require(pose_sigma_px >= 0, "pose_sigma_px", "must be >= 0");
   require(max_ssd > 0, "max_ssd", "must be > 0");
@@ -169,6 +170,7 @@ gpu::DepthSearchParams Mapper::search_params() const {
   p.max_idepth = static_cast<float>(options_.max_idepth);
   p.prior_sigmas = static_cast<float>(options_.prior_sigmas);
   p.min_epl_grad = static_cast<float>(options_.min_epl_gradient);
+  p.min_epl_grad_new = static_cast<float>(std::max(options_.min_epl_gradient, options_.min_epl_gradient_new));
   p.noise_var = static_cast<float>(options_.image_noise_sigma * options_.image_noise_sigma);
   p.pose_var_px = static_cast<float>(options_.pose_sigma_px * options_.pose_sigma_px);
   p.max_ssd = static_cast<float>(options_.max_ssd);

@@ -48,6 +48,9 @@ struct MapperOptions {
   // variance already grows as 1 / (grad . line)^2, so weak pixels get weak weights instead of
   // none (docs/decisions.md, "Epipolar gradient threshold").
   double min_epl_gradient = 1.0;
+  // The same for a pixel without prior, whose line is searched whole (coarse to fine, several
+  // times the work of a prior's window); the larger of the two applies.
+  double min_epl_gradient_new = 1.0;
   // Both sigmas were set together with min_epl_gradient 1, measured as one change (commit 017ee4a).
   double image_noise_sigma = 1.0;  // per image, intensity units
   double pose_sigma_px = 0.1;      // geometric error of the line position, px

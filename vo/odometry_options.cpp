@@ -117,6 +117,7 @@ std::vector<Field> fields(OdometryOptions& o) {
       {"mapper.max_search_fraction", &m.max_search_fraction, nullptr},
       {"mapper.min_search_reach_px", &m.min_search_reach_px, nullptr},
       {"mapper.min_epl_gradient", &m.min_epl_gradient, nullptr},
+      {"mapper.min_epl_gradient_new", &m.min_epl_gradient_new, nullptr},
       {"mapper.image_noise_sigma", &m.image_noise_sigma, nullptr},
       {"mapper.pose_sigma_px", &m.pose_sigma_px, nullptr},
       {"mapper.max_ssd", &m.max_ssd, nullptr},

@@ -120,7 +120,7 @@ struct DepthSearchParams {
   int init_half_window;  // pixels without prior: window of 2 * this + 1 samples (prior: 5)
   int coarse_min_steps;  // lines of a pixel without prior this long: coarse to fine (0: never)
   uint list;             // depth_search: the list searched (0: pixels with prior, 1: without)
-  uint pad2;
+  float min_epl_grad_new;  // the same for a pixel without prior (a whole-range search)
 };
 
 #define FLEXVO_MAX_HALF_WINDOW 6

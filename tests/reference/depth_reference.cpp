@@ -146,7 +146,7 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
   const size_t gi = 2 * (ci.offset + size_t(y) * ci.width + x);
   const Vec2 g((*in.key_gradient)[gi], (*in.key_gradient)[gi + 1]);
   const double ge = g.dot(ei);
-  if (std::abs(ge) < p.min_epl_grad) return r;
+  if (std::abs(ge) < (s.validity > 0 ? p.min_epl_grad : p.min_epl_grad_new)) return r;
   if (!inside(pix - hw * step_i, 0, ci) || !inside(pix + hw * step_i, 0, ci)) {
     r.status = FLEXVO_OBS_OUT_OF_IMAGE;
     return r;
