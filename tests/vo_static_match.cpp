@@ -25,14 +25,14 @@ struct Compared {
   Eigen::VectorXd fit_reference, fit_kernel;
 };
 
-Compared compare(const Dataset& ds, const RigModel& model, const Eigen::VectorXd& theta0) {
+Compared compare(const Dataset& ds, const RigModel& model, const Eigen::VectorXd& theta0,
+                 const std::vector<CameraPair>& pairs) {
   auto& ctx = test::context();
   vk::ImageOps ops(ctx);
   GpuFrame frame(ctx, ops, ds.rig(), 1);
   vk::Stream stream(ctx);
   frame.upload_and_record(stream, ds.frame(0).images);
   stream.submit_and_wait();
-  const std::vector<CameraPair> pairs = {{0, 1}, {1, 0}};
   const auto t0 = std::chrono::steady_clock::now();
   const auto ref = reference::match_static_pairs(frame, model, pairs, theta0);
   StaticPairMatcher matcher(ctx);
@@ -98,7 +98,7 @@ TEST(StereoMatch, KernelMatchesReferenceOnABentRig) {
   synth::write_sequence(so, dir);
   auto ds = open_dataset(dir);
   auto model = make_rig_model("stereo3", ds->rig(), {});
-  const Compared c = compare(*ds, *model, model->rest_params());
+  const Compared c = compare(*ds, *model, model->rest_params(), {{0, 1}, {1, 0}});
   expect_parity(c, *model);
   // Both fits find the bend (pan is not fitted).
   const Eigen::VectorXd gt = ds->gt_rig_params(0);
@@ -113,7 +113,8 @@ TEST(StereoMatch, KernelMatchesReferenceOnRealKitti) {
   FLEXVO_REQUIRE_DATA(dir, "kitti06_f0-50");
   auto ds = open_dataset(dir);
   auto model = make_rig_model("stereo3", ds->rig(), {});
-  const Compared c = compare(*ds, *model, model->rest_params());
+  // One direction (the CPU reference takes about 2 s per direction at 1226x370).
+  const Compared c = compare(*ds, *model, model->rest_params(), {{0, 1}});
   expect_parity(c, *model);
 }
 
