@@ -273,9 +273,11 @@ struct Odometry::Impl {
     const Eigen::VectorXd rest = model->rest_params();
     if (!options.calibrate_first_frame || model->num_params() == 0) return rest;
     const auto t0 = std::chrono::steady_clock::now();
-    if (!matcher) matcher = std::make_unique<StaticPairMatcher>(ctx);  // built on first use
+    // Built for this call and released after it: it runs once per map, and its pipeline and
+    // buffers would otherwise stay resident for the whole run.
+    StaticPairMatcher matcher(ctx);
     const Eigen::VectorXd theta =
-        calibrate_static_params(*matcher, frame, *model, mapper.pairs().static_pairs, rest);
+        calibrate_static_params(matcher, frame, *model, mapper.pairs().static_pairs, rest);
     r.counters["submissions"] += 1;
     r.times.ms["calibrate"] += ms_since(t0);
     return theta;
@@ -352,7 +354,6 @@ struct Odometry::Impl {
   vk::Stream stream;
   Tracker tracker;
   Mapper mapper;
-  std::unique_ptr<StaticPairMatcher> matcher;  // the first-frame calibration's
   std::mt19937 rng;
   RigPriorFilter prior;
   bool pan_settled = false;  // settle_initial_pan ran (or does not apply)
