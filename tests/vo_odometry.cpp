@@ -11,6 +11,7 @@
 
 #include "rigs/se3.h"
 #include "runtime/error.h"
+#include "support/synth_support.h"
 #include "support/test_support.h"
 #include "vo/eval/eval.h"
 #include "vo/io/dataset.h"
@@ -74,16 +75,8 @@ TEST(Odometry, KittiLikeRigidStereoL2LS) {
 }
 
 std::filesystem::path render_paper720p(uint32_t seed, int frames, int w, int h) {
-  const auto dir = test::temp_dir("odometry_paper720p_seed" + std::to_string(seed));
-  synth::SynthOptions o;
-  o.preset = "paper-720p";
-  o.frames = frames;
-  o.width = w;
-  o.height = h;
-  o.seed = seed;
-  o.write_depth = false;
-  synth::write_sequence(o, dir);
-  return dir;
+  return test::render_synth("odometry_paper720p_seed" + std::to_string(seed), "paper-720p", frames,
+                            w, h, seed);
 }
 
 // A rig whose images exceed the device's limits is refused when the Odometry is made, before
@@ -231,15 +224,7 @@ TEST(Odometry, EurocStaticStaysStill) {
 // The first frame's rig parameters come from the static pairs' epipolar geometry
 // (calibrate_first_frame): paper-720p is already bent at frame 0 (roll -0.42, tilt 0.53 deg).
 TEST(Odometry, FirstFrameRigParametersFromStaticStereo) {
-  const auto dir = test::temp_dir("odometry_first_frame");
-  synth::SynthOptions so;
-  so.preset = "paper-720p";
-  so.frames = 1;
-  so.width = 640;
-  so.height = 360;
-  so.write_depth = false;
-  synth::write_sequence(so, dir);
-  auto ds = open_dataset(dir);
+  auto ds = open_dataset(test::render_synth("odometry_first_frame", "paper-720p", 1, 640, 360));
   ASSERT_EQ(ds->gt_rig_model(), "stereo3");
   OdometryOptions o;
   o.rig_model = "stereo3";

@@ -11,9 +11,9 @@
 #include "reference/stereo_match_reference.h"
 #include "runtime/image_ops.h"
 #include "runtime/stream.h"
+#include "support/synth_support.h"
 #include "support/test_support.h"
 #include "vo/io/dataset.h"
-#include "vo/synth/synth.h"
 
 namespace flexvo {
 namespace {
@@ -88,15 +88,7 @@ void expect_parity(const Compared& c, const RigModel& model) {
 // paper-720p is bent at frame 0 (roll -0.42, tilt 0.53 deg): the matches lie off the rest
 // epipolar lines by several pixels, which the band has to find.
 TEST(StereoMatch, KernelMatchesReferenceOnABentRig) {
-  const auto dir = test::temp_dir("static_match_paper");
-  synth::SynthOptions so;
-  so.preset = "paper-720p";
-  so.frames = 1;
-  so.width = 640;
-  so.height = 360;
-  so.write_depth = false;
-  synth::write_sequence(so, dir);
-  auto ds = open_dataset(dir);
+  auto ds = open_dataset(test::render_synth("static_match_paper", "paper-720p", 1, 640, 360));
   auto model = make_rig_model("stereo3", ds->rig(), {});
   const Compared c = compare(*ds, *model, model->rest_params(), {{0, 1}, {1, 0}});
   expect_parity(c, *model);

@@ -10,6 +10,7 @@
 
 #include "rigs/rig_model.h"
 #include "runtime/error.h"
+#include "support/synth_support.h"
 #include "support/test_support.h"
 #include "vo/io/dataset.h"
 #include "vo/synth/synth.h"
@@ -20,20 +21,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path render(const std::string& name, synth::SynthOptions o) {
-  const fs::path dir = test::temp_dir(name);
-  synth::write_sequence(o, dir);
-  return dir;
+fs::path render(const std::string& name, const synth::SynthOptions& o) {
+  return test::render_synth(name, o);
 }
 
 synth::SynthOptions small(const std::string& preset, int frames, int w, int h, uint64_t seed = 1) {
-  synth::SynthOptions o;
-  o.preset = preset;
-  o.frames = frames;
-  o.width = w;
-  o.height = h;
-  o.seed = seed;
-  return o;
+  return test::synth_options(preset, frames, w, h, seed);
 }
 
 float bilinear(const cv::Mat& img, double u, double v) {
