@@ -48,6 +48,10 @@ TEST(TrackOptions, DefaultsValidAndBadFieldsNamed) {
   EXPECT_NE(test::error_of([&] { o.validate("tracker."); }).find("points.block_size"),
             std::string::npos);
   o = {};
+  o.speculate_max_points = -1;
+  EXPECT_EQ(test::error_of([&] { o.validate("tracker."); }),
+            "tracker.speculate_max_points: must be >= 0");
+  o = {};
   o.weak_valid_share = 0.9;
   EXPECT_NE(test::error_of([&] { o.validate("tracker."); }).find("valid_share"), std::string::npos);
 }
@@ -173,6 +177,7 @@ TEST(TrackerApi, OneSubmissionPerEvaluationAndDeterministic) {
   opt.levels = 3;
   opt.tracking_pairs = "intra";  // the two noise images are not views of one scene
   opt.apply_post_step = false;
+  opt.speculate_max_points = 0;  // one state per evaluation (speculation: the next test)
   Tracker tracker(ctx, rig, *model, opt);
   tracker.set_keyframe(kf, {depth, depth}, model->rest_params());
   Vec6 xi;
@@ -193,6 +198,56 @@ TEST(TrackerApi, OneSubmissionPerEvaluationAndDeterministic) {
   EXPECT_EQ(a.rigf_from_rigk.matrix(), b.rigf_from_rigk.matrix());
   EXPECT_EQ(a.theta_optimized, b.theta_optimized);
   EXPECT_EQ(a.iterations, b.iterations);
+  EXPECT_EQ(ctx.validation_message_count(), 0u);
+}
+
+// tracker.speculate_max_points: the step of the next lambda evaluated in the same submission.
+// The result is the same bit for bit as without it, with fewer submissions where steps were
+// rejected.
+TEST(TrackerApi, SpeculativeStepsGiveTheSameResultInFewerSubmissions) {
+  auto& ctx = test::context();
+  const int w = 160, h = 120;
+  const Rig rig = small_stereo(w, h);
+  auto model = make_rig_model("stereo3", rig);
+  vk::ImageOps ops(ctx);
+  vk::Stream stream(ctx);
+  GpuFrame kf(ctx, ops, rig, 4);
+  std::vector<cv::Mat> ims;
+  for (int c = 0; c < 2; ++c) {
+    cv::Mat u8;
+    blurred_noise(w, h, 7 + c).convertTo(u8, CV_8U);
+    ims.push_back(u8);
+  }
+  kf.upload_and_record(stream, ims);
+  stream.submit_and_wait();
+  const cv::Mat depth(h, w, CV_32F, cv::Scalar(0.4f));
+  auto run = [&](int speculate_max_points, const Vec6& xi) {
+    TrackerOptions opt;
+    opt.levels = 4;
+    opt.tracking_pairs = "intra";
+    opt.apply_post_step = false;
+    opt.speculate_max_points = speculate_max_points;
+    Tracker tracker(ctx, rig, *model, opt);
+    tracker.set_keyframe(kf, {depth, depth}, model->rest_params());
+    return tracker.track(kf, se3_exp(xi), model->rest_params());
+  };
+  int saved = 0;
+  for (double s : {1.0, 3.0, 6.0}) {
+    Vec6 xi;
+    xi << 0.01 * s, 0.005 * s, -0.01 * s, 0.004 * s, -0.003 * s, 0.002 * s;
+    const TrackResult off = run(0, xi), on = run(1 << 30, xi);  // on: every level
+    EXPECT_EQ(on.rigf_from_rigk.matrix(), off.rigf_from_rigk.matrix()) << s;
+    EXPECT_EQ(on.theta_optimized, off.theta_optimized) << s;
+    EXPECT_EQ(on.brightness, off.brightness) << s;
+    EXPECT_EQ(on.residual_rms, off.residual_rms) << s;
+    EXPECT_EQ(on.iterations_per_level, off.iterations_per_level) << s;
+    EXPECT_LE(on.submissions, off.submissions) << s;
+    EXPECT_GT(on.points_evaluated, off.points_evaluated) << s;
+    test::diagf("start x%.0f: %d iterations, submissions %d -> %d\n", s, off.iterations,
+                off.submissions, on.submissions);
+    saved += off.submissions - on.submissions;
+  }
+  EXPECT_GT(saved, 0);  // some step was rejected and its successor came with it
   EXPECT_EQ(ctx.validation_message_count(), 0u);
 }
 

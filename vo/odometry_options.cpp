@@ -91,6 +91,7 @@ std::vector<Field> fields(OdometryOptions& o) {
       {"tracker.levels", &t.levels, nullptr},
       {"tracker.finest_level", &t.finest_level, nullptr},
       {"tracker.max_iterations", &t.max_iterations, nullptr},
+      {"tracker.speculate_max_points", &t.speculate_max_points, nullptr},
       {"tracker.convergence_eps", &t.convergence_eps, nullptr},
       {"tracker.min_step", &t.min_step, nullptr},
       {"tracker.initial_lambda", &t.initial_lambda, nullptr},

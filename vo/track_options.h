@@ -62,6 +62,14 @@ struct TrackerOptions {
   double lambda_down = 4.0;
   double lambda_up = 8.0;
   double max_lambda = 1e8;
+  // On levels with at most this many keyframe points (over all pairs), each LM submission also
+  // evaluates the step the next, larger lambda would take, so that a rejected step costs no
+  // further submission. The results are the same bit for bit (each pair's sums come from their
+  // own workgroups); only the cost moves: a submission and read-back saved per rejected step,
+  // twice the points evaluated per step. Coarse levels are almost all submission cost
+  // (llvmpipe, KITTI 06: 0.4-0.5 ms per evaluation at levels 3-5, 5.6 ms at level 0), and
+  // there about as many steps are rejected as accepted. 0: off.
+  int speculate_max_points = 4096;
   // Robust weighting: Huber threshold = huber_k * noise_sigma (intensity units), noise_sigma
   // the expected photometric noise of one residual (sensor noise plus interpolation).
   // 4 and 1.5 are LSD-SLAM's (cameraPixelNoise2 = 4*4; Huber threshold huber_d / 2 = 1.5 sigma).
@@ -112,6 +120,7 @@ struct TrackerOptions {
     check_option(!(finest_level < 0 || finest_level >= levels), prefix + "finest_level",
                  "must be in [0, levels), got " + std::to_string(finest_level));
     check_option(!(max_iterations < 1), prefix + "max_iterations", "must be >= 1");
+    check_option(!(speculate_max_points < 0), prefix + "speculate_max_points", "must be >= 0");
     check_option(convergence_eps >= 0 && min_step >= 0, prefix + "convergence_eps/min_step",
                  "must be >= 0");
     check_option(initial_lambda >= 0, prefix + "initial_lambda", "must be >= 0");

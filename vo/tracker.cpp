@@ -72,56 +72,74 @@ void Tracker::set_keyframe(const GpuFrame& keyframe, const std::vector<cv::Mat>&
 
 Tracker::Evaluation Tracker::evaluate(const GpuFrame& frame, int level, const State& state,
                                       TrackResult& result, const RigPrior* prior) {
+  return std::move(evaluate_many(frame, level, {&state}, result, prior).front());
+}
+
+std::vector<Tracker::Evaluation> Tracker::evaluate_many(const GpuFrame& frame, int level,
+                                                        const std::vector<const State*>& states,
+                                                        TrackResult& result,
+                                                        const RigPrior* prior) {
   const int k = model_.num_params();
   const bool bright = options_.estimate_brightness;
-  const int n = 6 + k + (bright ? 2 * static_cast<int>(pairs_.size()) : 0);
-  std::vector<PairState> states;
+  const size_t np = pairs_.size();
+  const int n = 6 + k + (bright ? 2 * static_cast<int>(np) : 0);
+  // The pairs of every state, one after another: each pair's sums come from its own
+  // workgroups, so a state's sums do not depend on what else the submission holds.
+  std::vector<PairState> pair_states;
   std::vector<Mat6X> jacobians;
-  Evaluation ev;
-  for (size_t p = 0; p < pairs_.size(); ++p) {
-    const int ci = pairs_[p].key_cam, cj = pairs_[p].frame_cam;
-    PairState s;
-    s.key_cam = ci;
-    s.frame_cam = cj;
-    s.camj_from_cami = model_.cam_from_rig(cj, state.theta) * state.rigf_from_rigk *
-                       model_.cam_from_rig(ci, theta_kf_).inverse();
-    s.gain = state.brightness[p].x();
-    s.bias = state.brightness[p].y();
-    const std::string& dvw = options_.depth_variance_weighting;
-    if (dvw == "all" || (dvw == "cross" && ci != cj))
-      s.noise_var = options_.noise_sigma * options_.noise_sigma;
-    states.push_back(s);
-    jacobians.push_back(pair_jacobian(model_, ci, theta_kf_, cj, state.theta, state.rigf_from_rigk));
-    ev.points += points_.count(ci, level);
+  std::vector<Evaluation> evs(states.size());
+  for (size_t e = 0; e < states.size(); ++e) {
+    const State& state = *states[e];
+    for (size_t p = 0; p < np; ++p) {
+      const int ci = pairs_[p].key_cam, cj = pairs_[p].frame_cam;
+      PairState ps;
+      ps.key_cam = ci;
+      ps.frame_cam = cj;
+      ps.camj_from_cami = model_.cam_from_rig(cj, state.theta) * state.rigf_from_rigk *
+                          model_.cam_from_rig(ci, theta_kf_).inverse();
+      ps.gain = state.brightness[p].x();
+      ps.bias = state.brightness[p].y();
+      const std::string& dvw = options_.depth_variance_weighting;
+      if (dvw == "all" || (dvw == "cross" && ci != cj))
+        ps.noise_var = options_.noise_sigma * options_.noise_sigma;
+      pair_states.push_back(ps);
+      jacobians.push_back(
+          pair_jacobian(model_, ci, theta_kf_, cj, state.theta, state.rigf_from_rigk));
+      evs[e].points += points_.count(ci, level);
+    }
   }
   if (!frame_recorded_) {
     kernels_->record_frame(stream_, frame);
     frame_recorded_ = true;
   }
-  const auto sums = kernels_->evaluate(stream_, points_, frame, level, states, bright,
+  const auto sums = kernels_->evaluate(stream_, points_, frame, level, pair_states, bright,
                                        options_.huber_k * options_.noise_sigma, nullptr,
                                        &result.gpu_ms);
   ++result.submissions;
   result.dispatches += static_cast<int>(stream_.dispatch_count());
-  result.points_evaluated += ev.points;
-  ev.H = Eigen::MatrixXd::Zero(n, n);
-  ev.g = Eigen::VectorXd::Zero(n);
-  for (size_t p = 0; p < pairs_.size(); ++p) {
-    const PairSystem sys = unpack_pair_sums(sums[p], bright);
-    add_pair_system(sys, jacobians[p], bright ? 6 + k + 2 * static_cast<int>(p) : -1, ev.H, ev.g);
-    ev.energy += sys.energy;
-    ev.count += sys.count;
+  for (size_t e = 0; e < states.size(); ++e) {
+    Evaluation& ev = evs[e];
+    result.points_evaluated += ev.points;
+    ev.H = Eigen::MatrixXd::Zero(n, n);
+    ev.g = Eigen::VectorXd::Zero(n);
+    for (size_t p = 0; p < np; ++p) {
+      const PairSystem sys = unpack_pair_sums(sums[e * np + p], bright);
+      add_pair_system(sys, jacobians[e * np + p], bright ? 6 + k + 2 * static_cast<int>(p) : -1,
+                      ev.H, ev.g);
+      ev.energy += sys.energy;
+      ev.count += sys.count;
+    }
+    if (prior && k > 0) {
+      // The photometric terms are sums of squared intensity residuals (likelihood
+      // exp(-E / 2 sigma^2)), so the prior enters scaled by sigma^2 to share their units.
+      const double s2 = options_.noise_sigma * options_.noise_sigma;
+      const Eigen::VectorXd d = states[e]->theta - prior->mean;
+      ev.H.block(6, 6, k, k) += s2 * prior->information;
+      ev.g.segment(6, k) += s2 * prior->information * d;
+      ev.prior_energy = s2 * d.dot(prior->information * d);
+    }
   }
-  if (prior && k > 0) {
-    // The photometric terms are sums of squared intensity residuals (likelihood
-    // exp(-E / 2 sigma^2)), so the prior enters scaled by sigma^2 to share their units.
-    const double s2 = options_.noise_sigma * options_.noise_sigma;
-    const Eigen::VectorXd d = state.theta - prior->mean;
-    ev.H.block(6, 6, k, k) += s2 * prior->information;
-    ev.g.segment(6, k) += s2 * prior->information * d;
-    ev.prior_energy = s2 * d.dot(prior->information * d);
-  }
-  return ev;
+  return evs;
 }
 
 double Tracker::energy_at(int level, const Eigen::Isometry3d& rigf_from_rigk,
@@ -159,35 +177,79 @@ TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_
   Evaluation last;
   const int top = start_level >= 0 ? std::max(options_.finest_level, std::min(levels - 1, start_level))
                                     : levels - 1;
+  // One LM step from `from` with damping `lam` (the candidate state and the step).
+  struct Step {
+    State cand;
+    Eigen::VectorXd delta;
+    bool finite = false;
+  };
+  auto make_step = [&](const State& from, const Evaluation& at, double lam) {
+    Step st;
+    Eigen::MatrixXd A = at.H;
+    const double scale = std::max(1e-12, A.diagonal().maxCoeff());
+    for (int i = 0; i < n; ++i) A(i, i) = A(i, i) * (1.0 + lam) + 1e-9 * scale;
+    st.delta = A.ldlt().solve(-at.g);
+    st.finite = st.delta.allFinite();
+    if (!st.finite) return st;
+    st.cand = from;
+    st.cand.rigf_from_rigk = normalized(se3_exp(st.delta.head<6>()) * from.rigf_from_rigk);
+    if (k > 0) st.cand.theta += st.delta.segment(6, k);
+    if (bright)
+      for (int p = 0; p < np; ++p) st.cand.brightness[p] += st.delta.segment<2>(6 + k + 2 * p);
+    return st;
+  };
+  auto raised = [&](double lam) { return lam > 0 ? lam * options_.lambda_up : 1e-6; };
   for (int level = top; level >= options_.finest_level; --level) {
     Evaluation cur = evaluate(frame, level, state, result, prior);
+    // Speculation (TrackerOptions::speculate_max_points): the step of the next lambda,
+    // evaluated with this one, used if this one is rejected.
+    const bool speculate = options_.speculate_max_points > 0 &&
+                           cur.points <= double(options_.speculate_max_points);
+    bool have_next = false;
+    double next_lambda = 0;
+    Step next_step;
+    Evaluation next_eval;
     double lambda = options_.initial_lambda;
     int it = 0;
     while (it < options_.max_iterations && cur.count > 0) {
       ++it;
-      Eigen::MatrixXd A = cur.H;
-      const double scale = std::max(1e-12, A.diagonal().maxCoeff());
-      for (int i = 0; i < n; ++i) A(i, i) = A(i, i) * (1.0 + lambda) + 1e-9 * scale;
-      const Eigen::VectorXd delta = A.ldlt().solve(-cur.g);
-      if (!delta.allFinite()) break;
-      State cand = state;
-      cand.rigf_from_rigk = normalized(se3_exp(delta.head<6>()) * state.rigf_from_rigk);
-      if (k > 0) cand.theta += delta.segment(6, k);
-      if (bright)
-        for (int p = 0; p < np; ++p) cand.brightness[p] += delta.segment<2>(6 + k + 2 * p);
-      Evaluation next = evaluate(frame, level, cand, result, prior);
+      Step st;
+      Evaluation next;
+      if (have_next && next_lambda == lambda) {
+        st = std::move(next_step);
+        next = std::move(next_eval);
+        have_next = false;
+      } else {
+        st = make_step(state, cur, lambda);
+        if (!st.finite) break;
+        have_next = false;
+        if (speculate) {
+          next_lambda = raised(lambda);
+          next_step = make_step(state, cur, next_lambda);
+          if (next_step.finite) {
+            auto both = evaluate_many(frame, level, {&st.cand, &next_step.cand}, result, prior);
+            next = std::move(both[0]);
+            next_eval = std::move(both[1]);
+            have_next = true;
+          }
+        }
+        if (!have_next) next = evaluate(frame, level, st.cand, result, prior);
+      }
+      if (!st.finite) break;
+      const Eigen::VectorXd& delta = st.delta;
       const double e_cur = cur.total();
       const double e_next = next.total();
       if (e_next < e_cur) {
-        state = cand;
+        state = std::move(st.cand);
         cur = std::move(next);
+        have_next = false;  // it was a step from the previous state
         lambda = lambda / options_.lambda_down;
         if (1.0 - e_next / e_cur < options_.convergence_eps ||
             delta.lpNorm<Eigen::Infinity>() < options_.min_step)
           break;
       } else {
         if (delta.lpNorm<Eigen::Infinity>() < options_.min_step) break;
-        lambda = lambda > 0 ? lambda * options_.lambda_up : 1e-6;
+        lambda = raised(lambda);
         if (lambda > options_.max_lambda) break;
       }
     }

@@ -112,6 +112,10 @@ class Tracker {
   };
   Evaluation evaluate(const GpuFrame& frame, int level, const State& state, TrackResult& result,
                       const RigPrior* prior);
+  // Several states in one submission (the same sums as one evaluate() each).
+  std::vector<Evaluation> evaluate_many(const GpuFrame& frame, int level,
+                                        const std::vector<const State*>& states,
+                                        TrackResult& result, const RigPrior* prior);
 
   vk::Context& ctx_;
   const Rig& rig_;
