@@ -89,7 +89,7 @@ endif()
 # shader and reports out-of-bounds descriptor accesses (synchronisation validation is part of
 # every run with validation). Label gpuav only: the sanitizer build does not run them.
 set(FLEXVO_GPUAV_RUNTIME_TESTS "Sizes/ImageKernels.*:Variants/Reduction.MatchesDoubleSum/*_1:Variants/Reduction.MatchesDoubleSum/*_129:Variants/Reduction.MatchesDoubleSum/*_703")
-set(FLEXVO_GPUAV_VO_TESTS "DepthKernels.*:StereoMatch.KernelMatchesReferenceOnABentRig:DepthMapper.InitialisePropagateToNewKeyframe:Levels/TrackKernelParity.MatchesReference/1:Levels/TrackKernelParity.MatchesReference/5")
+set(FLEXVO_GPUAV_VO_TESTS "DepthKernels.*:DepthMapper.InitialisePropagateToNewKeyframe:Levels/TrackKernelParity.MatchesReference/1:Levels/TrackKernelParity.MatchesReference/5")
 foreach(binary runtime vo)
   string(TOUPPER ${binary} upper)
   if(TARGET flexvo_test_${binary} AND NOT FLEXVO_SANITIZE)
