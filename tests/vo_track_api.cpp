@@ -156,35 +156,43 @@ TEST(TrackerApi, BadInputNamesTheProblem) {
   EXPECT_EQ(ctx.validation_message_count(), 0u);
 }
 
+// A 160x120 stereo keyframe of two blurred-noise images (seeds seed and seed + 1) at a
+// constant inverse depth of 0.4, pyramids built.
+struct NoiseKeyframe {
+  static constexpr int w = 160, h = 120;
+  Rig rig = small_stereo(w, h);
+  std::unique_ptr<RigModel> model = make_rig_model("stereo3", rig);
+  vk::ImageOps ops;
+  GpuFrame kf;
+  cv::Mat depth = cv::Mat(h, w, CV_32F, cv::Scalar(0.4f));
+  NoiseKeyframe(vk::Context& ctx, int seed) : ops(ctx), kf(ctx, ops, rig, 4) {
+    vk::Stream stream(ctx);
+    std::vector<cv::Mat> ims;
+    for (int c = 0; c < 2; ++c) {
+      cv::Mat u8;
+      blurred_noise(w, h, seed + c).convertTo(u8, CV_8U);
+      ims.push_back(u8);
+    }
+    kf.upload_and_record(stream, ims);
+    stream.submit_and_wait();
+  }
+};
+
 TEST(TrackerApi, OneSubmissionPerEvaluationAndDeterministic) {
   auto& ctx = test::context();
-  const int w = 160, h = 120;
-  const Rig rig = small_stereo(w, h);
-  auto model = make_rig_model("stereo3", rig);
-  vk::ImageOps ops(ctx);
-  vk::Stream stream(ctx);
-  GpuFrame kf(ctx, ops, rig, 4);
-  std::vector<cv::Mat> ims;
-  for (int c = 0; c < 2; ++c) {
-    cv::Mat u8;
-    blurred_noise(w, h, 5 + c).convertTo(u8, CV_8U);
-    ims.push_back(u8);
-  }
-  kf.upload_and_record(stream, ims);
-  stream.submit_and_wait();
-  const cv::Mat depth(h, w, CV_32F, cv::Scalar(0.4f));
+  const NoiseKeyframe k(ctx, 5);
   TrackerOptions opt;
   opt.levels = 3;
   opt.tracking_pairs = "intra";  // the two noise images are not views of one scene
   opt.apply_post_step = false;
   opt.speculate_max_points = 0;  // one state per evaluation (speculation: the next test)
-  Tracker tracker(ctx, rig, *model, opt);
-  tracker.set_keyframe(kf, {depth, depth}, model->rest_params());
+  Tracker tracker(ctx, k.rig, *k.model, opt);
+  tracker.set_keyframe(k.kf, {k.depth, k.depth}, k.model->rest_params());
   Vec6 xi;
   xi << 0.01, 0.005, -0.01, 0.004, -0.003, 0.002;
-  const TrackResult a = tracker.track(kf, se3_exp(xi), model->rest_params());
-  tracker.set_keyframe(kf, {depth, depth}, model->rest_params());  // resets brightness
-  const TrackResult b = tracker.track(kf, se3_exp(xi), model->rest_params());
+  const TrackResult a = tracker.track(k.kf, se3_exp(xi), k.model->rest_params());
+  tracker.set_keyframe(k.kf, {k.depth, k.depth}, k.model->rest_params());  // resets brightness
+  const TrackResult b = tracker.track(k.kf, se3_exp(xi), k.model->rest_params());
   // Every LM evaluation (all pairs of a level) is one submission; one initial per level.
   EXPECT_EQ(a.submissions, a.iterations + 3);
   EXPECT_EQ(a.iterations_per_level.size(), 3u);
@@ -206,30 +214,16 @@ TEST(TrackerApi, OneSubmissionPerEvaluationAndDeterministic) {
 // rejected.
 TEST(TrackerApi, SpeculativeStepsGiveTheSameResultInFewerSubmissions) {
   auto& ctx = test::context();
-  const int w = 160, h = 120;
-  const Rig rig = small_stereo(w, h);
-  auto model = make_rig_model("stereo3", rig);
-  vk::ImageOps ops(ctx);
-  vk::Stream stream(ctx);
-  GpuFrame kf(ctx, ops, rig, 4);
-  std::vector<cv::Mat> ims;
-  for (int c = 0; c < 2; ++c) {
-    cv::Mat u8;
-    blurred_noise(w, h, 7 + c).convertTo(u8, CV_8U);
-    ims.push_back(u8);
-  }
-  kf.upload_and_record(stream, ims);
-  stream.submit_and_wait();
-  const cv::Mat depth(h, w, CV_32F, cv::Scalar(0.4f));
+  const NoiseKeyframe k(ctx, 7);
   auto run = [&](int speculate_max_points, const Vec6& xi) {
     TrackerOptions opt;
     opt.levels = 4;
     opt.tracking_pairs = "intra";
     opt.apply_post_step = false;
     opt.speculate_max_points = speculate_max_points;
-    Tracker tracker(ctx, rig, *model, opt);
-    tracker.set_keyframe(kf, {depth, depth}, model->rest_params());
-    return tracker.track(kf, se3_exp(xi), model->rest_params());
+    Tracker tracker(ctx, k.rig, *k.model, opt);
+    tracker.set_keyframe(k.kf, {k.depth, k.depth}, k.model->rest_params());
+    return tracker.track(k.kf, se3_exp(xi), k.model->rest_params());
   };
   int saved = 0;
   for (double s : {1.0, 3.0, 6.0}) {
