@@ -22,15 +22,7 @@ namespace flexvo {
 namespace {
 
 std::filesystem::path render_kitti_like(int frames) {
-  const auto dir = test::temp_dir("odometry_kitti_like");
-  synth::SynthOptions o;
-  o.preset = "kitti-like";
-  o.frames = frames;
-  o.width = 620;
-  o.height = 188;
-  o.write_depth = false;
-  synth::write_sequence(o, dir);
-  return dir;
+  return test::render_synth("odometry_kitti_like", "kitti-like", frames, 620, 188);
 }
 
 struct RunResult {

@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
+#include <utility>
 
 #include "rigs/se3.h"
 #include "runtime/error.h"
@@ -201,48 +203,41 @@ TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_
   auto raised = [&](double lam) { return lam > 0 ? lam * options_.lambda_up : 1e-6; };
   for (int level = top; level >= options_.finest_level; --level) {
     Evaluation cur = evaluate(frame, level, state, result, prior);
-    // Speculation (TrackerOptions::speculate_max_points): the step of the next lambda,
-    // evaluated with this one, used if this one is rejected.
+    // Speculation (TrackerOptions::speculate_max_points): the step of the next, larger lambda
+    // is evaluated with each step; `spare` holds it (and its evaluation) for the iteration
+    // after a rejection, which would compute exactly that step.
     const bool speculate = options_.speculate_max_points > 0 &&
                            cur.points <= double(options_.speculate_max_points);
-    bool have_next = false;
-    double next_lambda = 0;
-    Step next_step;
-    Evaluation next_eval;
+    std::optional<std::pair<Step, Evaluation>> spare;
     double lambda = options_.initial_lambda;
     int it = 0;
     while (it < options_.max_iterations && cur.count > 0) {
       ++it;
       Step st;
       Evaluation next;
-      if (have_next && next_lambda == lambda) {
-        st = std::move(next_step);
-        next = std::move(next_eval);
-        have_next = false;
+      if (spare) {
+        st = std::move(spare->first);
+        next = std::move(spare->second);
+        spare.reset();
       } else {
         st = make_step(state, cur, lambda);
         if (!st.finite) break;
-        have_next = false;
-        if (speculate) {
-          next_lambda = raised(lambda);
-          next_step = make_step(state, cur, next_lambda);
-          if (next_step.finite) {
-            auto both = evaluate_many(frame, level, {&st.cand, &next_step.cand}, result, prior);
-            next = std::move(both[0]);
-            next_eval = std::move(both[1]);
-            have_next = true;
-          }
+        Step alt = speculate ? make_step(state, cur, raised(lambda)) : Step{};
+        if (alt.finite) {
+          auto both = evaluate_many(frame, level, {&st.cand, &alt.cand}, result, prior);
+          next = std::move(both[0]);
+          spare.emplace(std::move(alt), std::move(both[1]));
+        } else {
+          next = evaluate(frame, level, st.cand, result, prior);
         }
-        if (!have_next) next = evaluate(frame, level, st.cand, result, prior);
       }
-      if (!st.finite) break;
       const Eigen::VectorXd& delta = st.delta;
       const double e_cur = cur.total();
       const double e_next = next.total();
       if (e_next < e_cur) {
         state = std::move(st.cand);
         cur = std::move(next);
-        have_next = false;  // it was a step from the previous state
+        spare.reset();  // a step from the previous state
         lambda = lambda / options_.lambda_down;
         if (1.0 - e_next / e_cur < options_.convergence_eps ||
             delta.lpNorm<Eigen::Infinity>() < options_.min_step)
