@@ -6,10 +6,12 @@
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "rigs/rig_model.h"
 #include "support/test_support.h"
 #include "vo/eval/eval.h"
+#include "vo/frame.h"
 #include "vo/io/dataset.h"
 #include "vo/io/pfm.h"
 #include "vo/io/trajectory_io.h"
@@ -359,6 +361,38 @@ TEST(CliEval, DepthSubcommandReportsKnownErrors) {
       << out;
   expect_depth_error("--run " + run.string() + " --dataset " + (dir / "nodepth").string(),
                      {"nodepth: no ground-truth depth"});
+}
+
+// A run at image_scale 0.5 writes half-size maps and the half-size rig (run_rig.yaml); eval
+// scores them at that size against the truth's nearest samples. Without the run's rig, a map
+// of another size is an error naming the file.
+TEST(CliEval, DepthOfAHalfScaleRun) {
+  const auto dir = test::temp_dir("cli_eval_depth_scaled");
+  const fs::path data = dir / "data", run = dir / "run";
+  std::string out;
+  ASSERT_EQ(test::run_command(cli() + " synth --preset paper-720p --frames 2 --size 160x90 --quiet "
+                                  "--out " + data.string(), &out),
+            0)
+      << out;
+  const auto dataset = open_dataset(data);
+  fs::create_directories(run / "keyframes");
+  Rig half = dataset->rig();
+  for (auto& cam : half.cameras) cam = scaled_pinhole(cam, 0.5);
+  cv::Mat truth;
+  cv::resize(dataset->gt_inverse_depth(1, 0), truth, cv::Size(80, 45), 0, 0, cv::INTER_NEAREST);
+  const fs::path map = run / "keyframes" / "000001_cam0_invdepth.pfm";
+  write_pfm(map, truth / 1.015);  // every pixel 1.5% too far
+  const std::string cmd = cli() + " eval depth --run " + run.string() + " --dataset " + data.string();
+  ASSERT_EQ(test::run_command(cmd, &out), 1) << out;
+  EXPECT_NE(out.find(map.string() + ": 80x45 pixels, but the ground truth is 160x90"),
+            std::string::npos)
+      << out;
+  save_rig(half, run / "run_rig.yaml");
+  ASSERT_EQ(test::run_command(cmd, &out), 0) << out;
+  const auto j = read_json(run / "depth_eval.json");
+  EXPECT_EQ(j["estimates"].get<size_t>(), size_t(cv::countNonZero(truth > 0)));
+  EXPECT_DOUBLE_EQ(j["accuracy"]["1"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(j["accuracy"]["2"].get<double>(), 1.0);
 }
 
 }  // namespace

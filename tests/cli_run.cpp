@@ -140,6 +140,20 @@ TEST(CliBench, RunTimesAGivenDataset) {
             0);
   EXPECT_NE(text.find("error: --frames: a benchmark needs at least 2 frames"), std::string::npos)
       << text;
+  // --set as in flexvo run: the table names the processing size.
+  ASSERT_EQ(test::run_command(cli() + " bench run --dataset " + dataset().string() +
+                                  " --frames 0:3 --pairs L2L+S --set image_scale=0.5",
+                              &text),
+            0)
+      << text;
+  EXPECT_NE(text.find(" L2L+S   155x47 "), std::string::npos) << text;
+  ASSERT_NE(test::run_command(cli() + " bench run --dataset " + dataset().string() +
+                                  " --frames 0:3 --set image_scale=2",
+                              &text),
+            0);
+  EXPECT_NE(text.find("error: --set: image_scale: expected a number in (0, 1], found 2"),
+            std::string::npos)
+      << text;
 }
 
 // --frames A:B:S: every S-th frame, with the dataset's timestamps.

@@ -66,6 +66,48 @@ TEST(Odometry, KittiLikeRigidStereoL2LS) {
   EXPECT_TRUE(run.results[0].is_keyframe);
 }
 
+// image_scale (a speed option): the pipeline runs on the cameras resampled to half size, with
+// the pyramid's pixel-centre convention, and still follows the ground truth. Images of the
+// wrong size are refused against the size given, not resampled; a scale that leaves fewer
+// than 16 px a side is refused when the Odometry is made.
+TEST(Odometry, ImageScaleRunsAtHalfSize) {
+  auto ds = open_dataset(render_kitti_like(16));
+  OdometryOptions o;
+  o.rig_model = "rigid";
+  o.pairs = "L2L+S";
+  o.image_scale = 0.5;
+  {
+    Odometry odo(test::context(), ds->rig(), o);
+    const auto& given = ds->rig().cameras[1];
+    const auto& used = odo.pinhole_rig().cameras[1];
+    EXPECT_EQ(used.width, 310);
+    EXPECT_EQ(used.height, 94);
+    EXPECT_DOUBLE_EQ(used.fx, given.fx * 0.5);
+    EXPECT_DOUBLE_EQ(used.cy, (given.cy + 0.5) * 0.5 - 0.5);
+    auto bundle = ds->frame(0);
+    bundle.images[1] = cv::Mat(94, 310, CV_8UC1, cv::Scalar(0));
+    FLEXVO_EXPECT_ERROR(
+        odo.track(bundle),
+        "camera 1: image is 310x94 (type 0), expected 8-bit grey 620x188 as in the calibration");
+  }
+  const auto run = run_all(*ds, o);
+  const auto ev = evaluate_trajectory(run.poses);
+  const double ate_percent = 100 * ev.ate_m.rmse / ev.path_length_m;
+  test::diag() << "kitti-like 620x188 at image_scale 0.5, 16 frames: path " << ev.path_length_m
+               << " m, ATE " << ev.ate_m.rmse << " m (" << ate_percent << "% of path)\n";
+  EXPECT_GT(ev.path_length_m, 3.0);
+  EXPECT_LE(ate_percent, 0.3);
+  for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kLost);
+  o.image_scale = 0.05;
+  FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o),
+                      "image_scale 0.05: camera cam0 would be 31x9 pixels (from 620x188); "
+                      "expected at least 16 pixels a side");
+  o.image_scale = 1.5;
+  FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o),
+                      "options: image_scale: expected a number in (0, 1], found 1.5");
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
+}
+
 std::filesystem::path render_paper720p(uint32_t seed, int frames, int w, int h) {
   return test::render_synth("odometry_paper720p_seed" + std::to_string(seed), "paper-720p", frames,
                             w, h, seed);

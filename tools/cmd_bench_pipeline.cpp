@@ -31,6 +31,7 @@ struct PipelineBenchOptions {
   std::string dataset;  // bench run --dataset: the user's own data instead of the presets
   std::string frames_spec;
   std::string pairs;
+  std::vector<std::string> sets;  // bench run --set key=value
 };
 
 fs::path work_dir(const PipelineBenchOptions& o) {
@@ -108,14 +109,17 @@ void bench_map(const PipelineBenchOptions& o) {
   write_bench_json(o.json_path, out);
 }
 
-// Times one dataset with the default options (pairs as given): median and p95 ms per stage and
-// the median device-independent work counters per frame. The first frame (initialisation) is
-// not a per-frame cost and is left out.
+// Times one dataset with the default options (pairs and --set as given): median and p95 ms per
+// stage and the median device-independent work counters per frame. The first frame
+// (initialisation) is not a per-frame cost and is left out.
 void bench_dataset(vk::Context& ctx, Dataset& ds, const std::vector<size_t>& frames,
-                   const std::string& label, const std::string& pairs, nlohmann::json& out) {
+                   const std::string& label, const std::string& pairs,
+                   const std::vector<std::string>& sets, nlohmann::json& out) {
   OdometryOptions opt;
   if (!pairs.empty()) opt.pairs = pairs;
   opt.validate("--pairs");
+  apply_set_options(opt, sets);
+  opt.validate("--set");
   Odometry odo(ctx, ds.rig(), opt);
   std::map<std::string, std::vector<double>> times, counters;
   int keyframes = 0;
@@ -127,7 +131,7 @@ void bench_dataset(vk::Context& ctx, Dataset& ds, const std::vector<size_t>& fra
     for (const auto& [name, v] : r.times.ms) times[name].push_back(v);
     for (const auto& [name, v] : r.counters) counters[name].push_back(v);
   }
-  const auto& cam = ds.rig().cameras[0];
+  const auto& cam = odo.pinhole_rig().cameras[0];  // the processing size (image_scale)
   const std::string size = std::to_string(cam.width) + "x" + std::to_string(cam.height);
   const std::string used = opt.pairs;
   for (const auto& [name, v] : times) {
@@ -159,7 +163,8 @@ void bench_run(const PipelineBenchOptions& o) {
     const auto frames = parse_frames(o.frames_spec, ds->size());
     if (frames.size() < 2) throw Error("--frames: a benchmark needs at least 2 frames");
     out["dataset"] = o.dataset;
-    bench_dataset(ctx, *ds, frames, fs::path(o.dataset).filename().string(), o.pairs, out);
+    bench_dataset(ctx, *ds, frames, fs::path(o.dataset).filename().string(), o.pairs, o.sets,
+                  out);
     write_bench_json(o.json_path, out);
     return;
   }
@@ -176,7 +181,7 @@ void bench_run(const PipelineBenchOptions& o) {
     auto ds = open_dataset(render(dir, c.preset, o.frames, sizes.empty() ? nullptr : &sizes[0]));
     std::vector<size_t> all(ds->size());
     for (size_t i = 0; i < all.size(); ++i) all[i] = i;
-    bench_dataset(ctx, *ds, all, c.preset, o.pairs.empty() ? c.pairs : o.pairs, out);
+    bench_dataset(ctx, *ds, all, c.preset, o.pairs.empty() ? c.pairs : o.pairs, o.sets, out);
   }
   write_bench_json(o.json_path, out);
 }
@@ -197,6 +202,7 @@ void register_bench_pipeline(CLI::App& bench) {
   r->add_option("--preset-frames", o->frames, "Frames per preset")->check(CLI::Range(3, 10000))->capture_default_str();
   r->add_option("--pairs", o->pairs, "Camera pairs (default: the dataset's default, or per preset)");
   r->add_option("--size", o->sizes, "Render every preset at this size (WxH) instead of its own");
+  r->add_option("--set", o->sets, "Override one option, key=value (repeatable), as flexvo run");
   r->add_option("--json", o->json_path, "Also write the results as JSON");
   r->add_option("--work-dir", o->work_dir, "Where the rendered inputs are kept (default: a temp folder)");
   r->callback([o] { bench_run(*o); });

@@ -9,6 +9,7 @@
 #include <numbers>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <opencv2/imgproc.hpp>
 #include <regex>
 
 #include "rigs/rig_model.h"
@@ -306,6 +307,9 @@ std::optional<RunDepth> evaluate_run_depth_maps(const fs::path& run, const Datas
   if (files.empty() || !dataset.has_gt_depth()) return std::nullopt;
   std::vector<std::pair<std::string, DepthEval>> per_keyframe;
   std::vector<DepthEval> evals;
+  // The rig the run's maps refer to (smaller than the dataset's with image_scale < 1).
+  std::optional<Rig> run_rig;
+  if (fs::exists(run / "run_rig.yaml")) run_rig = load_rig(run / "run_rig.yaml");
   for (const auto& f : files) {
     if (f.frame >= dataset.size() || f.cam >= dataset.rig().num_cameras()) {
       throw Error(f.path.string() + ": frame " + std::to_string(f.frame) + " camera " +
@@ -313,16 +317,26 @@ std::optional<RunDepth> evaluate_run_depth_maps(const fs::path& run, const Datas
                   std::to_string(dataset.size()) + " frames, " +
                   std::to_string(dataset.rig().num_cameras()) + " cameras)");
     }
-    const cv::Mat truth = dataset.gt_inverse_depth(f.frame, f.cam);
+    cv::Mat truth = dataset.gt_inverse_depth(f.frame, f.cam);
     if (truth.empty()) continue;
     const cv::Mat estimate = read_pfm(f.path);
+    cv::Mat image = dataset.frame(f.frame).images.at(f.cam);
+    const bool scaled_run = run_rig && f.cam < run_rig->num_cameras() &&
+                            run_rig->cameras[f.cam].width == estimate.cols &&
+                            run_rig->cameras[f.cam].height == estimate.rows &&
+                            estimate.cols < truth.cols && estimate.rows < truth.rows;
+    if (scaled_run) {
+      // A run at a reduced image_scale is scored at its own resolution: the truth's nearest
+      // sample and the image's area average (as the run resampled it).
+      cv::resize(truth, truth, estimate.size(), 0, 0, cv::INTER_NEAREST);
+      cv::resize(image, image, estimate.size(), 0, 0, cv::INTER_AREA);
+    }
     if (estimate.size() != truth.size()) {
       throw Error(f.path.string() + ": " + std::to_string(estimate.cols) + "x" +
                   std::to_string(estimate.rows) + " pixels, but the ground truth is " +
                   std::to_string(truth.cols) + "x" + std::to_string(truth.rows));
     }
-    const FrameBundle bundle = dataset.frame(f.frame);
-    evals.push_back(evaluate_depth(estimate, truth, bundle.images.at(f.cam)));
+    evals.push_back(evaluate_depth(estimate, truth, image));
     per_keyframe.emplace_back(f.path.stem().string(), evals.back());
   }
   if (evals.empty()) return std::nullopt;

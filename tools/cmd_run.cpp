@@ -212,11 +212,7 @@ void run(const RunOptions& o) {
     options.mapping_pairs.clear();
   }
   if (!o.rig_model.empty()) options.set("rig_model", o.rig_model, "--rig-model");
-  for (const auto& kv : o.sets) {
-    const auto eq = kv.find('=');
-    if (eq == std::string::npos) throw Error("--set: expected key=value, found '" + kv + "'");
-    options.set(kv.substr(0, eq), kv.substr(eq + 1), "--set");
-  }
+  apply_set_options(options, o.sets);
   auto dataset = open_input(o);
   // What messages name the input by: the folder or bag, the video files as given, the cameras.
   const bool live = dataset->is_live();

@@ -167,6 +167,14 @@ bool is_keyframe_output(const std::string& name) {
 }
 
 // --frames A:B[:S]: every S-th frame of [A, B), A and B may be empty (0 and the end).
+void apply_set_options(OdometryOptions& options, const std::vector<std::string>& sets) {
+  for (const auto& kv : sets) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos) throw Error("--set: expected key=value, found '" + kv + "'");
+    options.set(kv.substr(0, eq), kv.substr(eq + 1), "--set");
+  }
+}
+
 std::vector<size_t> parse_frames(const std::string& spec, size_t n) {
   std::vector<size_t> frames;
   if (spec.empty()) {

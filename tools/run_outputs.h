@@ -67,6 +67,9 @@ bool is_keyframe_output(const std::string& name);
 // empty (0 and the end), "" is every frame. Throws flexvo::Error "--frames: ..." otherwise.
 std::vector<size_t> parse_frames(const std::string& spec, size_t n);
 
+// Applies each "key=value" of --set (repeatable) to `options`; throws naming --set.
+void apply_set_options(OdometryOptions& options, const std::vector<std::string>& sets);
+
 class RunWriter : public OdometryObserver {
  public:
   // Touches nothing: start() does, once every option, the device and the dataset are checked.

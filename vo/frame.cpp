@@ -1,6 +1,8 @@
 // Device frames: pyramids per camera.
 #include "vo/frame.h"
 
+#include <cmath>
+#include <sstream>
 #include <string>
 
 #include "runtime/error.h"
@@ -25,6 +27,35 @@ std::vector<PinholeLevel> pinhole_levels(const CameraCalibration& cam, int level
   return out;
 }
 
+CameraCalibration scaled_pinhole(const CameraCalibration& cam, double scale) {
+  const long w = std::lround(cam.width * scale), h = std::lround(cam.height * scale);
+  if (w < 16 || h < 16) {
+    std::ostringstream s;
+    s << scale;
+    throw Error("image_scale " + s.str() + ": camera " + cam.name + " would be " +
+                std::to_string(w) + "x" + std::to_string(h) + " pixels (from " +
+                std::to_string(cam.width) + "x" + std::to_string(cam.height) +
+                "); expected at least 16 pixels a side");
+  }
+  CameraCalibration out = cam;
+  const double sx = double(w) / cam.width, sy = double(h) / cam.height;
+  out.width = static_cast<int>(w);
+  out.height = static_cast<int>(h);
+  out.fx = cam.fx * sx;
+  out.fy = cam.fy * sy;
+  out.cx = (cam.cx + 0.5) * sx - 0.5;
+  out.cy = (cam.cy + 0.5) * sy - 0.5;
+  return out;
+}
+
+void check_camera_image(const cv::Mat& im, size_t cam, uint32_t width, uint32_t height) {
+  if (im.type() != CV_8UC1 || im.cols != int(width) || im.rows != int(height))
+    throw Error("camera " + std::to_string(cam) + ": image is " + std::to_string(im.cols) + "x" +
+                std::to_string(im.rows) + " (type " + std::to_string(im.type()) +
+                "), expected 8-bit grey " + std::to_string(width) + "x" +
+                std::to_string(height) + " as in the calibration");
+}
+
 GpuFrame::GpuFrame(vk::Context& ctx, const vk::ImageOps& ops, const Rig& rig, int levels)
     : ops_(ops), levels_(levels) {
   (void)ctx;
@@ -41,11 +72,7 @@ void GpuFrame::upload_and_record(vk::Stream& stream, const std::vector<cv::Mat>&
   for (size_t c = 0; c < images.size(); ++c) {
     const cv::Mat& im = images[c];
     const auto& s = pyramids_[c].sizes[0];
-    if (im.type() != CV_8UC1 || im.cols != int(s.width) || im.rows != int(s.height))
-      throw Error("camera " + std::to_string(c) + ": image is " + std::to_string(im.cols) + "x" +
-                  std::to_string(im.rows) + " (type " + std::to_string(im.type()) +
-                  "), expected 8-bit grey " + std::to_string(s.width) + "x" +
-                  std::to_string(s.height) + " as in the calibration");
+    check_camera_image(im, c, s.width, s.height);
     ops_.upload_u8(pyramids_[c], im.ptr<uint8_t>(), static_cast<uint32_t>(im.step[0]));
     ops_.record_build(stream, pyramids_[c]);
   }

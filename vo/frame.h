@@ -30,6 +30,16 @@ struct PinholeLevel {
 // pinhole first, so the pipeline only ever sees pinhole cameras).
 std::vector<PinholeLevel> pinhole_levels(const CameraCalibration& cam, int levels);
 
+// A pinhole camera resampled to round(scale * size) (the odometry's image_scale): the same
+// pixel-centre convention as the pyramid levels, c' = (c + 0.5) s' - 0.5 and f' = f s', with s'
+// the exact ratio of the rounded size per axis. Throws flexvo::Error when a side would be
+// shorter than 16 px.
+CameraCalibration scaled_pinhole(const CameraCalibration& cam, double scale);
+
+// Throws flexvo::Error unless `image` is 8-bit grey of width x height ("camera C: image is
+// ..., expected ... as in the calibration").
+void check_camera_image(const cv::Mat& image, size_t cam, uint32_t width, uint32_t height);
+
 class GpuFrame {
  public:
   GpuFrame(vk::Context& ctx, const vk::ImageOps& ops, const Rig& rig, int levels);

@@ -9,6 +9,8 @@
 #include <limits>
 #include <random>
 
+#include <opencv2/imgproc.hpp>
+
 #include "rigs/camera.h"
 #include "rigs/se3.h"
 #include "runtime/error.h"
@@ -59,12 +61,14 @@ const char* odometry_status_name(OdometryStatus s) {
 // All of the odometry's state, and the steps of track().
 struct Odometry::Impl {
   Impl(vk::Context& c, Rig pinhole, const OdometryOptions& o, std::unique_ptr<RigModel> m,
-       std::vector<std::unique_ptr<Undistorter>> u, OdometryObserver* obs)
+       std::vector<std::unique_ptr<Undistorter>> u, std::vector<cv::Size> sizes,
+       OdometryObserver* obs)
       : ctx(c),
         rig(std::move(pinhole)),
         options(o),
         model(std::move(m)),
         undistorters(std::move(u)),
+        input_sizes(std::move(sizes)),
         observer(obs),
         ops(c),
         frame(c, ops, rig, usable_levels(rig, o.pyramid_levels)),
@@ -296,8 +300,17 @@ struct Odometry::Impl {
     }
   }
 
-  void set_oracle_depth(const std::vector<cv::Mat>& depth) {
-    std::vector<cv::Mat> var;
+  void set_oracle_depth(const std::vector<cv::Mat>& given) {
+    // Given at the input size; with image_scale the nearest sample of the processing size
+    // (mapper.set_depth checks the sizes).
+    std::vector<cv::Mat> depth, var;
+    for (size_t c = 0; c < given.size(); ++c) {
+      depth.push_back(given[c]);
+      if (options.image_scale != 1.0 && c < input_sizes.size() &&
+          given[c].size() == input_sizes[c])
+        cv::resize(given[c], depth.back(),
+                   cv::Size(rig.cameras[c].width, rig.cameras[c].height), 0, 0, cv::INTER_NEAREST);
+    }
     for (const auto& d : depth) {
       cv::Mat v(d.size(), CV_32F);
       for (int y = 0; y < d.rows; ++y)
@@ -348,6 +361,7 @@ struct Odometry::Impl {
   OdometryOptions options;
   std::unique_ptr<RigModel> model;
   std::vector<std::unique_ptr<Undistorter>> undistorters;  // per camera, null for pinhole
+  std::vector<cv::Size> input_sizes;  // per camera, of the images given (before image_scale)
   OdometryObserver* observer;
   vk::ImageOps ops;
   GpuFrame frame;
@@ -391,9 +405,6 @@ Odometry::Odometry(vk::Context& ctx, const Rig& rig, const OdometryOptions& opti
                    OdometryObserver* observer) {
   rig.validate("rig");
   options.validate();
-  // Images beyond the device's limits fail here, before any allocation, for every embedding
-  // program (flexvo run checks the same earlier, naming the dataset).
-  check_rig_fits_device(ctx, rig, options.tracker, "rig");
   RigModelOptions mo;
   mo.pan_lambda = options.pan_lambda;
   // Pair lists are checked against the rig here, so a bad one fails before any frame.
@@ -406,6 +417,8 @@ Odometry::Odometry(vk::Context& ctx, const Rig& rig, const OdometryOptions& opti
   // the pipeline only ever sees pinhole cameras. Stereo pairs are not rectified (docs/DESIGN.md).
   Rig pinhole = rig;
   std::vector<std::unique_ptr<Undistorter>> undistorters;
+  std::vector<cv::Size> input_sizes;
+  for (const auto& cam : rig.cameras) input_sizes.emplace_back(cam.width, cam.height);
   for (int c = 0; c < rig.num_cameras(); ++c) {
     if (rig.cameras[c].model == CameraModel::kPinhole) {
       undistorters.emplace_back(nullptr);
@@ -414,9 +427,15 @@ Odometry::Odometry(vk::Context& ctx, const Rig& rig, const OdometryOptions& opti
     undistorters.push_back(std::make_unique<Undistorter>(rig.cameras[c]));
     pinhole.cameras[c] = undistorters.back()->target();
   }
+  // The processing resolution (image_scale): the pinhole cameras resampled once more, by area.
+  if (options.image_scale != 1.0)
+    for (auto& cam : pinhole.cameras) cam = scaled_pinhole(cam, options.image_scale);
+  // Images beyond the device's limits fail here, before any allocation, for every embedding
+  // program (flexvo run checks the given rig earlier, naming the dataset).
+  check_rig_fits_device(ctx, pinhole, options.tracker, "rig");
   auto model = make_rig_model(resolve_rig_model(options.rig_model, rig.num_cameras()), pinhole, mo);
   impl_ = std::make_unique<Impl>(ctx, std::move(pinhole), options, std::move(model),
-                                 std::move(undistorters), observer);
+                                 std::move(undistorters), std::move(input_sizes), observer);
 }
 
 Odometry::~Odometry() = default;
@@ -471,8 +490,17 @@ std::vector<cv::Mat> Odometry::Impl::prepare_frame(const FrameBundle& bundle, Od
                 std::to_string(bundle.images.size()) + " image(s) for a rig of " +
                 std::to_string(undistorters.size()) + " camera(s)");
   std::vector<cv::Mat> images = bundle.images;
-  for (size_t c = 0; c < images.size(); ++c)
+  for (size_t c = 0; c < images.size(); ++c) {
     if (undistorters[c]) images[c] = undistorters[c]->apply(images[c]);
+    if (options.image_scale != 1.0) {
+      // A wrong size must not be resampled away: checked against the camera as given.
+      check_camera_image(images[c], c, input_sizes[c].width, input_sizes[c].height);
+      const auto& cam = rig.cameras[c];
+      cv::Mat scaled;
+      cv::resize(images[c], scaled, cv::Size(cam.width, cam.height), 0, 0, cv::INTER_AREA);
+      images[c] = scaled;
+    }
+  }
   frame.upload_and_record(stream, images);
   stream.submit_and_wait();
   double bytes = 0;

@@ -62,6 +62,12 @@ struct OdometryOptions {
   // zero-motion guess (docs/decisions.md, "Pyramid levels"). Capped per rig so the coarsest
   // level keeps >= 10 px in its smaller dimension (kitti-like 620x188: 5 levels).
   int pyramid_levels = 6;
+  // Processing resolution: every camera's image is resampled to round(image_scale * size)
+  // (area average; distorted cameras are undistorted first) and the whole pipeline runs on
+  // that pinhole rig (pinhole_rig() and the keyframe maps are at that size). 1: the images as
+  // given. A speed option: 0.5 makes real KITTI about 4 times faster, at some accuracy
+  // (README, "Options that trade speed for accuracy"; docs/decisions.md, "Image scale").
+  double image_scale = 1.0;
   KeyframeOptions keyframe;
   // Prior on the rig parameters inside tracking (vo/rig_prior.h).
   RigPriorOptions rig_prior;

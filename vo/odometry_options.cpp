@@ -56,6 +56,10 @@ std::vector<Field> fields(OdometryOptions& o) {
        [](const OdometryOptions& x) {
          return x.pyramid_levels >= 1 && x.pyramid_levels <= 8 ? "" : "expected an integer in [1, 8]";
        }},
+      {"image_scale", &o.image_scale,
+       [](const OdometryOptions& x) {
+         return x.image_scale > 0 && x.image_scale <= 1 ? "" : "expected a number in (0, 1]";
+       }},
       {"seed", &o.seed, nullptr},
       {"calibrate_first_frame", &o.calibrate_first_frame, nullptr},
       {"keyframe.distance", &k.distance, [](const OdometryOptions& x) { return positive(x.keyframe.distance); }},
