@@ -49,6 +49,8 @@ void main() {
   // arrays in slow per-invocation memory).
   const bool any_prior = have_prior || prior_pair != 0xffffffffu;
   float sw = 0.0, swd = 0.0;
+  // The most certain observation of this update (a new pixel's prior is one), for the floor.
+  float v_obs_min = have_prior ? 3.0e38 : v0;
   int inliers = 0, outliers = 0;
   for (uint k = 0; k < p.num_pairs; ++k) {
     if (pairs[k].key_cam != c || k == prior_pair) continue;
@@ -60,6 +62,7 @@ void main() {
       continue;
     }
     if (inliers >= 16) continue;
+    v_obs_min = min(v_obs_min, ob.var);
     float pd, pv, pw;
     depth_product(d0, v0, ob.idepth, ob.var, pd, pv, pw);
     sw += pw;
@@ -87,7 +90,10 @@ void main() {
       ++n;
     }
     d0 = d;
-    v0 = v;
+    // Repeated observations of one keyframe patch are not independent (the same reference
+    // samples, nearly the same geometry): with correlation c, many of them average to no
+    // less than c times one's variance.
+    v0 = max(v, p.obs_correlation * v_obs_min);
   } else if (have_prior && outliers + failed > 0) {
     // Only outliers or failed matches against the prior: do not move it, trust it less and
     // count it down (LSD-SLAM's validity), so a wrong prior whose +-2 sigma range misses the

@@ -313,6 +313,20 @@ TEST(DepthFusion, EquationsMatchHandComputedValues) {
   EXPECT_FLOAT_EQ(out.idepth, 0.5f);
   EXPECT_NEAR(out.var, 0.00011, 1e-9);
   EXPECT_EQ(out.blacklist, 1);
+  // With correlated observations (c = 0.5) the update leaves at least 0.5 times its most
+  // certain observation's variance, 0.5 * 0.015 = 0.0075 (above both merges), and the same mean.
+  // A new pixel's merge (0.008571429) is above its floor and stays.
+  gpu::DepthFuseParams pc = p;
+  pc.obs_correlation = 0.5f;
+  const auto two_c = reference::depth_fuse_pixel(prior, {ob(0.52f, 0.02f), ob(0.49f, 0.015f)}, pc);
+  EXPECT_NEAR(two_c.idepth, 0.5010780, 2e-7);
+  EXPECT_NEAR(two_c.var, 0.0075, 2e-9);
+  const auto three_c = reference::depth_fuse_pixel(
+      prior, {ob(0.52f, 0.02f), ob(0.49f, 0.015f), ob(0.505f, 0.03f)}, pc);
+  EXPECT_NEAR(three_c.var, 0.0075, 2e-9);
+  const auto fresh_c =
+      reference::depth_fuse_pixel({0, 0, 0, 0}, {ob(0.52f, 0.02f), ob(0.49f, 0.015f)}, pc);
+  EXPECT_NEAR(fresh_c.var, 0.008571429, 2e-9);
 
   // The kernel on the same pixels: a 3-camera rig, camera 0 of the keyframe sees all three.
   Rig rig = stereo_rig(4, 3, 10, 0.1);
@@ -354,6 +368,19 @@ TEST(DepthFusion, EquationsMatchHandComputedValues) {
   EXPECT_EQ(g[2].validity, 2);
   EXPECT_FLOAT_EQ(g[3].idepth, 0.5f);
   EXPECT_EQ(g[3].blacklist, 1);
+  // The kernel's correlation floor on the same pixels.
+  opt.obs_correlation = 0.5;
+  Mapper correlated(test::context(), rig, opt);
+  correlated.search(nullptr, pairs);
+  correlated.upload_state(state);
+  correlated.upload_observations(obs);
+  correlated.fuse();
+  const auto gc = correlated.download_state();
+  EXPECT_NEAR(gc[0].idepth, 0.5010780, 1e-6);
+  EXPECT_NEAR(gc[0].var / 0.0075, 1.0, 1e-5);
+  EXPECT_NEAR(gc[1].var / 0.0075, 1.0, 1e-5);
+  EXPECT_NEAR(gc[2].var / 0.008571429, 1.0, 1e-5);
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
 }
 
 TEST(DepthKernels, SearchFusionRegularisationMatchReference) {
@@ -696,6 +723,9 @@ TEST(DepthMapper, OptionsValidateNamesTheField) {
   opt = MapperOptions{};
   opt.max_scale_change = 0.5;
   EXPECT_EQ(message(opt), "mapper option max_scale_change: must be >= 1");
+  opt = MapperOptions{};
+  opt.obs_correlation = NAN;
+  EXPECT_EQ(message(opt), "mapper option obs_correlation: must be in [0, 1]");
 }
 
 // The coarse pass of the search reads pyramid level 1: a frame without one is refused by name.

@@ -60,6 +60,7 @@ void MapperOptions::validate(const std::string& prefix) const {
   require(max_var > 0, "max_var", "must be > 0");
   require(max_validity >= 1, "max_validity", "must be >= 1");
   require(max_blacklist >= 0, "max_blacklist", "must be >= 0");
+  require(obs_correlation >= 0 && obs_correlation <= 1, "obs_correlation", "must be in [0, 1]");
   require(regularise_radius >= 1 && regularise_radius <= 4, "regularise_radius", "must be 1..4");
   require(agree_sigmas > 0, "agree_sigmas", "must be > 0");
   const int window = (2 * regularise_radius + 1) * (2 * regularise_radius + 1) - 1;
@@ -195,6 +196,7 @@ gpu::DepthFuseParams Mapper::fuse_params() const {
   p.max_var = static_cast<float>(options_.max_var);
   p.max_validity = options_.max_validity;
   p.max_blacklist = options_.max_blacklist;
+  p.obs_correlation = static_cast<float>(options_.obs_correlation);
   return p;
 }
 

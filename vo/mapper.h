@@ -79,6 +79,11 @@ struct MapperOptions {
   double max_var = 0.25;           // variance above this: no estimate
   int max_validity = 20;
   int max_blacklist = 8;           // pixels failing more often are no longer searched
+  // Correlation of repeated observations of one keyframe pixel: an update leaves its variance
+  // no smaller than this times the update's most certain observation's, so that no more than
+  // 1/obs_correlation observations' worth of certainty builds up (docs/decisions.md,
+  // "Correlated observations"). 0: independent observations.
+  double obs_correlation = 0.1;
   // Regularisation (after every update and after propagation). Radius 2: LSD-SLAM's 5x5
   // neighbourhood; the three thresholds were set with the weak-pixel weights above, measured
   // as one change (commit 017ee4a).

@@ -136,7 +136,9 @@ struct DepthFuseParams {
   float max_var;         // variance above this: invalid
   int max_validity;
   int max_blacklist;     // a prior with blacklist above this is dropped
-  uint pad0;
+  // Correlation of repeated observations: an update leaves the variance no smaller than this
+  // times its most certain observation's (0: independent observations, no floor).
+  float obs_correlation;
   uint pad1;
   uint pad2;
 };

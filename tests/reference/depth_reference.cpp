@@ -335,6 +335,7 @@ gpu::DepthState depth_fuse_pixel(gpu::DepthState s, const std::vector<gpu::Depth
       }
   int failed = 0, outliers = 0;
   std::vector<double> pd, pv, pw;
+  double v_obs_min = have_prior ? 3.0e38 : v0;
   for (size_t k = 0; k < obs.size(); ++k) {
     if (int(k) == prior_obs) continue;
     const auto& o = obs[k];
@@ -345,6 +346,8 @@ gpu::DepthState depth_fuse_pixel(gpu::DepthState s, const std::vector<gpu::Depth
       ++outliers;
       continue;
     }
+    if (pd.size() >= 16) continue;  // as the kernel: at most 16 inliers take part
+    v_obs_min = std::min(v_obs_min, double(o.var));
     // Product of eq. 15 written out: d, v and w = N(d; d0, v0) N(d; d1, v1) / N(d; d, v).
     const double v = v0 * o.var / (v0 + o.var);
     const double d = (d0 * o.var + o.idepth * v0) / (v0 + o.var);
@@ -363,7 +366,7 @@ gpu::DepthState depth_fuse_pixel(gpu::DepthState s, const std::vector<gpu::Depth
     for (size_t i = 0; i < pd.size(); ++i) d += pw[i] * pd[i] / w;
     for (size_t i = 0; i < pd.size(); ++i) v += pw[i] / w * (pv[i] + (pd[i] - d) * (pd[i] - d));
     d0 = d;
-    v0 = v;
+    v0 = std::max(v, double(p.obs_correlation) * v_obs_min);  // the correlation floor
   } else if (have_prior && outliers + failed > 0) {
     v0 *= std::pow(double(p.fail_var_factor), outliers + failed);  // trust it less
   }
