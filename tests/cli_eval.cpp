@@ -62,6 +62,18 @@ std::vector<Eigen::Isometry3d> poses_only(const std::vector<StampedPose>& p) {
   return out;
 }
 
+// paper-720p at 160x90 (`frames` frames, `extra` synth flags) written to `out`; false (and a
+// failure naming the output) when flexvo synth fails.
+bool render_small(const fs::path& out, int frames, const std::string& extra = "") {
+  std::string text;
+  const int rc = test::run_command(cli() + " synth --preset paper-720p --frames " +
+                                       std::to_string(frames) + " --size 160x90 --quiet " + extra +
+                                       "--out " + out.string(),
+                                   &text);
+  EXPECT_EQ(rc, 0) << text;
+  return rc == 0;
+}
+
 nlohmann::json read_json(const fs::path& path) {
   std::ifstream in(path);
   return nlohmann::json::parse(in);
@@ -230,10 +242,7 @@ TEST(CliEval, RunFolderAgainstSyntheticTruth) {
   const auto dir = test::temp_dir("cli_eval_run");
   const fs::path data = dir / "data", run = dir / "run";
   std::string out;
-  ASSERT_EQ(test::run_command(cli() + " synth --preset paper-720p --frames 8 --size 160x90 --quiet "
-                                  "--out " + data.string(), &out),
-            0)
-      << out;
+  ASSERT_TRUE(render_small(data, 8));
   const auto dataset = open_dataset(data);
   ASSERT_TRUE(dataset->has_gt_poses());
   ASSERT_TRUE(dataset->has_gt_rig_params());
@@ -304,10 +313,7 @@ TEST(CliEval, DepthSubcommandReportsKnownErrors) {
   const auto dir = test::temp_dir("cli_eval_depth");
   const fs::path data = dir / "data", run = dir / "run", empty_run = dir / "empty_run";
   std::string out;
-  ASSERT_EQ(test::run_command(cli() + " synth --preset paper-720p --frames 3 --size 160x90 --quiet "
-                                  "--out " + data.string(), &out),
-            0)
-      << out;
+  ASSERT_TRUE(render_small(data, 3));
   const auto dataset = open_dataset(data);
   fs::create_directories(run / "keyframes");
   fs::create_directories(empty_run / "keyframes");
@@ -355,10 +361,7 @@ TEST(CliEval, DepthSubcommandReportsKnownErrors) {
   expect_depth_error("--run " + empty_run.string() + " --dataset " + data.string(),
                      {"empty_run/keyframes: no NNNNNN_camK_invdepth.pfm files"});
   expect_depth_error("--run " + run.string(), {"--dataset is required"}, 2);
-  ASSERT_EQ(test::run_command(cli() + " synth --preset paper-720p --frames 2 --size 160x90 --quiet "
-                                  "--no-depth --out " + (dir / "nodepth").string(), &out),
-            0)
-      << out;
+  ASSERT_TRUE(render_small(dir / "nodepth", 2, "--no-depth "));
   expect_depth_error("--run " + run.string() + " --dataset " + (dir / "nodepth").string(),
                      {"nodepth: no ground-truth depth"});
 }
@@ -370,10 +373,7 @@ TEST(CliEval, DepthOfAHalfScaleRun) {
   const auto dir = test::temp_dir("cli_eval_depth_scaled");
   const fs::path data = dir / "data", run = dir / "run";
   std::string out;
-  ASSERT_EQ(test::run_command(cli() + " synth --preset paper-720p --frames 2 --size 160x90 --quiet "
-                                  "--out " + data.string(), &out),
-            0)
-      << out;
+  ASSERT_TRUE(render_small(data, 2));
   const auto dataset = open_dataset(data);
   fs::create_directories(run / "keyframes");
   Rig half = dataset->rig();

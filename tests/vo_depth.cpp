@@ -336,10 +336,8 @@ TEST(DepthFusion, EquationsMatchHandComputedValues) {
   opt.outlier_sigmas = 2;
   opt.fail_var_factor = 1.1;
   opt.max_var = 1;
-  Mapper mapper(test::context(), rig, opt);
   std::vector<MapperPair> pairs;
   for (int j = 0; j < 3; ++j) pairs.push_back({{0, j}, Eigen::Isometry3d::Identity()});
-  mapper.search(nullptr, pairs);  // sets up the pair records
   const size_t n = 12;  // pixels of camera 0
   std::vector<gpu::DepthObs> obs(3 * n, gpu::DepthObs{0, 0, 0, FLEXVO_OBS_SKIPPED, -1});
   std::vector<gpu::DepthState> state(3 * n, gpu::DepthState{0, 0, 0, 0});
@@ -355,10 +353,16 @@ TEST(DepthFusion, EquationsMatchHandComputedValues) {
   obs[n + 2] = ob(0.49f, 0.015f);
   state[3] = {0.5f, 0.0001f, 10, 0};
   obs[3] = ob(0.8f, 0.0001f);
-  mapper.upload_state(state);
-  mapper.upload_observations(obs);
-  mapper.fuse();
-  const auto g = mapper.download_state();
+  // The kernel's fusion of these states and observations with `o`.
+  auto fuse_on_device = [&](const MapperOptions& o) {
+    Mapper m(test::context(), rig, o);
+    m.search(nullptr, pairs);  // sets up the pair records
+    m.upload_state(state);
+    m.upload_observations(obs);
+    m.fuse();
+    return m.download_state();
+  };
+  const auto g = fuse_on_device(opt);
   EXPECT_NEAR(g[0].idepth, 0.5010780, 1e-6);
   EXPECT_NEAR(g[0].var / 0.006345754, 1.0, 1e-5);
   EXPECT_NEAR(g[1].idepth, 0.5011284, 1e-6);
@@ -370,12 +374,7 @@ TEST(DepthFusion, EquationsMatchHandComputedValues) {
   EXPECT_EQ(g[3].blacklist, 1);
   // The kernel's correlation floor on the same pixels.
   opt.obs_correlation = 0.5;
-  Mapper correlated(test::context(), rig, opt);
-  correlated.search(nullptr, pairs);
-  correlated.upload_state(state);
-  correlated.upload_observations(obs);
-  correlated.fuse();
-  const auto gc = correlated.download_state();
+  const auto gc = fuse_on_device(opt);
   EXPECT_NEAR(gc[0].idepth, 0.5010780, 1e-6);
   EXPECT_NEAR(gc[0].var / 0.0075, 1.0, 1e-5);
   EXPECT_NEAR(gc[1].var / 0.0075, 1.0, 1e-5);
