@@ -166,7 +166,6 @@ bool is_keyframe_output(const std::string& name) {
   return false;
 }
 
-// --frames A:B[:S]: every S-th frame of [A, B), A and B may be empty (0 and the end).
 void apply_set_options(OdometryOptions& options, const std::vector<std::string>& sets) {
   for (const auto& kv : sets) {
     const auto eq = kv.find('=');
@@ -175,6 +174,7 @@ void apply_set_options(OdometryOptions& options, const std::vector<std::string>&
   }
 }
 
+// --frames A:B[:S]: every S-th frame of [A, B), A and B may be empty (0 and the end).
 std::vector<size_t> parse_frames(const std::string& spec, size_t n) {
   std::vector<size_t> frames;
   if (spec.empty()) {
