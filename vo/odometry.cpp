@@ -491,10 +491,12 @@ std::vector<cv::Mat> Odometry::Impl::prepare_frame(const FrameBundle& bundle, Od
                 std::to_string(undistorters.size()) + " camera(s)");
   std::vector<cv::Mat> images = bundle.images;
   for (size_t c = 0; c < images.size(); ++c) {
-    if (undistorters[c]) images[c] = undistorters[c]->apply(images[c]);
-    if (options.image_scale != 1.0) {
+    if (undistorters[c])
+      images[c] = undistorters[c]->apply(images[c]);  // checks the size itself
+    else if (options.image_scale != 1.0)
       // A wrong size must not be resampled away: checked against the camera as given.
       check_camera_image(images[c], c, input_sizes[c].width, input_sizes[c].height);
+    if (options.image_scale != 1.0) {
       const auto& cam = rig.cameras[c];
       cv::Mat scaled;
       cv::resize(images[c], scaled, cv::Size(cam.width, cam.height), 0, 0, cv::INTER_AREA);
