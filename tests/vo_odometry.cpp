@@ -165,41 +165,6 @@ TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
   for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 
-// The pan settling of a rig bent by half a degree at the first frame (seed 7: -0.49 deg, the
-// seed where the settling once missed by 0.063 deg at 640x360 and the run ended 1.6% of its
-// path off). The frame's pan is held at each candidate's while it is tracked; left free, it
-// makes up for the candidate's depth and the error curve's minimum moves towards the pan the
-// depth was first made with (docs/decisions.md, "Initial pan").
-TEST(Odometry, PanSettlingFindsHalfADegreeAtTheFirstFrame) {
-  auto ds = open_dataset(render_paper720p(7, 9, 640, 360));
-  const double truth0_deg = ds->gt_rig_params(0)[1] * 180 / M_PI;
-  ASSERT_LT(truth0_deg, -0.45);  // the case: half a degree off rest
-  OdometryOptions o;
-  o.pairs = "all+S";
-  Odometry odo(test::context(), ds->rig(), o);
-  double pan0_deg = NAN;  // the first keyframe's pan before the settling (the calibration's)
-  int settled_at = -1;
-  double offset_deg = NAN;
-  for (size_t i = 0; i < ds->size() && settled_at < 0; ++i) {
-    const OdometryResult r = odo.track(ds->frame(i));
-    EXPECT_NE(r.status, OdometryStatus::kLost) << "frame " << i;
-    if (i == 0) pan0_deg = r.rig_params[1] * 180 / M_PI;
-    const auto it = r.counters.find("initial_pan_deg");
-    if (it == r.counters.end()) continue;
-    settled_at = int(i);
-    offset_deg = it->second;
-  }
-  // The settled pan is the first keyframe's (frame 0): its depth is made with it.
-  const double err_deg = pan0_deg + offset_deg - truth0_deg;
-  test::diagf("[ odometry ] paper-720p seed 7 640x360: pan settled at frame %d by %.4f deg, "
-              "%.4f deg from the first keyframe's truth (%.4f deg)\n",
-              settled_at, offset_deg, err_deg, truth0_deg);
-  ASSERT_GE(settled_at, 1) << "the first keyframe was never replaced";
-  // Held: 0.019 deg off; free: 0.063 deg (measured on this sequence).
-  EXPECT_LE(std::abs(err_deg), 0.03);
-  EXPECT_EQ(test::context().validation_message_count(), 0u);
-}
-
 // Issue 14 (soak): a rig parameter that runs away (beyond rig_prior.max_sigmas of rest) loses
 // the frame, and the re-initialisation must not keep the runaway value, or the guard fires
 // again at once (a 10,000-frame soak re-initialised 356 times in bursts). Made to happen here

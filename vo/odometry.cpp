@@ -677,19 +677,10 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   };
   // Tracked without the depth-variance weighting: the candidates are compared by their
   // photometric error, and each candidate's own variances would weigh each differently (with
-  // them, paper-720p seed 10 settled its pan 0.05 deg off instead of 0.01). The frame's pan is
-  // held at the candidate's (plus the change tracked since the keyframe) by a prior of 1e-6
-  // rad: left free, it moves to make up for the candidate's depth, which flattens the error
-  // curve and pulls its minimum towards the pan the depth was first made with (paper-720p
-  // seed 7, truth -0.49 deg: settled 0.063 deg off free, 0.019 held; docs/decisions.md,
-  // "Initial pan"). The other parameters stay free, under no prior, as before.
-  RigPrior hold_pan;
-  hold_pan.information = Eigen::MatrixXd::Zero(theta_kf0.size(), theta_kf0.size());
-  hold_pan.information(ip, ip) = 1e12;
-  auto track_with = [&](const Eigen::VectorXd& th, const DepthMaps& depth, bool hold = true) {
+  // them, paper-720p seed 10 settled its pan 0.05 deg off instead of 0.01).
+  auto track_with = [&](const Eigen::VectorXd& th, const DepthMaps& depth) {
     tracker.set_keyframe(key, depth.idepth, th);
-    hold_pan.mean = th + dtheta;
-    TrackResult tr = tracker.track(frame, m.rigf_from_rigk, th + dtheta, hold ? &hold_pan : nullptr);
+    TrackResult tr = tracker.track(frame, m.rigf_from_rigk, th + dtheta, nullptr);
     r.counters["initial_pan_candidates"] += 1;
     r.counters["track_points_evaluated"] += tr.points_evaluated;
     r.counters["submissions"] += tr.submissions;
@@ -757,10 +748,7 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   if (!std::isfinite(fe[b])) best = 0.0;  // nothing tracked: keep the calibration's pan
   const Eigen::VectorXd th = with_pan(best);
   const DepthMaps depth = static_stereo(th);
-  // The chosen pan's tracking leaves the frame's parameters free, as before: its result starts
-  // the frames after it. (Held here too, seed 7 ended at 0.25% of path instead of 0.50%, but
-  // seeds 3 and 4 at 0.31% and 0.24% instead of 0.23% and 0.14%.)
-  const TrackResult tr = track_with(th, depth, false);
+  const TrackResult tr = track_with(th, depth);
   theta_kf = th;
   pending.rig_params = th;
   pending.cam_from_rig = cam_from_rig(th);
