@@ -132,7 +132,8 @@ TEST(Odometry, RefusesImagesBeyondTheDeviceLimits) {
 // Issue 12: a rig already bent at the first frame, pan included. Seed 2's true pan at frame 0
 // is -0.34 deg, which static stereo cannot see; the first keyframe's pan is settled when it
 // is first replaced. With the defaults the pan error stays small and the trajectory follows
-// the truth; keeping the calibration's pan (initial_pan_range_deg 0) does not.
+// the truth. Keeping the calibration's pan (initial_pan_range_deg 0) gave ATE 3.48% of path
+// and a pan error of 0.364 deg on this sequence; the bounds below are under half of those.
 TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
   auto ds = open_dataset(render_paper720p(2, 40, 320, 180));
   const Eigen::VectorXd truth0 = ds->gt_rig_params(0);
@@ -144,24 +145,14 @@ TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
   double pan_err = 0;
   for (size_t i = 10; i < ds->size(); ++i)
     pan_err = std::max(pan_err, std::abs(run.results[i].rig_params[1] - ds->gt_rig_params(i)[1]));
-  OdometryOptions keep = o;
-  keep.initial_pan_range_deg = 0;
-  const auto run_keep = run_all(*ds, keep);
-  const auto ev_keep = evaluate_trajectory(run_keep.poses);
-  double pan_err_keep = 0;
-  for (size_t i = 10; i < ds->size(); ++i)
-    pan_err_keep = std::max(pan_err_keep,
-                            std::abs(run_keep.results[i].rig_params[1] - ds->gt_rig_params(i)[1]));
   const double ate = 100 * ev.ate_m.rmse / ev.path_length_m;
-  const double ate_keep = 100 * ev_keep.ate_m.rmse / ev_keep.path_length_m;
-  test::diagf(
-      "[ odometry ] paper-720p seed 2 320x180 40 frames: ATE %.3f%% of path, max pan error "
-      "%.3f deg (pan kept at rest: %.3f%%, %.3f deg)\n",
-      ate, pan_err * 180 / M_PI, ate_keep, pan_err_keep * 180 / M_PI);
-  // At this size (a quarter of the demo's pixels) the settled pan is ~0.14 deg off; at 640x360
-  // 100 frames it is 0.01 deg off (docs/decisions.md, "Initial pan"). Both at most half.
-  EXPECT_LE(pan_err, 0.5 * pan_err_keep);
-  EXPECT_LE(ate, 0.5 * ate_keep);
+  test::diagf("[ odometry ] paper-720p seed 2 320x180 40 frames: ATE %.3f%% of path, max pan error "
+              "%.3f deg\n", ate, pan_err * 180 / M_PI);
+  // At this size (a quarter of the demo's pixels) the settled pan is ~0.1 deg off (measured
+  // 1.006% and 0.104 deg); at 640x360 100 frames it is 0.01 deg off (docs/decisions.md,
+  // "Initial pan").
+  EXPECT_LE(pan_err * 180 / M_PI, 0.15);
+  EXPECT_LE(ate, 1.5);
   for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 
