@@ -382,6 +382,48 @@ TEST(DepthFusion, EquationsMatchHandComputedValues) {
   EXPECT_EQ(test::context().validation_message_count(), 0u);
 }
 
+// The regularisation kernel slides one window down a column of FLEXVO_REGULARISE_ROWS pixels;
+// every radius it takes, on heights that end inside such a column (61 x 45 and 61 x 19 rows
+// against 16), must give the reference's states: smoothing, removal and filling.
+TEST(DepthKernels, RegularisationMatchesReferenceAtEveryRadius) {
+  Gpu gpu;
+  for (const int height : {45, 19}) {
+    const Rig rig = stereo_rig(61, height, 60, 0.1);
+    const size_t n = size_t(61) * height;
+    // Blobs of estimates around two depths with gaps (holes to fill) and strays (to remove).
+    std::vector<gpu::DepthState> state(2 * n, gpu::DepthState{0, 0, 0, 0});
+    uint32_t seed = 12345;
+    auto next = [&seed] { return (seed = seed * 1664525u + 1013904223u) >> 8; };
+    for (size_t i = 0; i < state.size(); ++i) {
+      const int x = int(i % 61), y = int((i % n) / 61);
+      const bool blob = ((x / 7) + (y / 5)) % 3 != 0;
+      const uint32_t r = next();
+      if ((blob && r % 10 < 8) || (!blob && r % 10 == 0)) {
+        const float base = (x / 7) % 2 ? 0.5f : 0.8f;
+        state[i] = {base + 0.01f * float(r % 100) / 100.0f, 1e-4f * float(1 + r % 7), 1 + int(r % 5), 0};
+      }
+    }
+    for (int radius = 1; radius <= 4; ++radius) {
+      MapperOptions opt;
+      opt.pairs = "L2L";
+      opt.regularise_radius = radius;
+      Mapper mapper(gpu.ctx, rig, opt);
+      mapper.upload_state(state);
+      mapper.regularise();
+      const auto want = reference::depth_regularise(state, mapper.cameras(), mapper.regularise_params());
+      const auto got = mapper.download_state();
+      size_t changed = 0;
+      for (size_t i = 0; i < state.size(); ++i)
+        changed += want[i].validity != state[i].validity || want[i].idepth != state[i].idepth;
+      EXPECT_GT(changed, n / 4) << "radius " << radius << ": the case does not exercise the kernel";
+      const std::string what = "regularisation, radius " + std::to_string(radius) + ", height " +
+                               std::to_string(height);
+      expect_states_near(got, want, 1e-5, what.c_str());
+    }
+  }
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
+}
+
 TEST(DepthKernels, SearchFusionRegularisationMatchReference) {
   Gpu gpu;
   const Scene scene = test_scene();

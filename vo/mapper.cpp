@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cassert>
+#include <utility>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -351,8 +352,11 @@ void Mapper::record_regularise() {
                     {DEPTH_REGULARISE_STATES_OUT, &state_tmp_},
                     {DEPTH_REGULARISE_CAMERAS, &cams_buf_}},
                    regularise_params(),
-                   regularise_.groups_for(max_w_, max_h_, static_cast<uint32_t>(cams_.size())));
-  stream_.copy(state_tmp_, state_, size_t(total_px_) * sizeof(gpu::DepthState));
+                   regularise_.groups_for(max_w_,
+                                          (max_h_ + FLEXVO_REGULARISE_ROWS - 1) / FLEXVO_REGULARISE_ROWS,
+                                          static_cast<uint32_t>(cams_.size())));
+  // The output becomes the state (descriptors take the buffers' handles when recorded).
+  std::swap(state_, state_tmp_);
   stream_.end_stage();
 }
 
@@ -395,7 +399,8 @@ void Mapper::record_propagate(const Eigen::Isometry3d& rignew_from_rigk,
     if (c == 0) stream_.dispatch(prop_write_, buffers, params[c], groups);
     else stream_.dispatch_concurrent(prop_write_, buffers, params[c], groups);
   }
-  stream_.copy(state_tmp_, state_, size_t(total_px_) * sizeof(gpu::DepthState));
+  // The output becomes the state (descriptors take the buffers' handles when recorded).
+  std::swap(state_, state_tmp_);
   stream_.end_stage();
   key_cam_from_rig_ = cam_from_rig_new;
 }

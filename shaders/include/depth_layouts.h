@@ -27,6 +27,8 @@ namespace flexvo::gpu {
 // each pair's two list lengths follow it.
 #define FLEXVO_SEARCH_GROUP 64
 #define FLEXVO_SEARCH_LIST_HEADER 8
+// depth_regularise.comp: rows of one column per invocation (its dispatch covers height / this).
+#define FLEXVO_REGULARISE_ROWS 16
 // depth_fuse.comp:
 #define DEPTH_FUSE_STATES 0
 #define DEPTH_FUSE_CAMERAS 1
