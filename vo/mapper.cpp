@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <array>
 #include <cassert>
-#include <utility>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -355,8 +354,7 @@ void Mapper::record_regularise() {
                    regularise_.groups_for(max_w_,
                                           (max_h_ + FLEXVO_REGULARISE_ROWS - 1) / FLEXVO_REGULARISE_ROWS,
                                           static_cast<uint32_t>(cams_.size())));
-  // The output becomes the state (descriptors take the buffers' handles when recorded).
-  std::swap(state_, state_tmp_);
+  stream_.copy(state_tmp_, state_, size_t(total_px_) * sizeof(gpu::DepthState));
   stream_.end_stage();
 }
 
@@ -399,8 +397,7 @@ void Mapper::record_propagate(const Eigen::Isometry3d& rignew_from_rigk,
     if (c == 0) stream_.dispatch(prop_write_, buffers, params[c], groups);
     else stream_.dispatch_concurrent(prop_write_, buffers, params[c], groups);
   }
-  // The output becomes the state (descriptors take the buffers' handles when recorded).
-  std::swap(state_, state_tmp_);
+  stream_.copy(state_tmp_, state_, size_t(total_px_) * sizeof(gpu::DepthState));
   stream_.end_stage();
   key_cam_from_rig_ = cam_from_rig_new;
 }
