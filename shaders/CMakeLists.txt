@@ -1,7 +1,7 @@
 # Compiles every kernel; the generated arrays are linked into flexvo_runtime. Kernels with
 # variants are one source compiled with different defines (names as the runtime loads them).
 foreach(kernel u8_to_float downsample gradients depth_search depth_fuse depth_regularise
-               depth_propagate_zbuf depth_propagate_write stereo_match)
+               depth_propagate_zbuf depth_propagate_write depth_pack_rows stereo_match)
   flexvo_shader(${kernel} ${kernel}.comp)
 endforeach()
 flexvo_shader(depth_search_select depth_search.comp DEFINES FLEXVO_SEARCH_SELECT)

@@ -16,12 +16,13 @@
 
 // Intensities of pyramid levels 0 and 1 (half size; pixel centre x1 = x0 / 2 - 0.25), packed
 // at DepthCamera.offset and .offset1; level 1 serves the coarse pass of a search without prior.
+// As row pairs (depth_pack_rows.comp): a pixel's word holds it and the pixel below it.
 layout(std430, binding = DEPTH_SEARCH_KEY_INTENSITY) readonly buffer KeyIntensity {
-  float key_i[];
+  uint key_i[];
 };
 layout(std430, binding = DEPTH_SEARCH_KEY_GRADIENT) readonly buffer KeyGradient { vec2 key_g[]; };
 layout(std430, binding = DEPTH_SEARCH_FRAME_INTENSITY) readonly buffer FrameIntensity {
-  float frame_i[];
+  uint frame_i[];
 };
 layout(std430, binding = DEPTH_SEARCH_STATES) readonly buffer States { DepthState states[]; };
 layout(std430, binding = DEPTH_SEARCH_CAMERAS) readonly buffer Cameras { DepthCamera cams[]; };
@@ -48,7 +49,8 @@ Level level0(DepthCamera c) { return Level(c.offset, c.width, c.height); }
 Level level1(DepthCamera c) { return Level(c.offset1, max(c.width / 2u, 1u), max(c.height / 2u, 1u)); }
 
 // Bilinear samples, clamped to the image (level-0 callers stay inside; a level-0 window that
-// touches the border reaches up to 0.75 px beyond level 1's).
+// touches the border reaches up to 0.75 px beyond level 1's): two row-pair words, columns x0
+// and x0 + 1, each with rows y0 (low half) and y0 + 1 (high half).
 #define FLEXVO_BILINEAR(name, buf)                                                       \
   float name(Level l, vec2 pos) {                                                        \
     pos = clamp(pos, vec2(0.0), vec2(float(l.w - 1u), float(l.h - 1u)));                 \
@@ -56,7 +58,10 @@ Level level1(DepthCamera c) { return Level(c.offset1, max(c.width / 2u, 1u), max
     const int y0 = min(int(floor(pos.y)), max(int(l.h) - 2, 0));                         \
     const float ax = pos.x - float(x0), ay = pos.y - float(y0);                          \
     const uint i = l.off + uint(y0) * l.w + uint(x0);                                    \
-    return mix(mix(buf[i], buf[i + 1], ax), mix(buf[i + l.w], buf[i + l.w + 1], ax), ay); \
+    const uvec2 q = uvec2(buf[i], buf[i + 1]);                                           \
+    const vec2 top = vec2(q & 0xffffu) * (1.0 / 64.0);                                   \
+    const vec2 bottom = vec2(q >> 16u) * (1.0 / 64.0);                                   \
+    return mix(mix(top.x, top.y, ax), mix(bottom.x, bottom.y, ax), ay);                  \
   }
 FLEXVO_BILINEAR(sample_key, key_i)
 FLEXVO_BILINEAR(sample_frame, frame_i)

@@ -19,6 +19,7 @@
 #include "vo/eval/depth_eval.h"
 #include "vo/frame.h"
 #include "vo/io/dataset.h"
+#include "vo/keyframe_points.h"
 #include "vo/mapper.h"
 #include "vo/synth/synth.h"
 
@@ -379,6 +380,42 @@ TEST(DepthFusion, EquationsMatchHandComputedValues) {
   EXPECT_NEAR(gc[0].var / 0.0075, 1.0, 1e-5);
   EXPECT_NEAR(gc[1].var / 0.0075, 1.0, 1e-5);
   EXPECT_NEAR(gc[2].var / 0.008571429, 1.0, 1e-5);
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
+}
+
+// The search reads the intensities as row pairs (depth_pack_rows.comp): every word of levels 0
+// and 1 must hold the pyramid's pixel and the one below it exactly (the last row twice), on
+// sizes whose rows end inside a column of FLEXVO_PACK_ROWS and whose level 1 is odd.
+TEST(DepthKernels, RowPairsHoldThePyramidExactly) {
+  Gpu gpu;
+  const Rig rig = stereo_rig(157, 101, 140, 0.12);
+  const Frames key = render_rig(test_scene(), rig, Eigen::Isometry3d::Identity());
+  auto frame = gpu.frame(rig, key.images, 3);
+  Mapper mapper(gpu.ctx, rig, MapperOptions{});
+  mapper.set_keyframe(*frame, rest_poses(rig));
+  const auto rows = mapper.download_key_rows();
+  size_t compared = 0, wrong = 0, fractional = 0;
+  for (int c = 0; c < rig.num_cameras(); ++c) {
+    const HostPyramid pyr = download_pyramid(frame->pyramid(c));
+    const auto& cam = mapper.cameras()[c];
+    for (int level = 0; level < 2; ++level) {
+      const int w = int(pyr.sizes[level].width), h = int(pyr.sizes[level].height);
+      const uint32_t dst = level == 0 ? cam.offset : cam.offset1;
+      const float* img = pyr.intensity.data() + pyr.offsets[level];
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+          const uint32_t word = rows[dst + size_t(y) * w + x];
+          const float top = float(word & 0xffffu) / 64.0f, below = float(word >> 16) / 64.0f;
+          const float want_below = img[size_t(std::min(y + 1, h - 1)) * w + x];
+          wrong += top != img[size_t(y) * w + x] || below != want_below;
+          fractional += level == 1 && img[size_t(y) * w + x] != std::floor(img[size_t(y) * w + x]);
+          ++compared;
+        }
+    }
+  }
+  EXPECT_EQ(compared, size_t(2 * (157 * 101 + 78 * 50)));
+  EXPECT_EQ(wrong, 0u);
+  EXPECT_GT(fractional, 1000u) << "level 1 should hold fractional intensities";
   EXPECT_EQ(test::context().validation_message_count(), 0u);
 }
 

@@ -23,6 +23,7 @@ static_assert(sizeof(gpu::DepthPair) == 96);
 static_assert(sizeof(gpu::DepthSearchParams) == 80);
 static_assert(sizeof(gpu::DepthFuseParams) == 48);
 static_assert(sizeof(gpu::DepthRegulariseParams) == 32);
+static_assert(sizeof(gpu::DepthPackParams) == 16);
 static_assert(sizeof(gpu::DepthPropagateParams) == 96);
 
 namespace {
@@ -131,10 +132,12 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
                                 sizeof(gpu::DepthPropagateParams), kLocal2d, {}});
   prop_write_ = vk::Kernel(ctx, {"depth_propagate_write", DEPTH_PROPAGATE_WRITE_BINDINGS,
                                  sizeof(gpu::DepthPropagateParams), kLocal2d, {}});
+  pack_rows_ = vk::Kernel(ctx, {"depth_pack_rows", DEPTH_PACK_BINDINGS, sizeof(gpu::DepthPackParams),
+                                kLocal2d, {}});
 
-  key_intensity_ = vk::Buffer(ctx, intensity_px * sizeof(float));
   key_gradient_ = vk::Buffer(ctx, size_t(total_px_) * 2 * sizeof(float));
-  frame_intensity_ = vk::Buffer(ctx, intensity_px * sizeof(float));
+  key_rows_ = vk::Buffer(ctx, intensity_px * sizeof(uint32_t));
+  frame_rows_ = vk::Buffer(ctx, intensity_px * sizeof(uint32_t));
   state_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(gpu::DepthState));
   state_tmp_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(gpu::DepthState));
   cams_buf_ = vk::Buffer(ctx, cams_.size() * sizeof(gpu::DepthCamera));
@@ -148,9 +151,9 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
   search_items_.fill_zero();
   zbuf_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(uint32_t));
   cams_buf_.upload(cams_.data(), cams_.size() * sizeof(gpu::DepthCamera));
-  key_intensity_.fill_zero();
   key_gradient_.fill_zero();
-  frame_intensity_.fill_zero();
+  key_rows_.fill_zero();
+  frame_rows_.fill_zero();
   state_.fill_zero();
   state_tmp_.fill_zero();
   obs_.fill_zero();
@@ -243,25 +246,41 @@ void Mapper::submit() {
   }
 }
 
-void Mapper::record_copy_images(const GpuFrame& frame, vk::Buffer& intensity,
-                                vk::Buffer* gradient) {
+void Mapper::record_copy_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient) {
   if (frame.num_cameras() != static_cast<int>(cams_.size()))
     throw Error("mapper: frame has " + std::to_string(frame.num_cameras()) +
                 " camera(s), the rig " + std::to_string(cams_.size()));
   if (frame.num_levels() < 2)
     throw Error("mapper: frame pyramids need at least 2 levels (the coarse search reads level 1)");
+  // Levels 0 and 1 of every camera as the search's row pairs (depth_pack_rows.comp); the
+  // dispatches write disjoint ranges and may overlap.
+  stream_.begin_stage("images");
+  bool first = true;
   for (size_t c = 0; c < cams_.size(); ++c) {
     const auto& pyr = frame.pyramid(static_cast<int>(c));
-    const size_t n = size_t(cams_[c].width) * cams_[c].height;
-    stream_.copy(pyr.intensity, intensity, n * sizeof(float), pyr.offsets[0] * sizeof(float),
-                 cams_[c].offset * sizeof(float));
-    const size_t n1 = size_t(pyr.sizes[1].width) * pyr.sizes[1].height;
-    stream_.copy(pyr.intensity, intensity, n1 * sizeof(float), pyr.offsets[1] * sizeof(float),
-                 cams_[c].offset1 * sizeof(float));
-    if (gradient)
+    for (int level = 0; level < 2; ++level) {
+      gpu::DepthPackParams p{};
+      p.src_offset = pyr.offsets[level];
+      p.dst_offset = level == 0 ? cams_[c].offset : cams_[c].offset1;
+      p.width = pyr.sizes[level].width;
+      p.height = pyr.sizes[level].height;
+      const std::initializer_list<vk::Binding> buffers = {{DEPTH_PACK_INTENSITY, &pyr.intensity},
+                                                          {DEPTH_PACK_ROW_PAIRS, &rows}};
+      const auto groups =
+          pack_rows_.groups_for(p.width, (p.height + FLEXVO_PACK_ROWS - 1) / FLEXVO_PACK_ROWS);
+      if (first) stream_.dispatch(pack_rows_, buffers, p, groups);
+      else stream_.dispatch_concurrent(pack_rows_, buffers, p, groups);
+      first = false;
+    }
+  }
+  if (gradient)
+    for (size_t c = 0; c < cams_.size(); ++c) {
+      const auto& pyr = frame.pyramid(static_cast<int>(c));
+      const size_t n = size_t(cams_[c].width) * cams_[c].height;
       stream_.copy(pyr.gradient, *gradient, n * 2 * sizeof(float),
                    pyr.offsets[0] * 2 * sizeof(float), cams_[c].offset * 2 * sizeof(float));
-  }
+    }
+  stream_.end_stage();
 }
 
 std::vector<MapperPair> Mapper::make_pairs(
@@ -298,7 +317,7 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
   if (last_pairs_.empty()) return;
   // Host writes before recording: the Stream contract (nothing in flight uses pairs_buf_).
   pairs_buf_.upload(last_pairs_.data(), last_pairs_.size() * sizeof(gpu::DepthPair));
-  const vk::Buffer& frame = static_stereo ? key_intensity_ : frame_intensity_;
+  const vk::Buffer& frame = static_stereo ? key_rows_ : frame_rows_;
   stream_.begin_stage(static_stereo ? "static_stereo_search" : "search");
   stream_.fill(search_counters_, 0u);
   pending_counters_ = true;
@@ -310,7 +329,7 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
   lists[2] = lists[5] = num_pairs;
   stream_.update(search_lists_, lists.data(), lists.size() * sizeof(uint32_t));
   const std::initializer_list<vk::Binding> buffers = {
-      {DEPTH_SEARCH_KEY_INTENSITY, &key_intensity_},
+      {DEPTH_SEARCH_KEY_INTENSITY, &key_rows_},
       {DEPTH_SEARCH_KEY_GRADIENT, &key_gradient_},
       {DEPTH_SEARCH_FRAME_INTENSITY, &frame},
       {DEPTH_SEARCH_STATES, &state_},
@@ -407,7 +426,7 @@ void Mapper::set_keyframe(const GpuFrame& frame,
   if (cam_from_rig.size() != cams_.size())
     throw Error("mapper: " + std::to_string(cam_from_rig.size()) +
                 " cam_from_rig pose(s) for a rig of " + std::to_string(cams_.size()));
-  record_copy_images(frame, key_intensity_, &key_gradient_);
+  record_copy_images(frame, key_rows_, &key_gradient_);
   key_cam_from_rig_ = cam_from_rig;
   times_.clear();
   counters_.clear();
@@ -422,7 +441,7 @@ void Mapper::initialise(const GpuFrame& frame,
     throw Error("mapper: " + std::to_string(cam_from_rig.size()) +
                 " cam_from_rig pose(s) for a rig of " + std::to_string(cams_.size()));
   key_cam_from_rig_ = cam_from_rig;
-  record_copy_images(frame, key_intensity_, &key_gradient_);
+  record_copy_images(frame, key_rows_, &key_gradient_);
   stream_.fill(state_, 0u);
   record_search(make_pairs(pairs_.static_pairs, Eigen::Isometry3d::Identity(), cam_from_rig),
                 true);
@@ -436,7 +455,7 @@ void Mapper::update(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_ri
   times_.clear();
   counters_.clear();
   const auto pairs = make_pairs(pairs_.dynamic_pairs, rigf_from_rigk, cam_from_rig_frame);
-  record_copy_images(frame, frame_intensity_, nullptr);
+  record_copy_images(frame, frame_rows_, nullptr);
   record_search(pairs, false);
   record_fuse();
   record_regularise();
@@ -449,7 +468,7 @@ void Mapper::propagate_to(const GpuFrame& frame, const Eigen::Isometry3d& rignew
   counters_.clear();
   record_propagate(rignew_from_rigk, cam_from_rig_new);
   record_regularise();
-  record_copy_images(frame, key_intensity_, &key_gradient_);
+  record_copy_images(frame, key_rows_, &key_gradient_);
   if (!pairs_.static_pairs.empty()) {
     record_search(
         make_pairs(pairs_.static_pairs, Eigen::Isometry3d::Identity(), cam_from_rig_new), true);
@@ -462,7 +481,7 @@ void Mapper::propagate_to(const GpuFrame& frame, const Eigen::Isometry3d& rignew
 void Mapper::search(const GpuFrame* frame, const std::vector<MapperPair>& pairs) {
   times_.clear();
   counters_.clear();
-  if (frame) record_copy_images(*frame, frame_intensity_, nullptr);
+  if (frame) record_copy_images(*frame, frame_rows_, nullptr);
   record_search(pairs, frame == nullptr);
   submit();
 }
@@ -509,14 +528,26 @@ void Mapper::upload_observations(const std::vector<gpu::DepthObs>& obs) {
   obs_.upload(obs.data(), obs.size() * sizeof(gpu::DepthObs));
 }
 
+namespace {
+// The intensities of row-pair words (their low halves, exact: depth_pack_rows.comp).
+std::vector<float> intensities_of(const std::vector<uint32_t>& rows) {
+  std::vector<float> out(rows.size());
+  for (size_t i = 0; i < rows.size(); ++i) out[i] = float(rows[i] & 0xffffu) / 64.0f;
+  return out;
+}
+}  // namespace
+
 std::vector<float> Mapper::download_key_intensity() const {
-  return key_intensity_.download_vector<float>(key_intensity_.size() / sizeof(float));
+  return intensities_of(download_key_rows());
+}
+std::vector<uint32_t> Mapper::download_key_rows() const {
+  return key_rows_.download_vector<uint32_t>(key_rows_.size() / sizeof(uint32_t));
 }
 std::vector<float> Mapper::download_key_gradient() const {
   return key_gradient_.download_vector<float>(size_t(total_px_) * 2);
 }
 std::vector<float> Mapper::download_frame_intensity() const {
-  return frame_intensity_.download_vector<float>(frame_intensity_.size() / sizeof(float));
+  return intensities_of(frame_rows_.download_vector<uint32_t>(frame_rows_.size() / sizeof(uint32_t)));
 }
 
 void Mapper::set_depth(const std::vector<cv::Mat>& idepth, const std::vector<cv::Mat>& var) {

@@ -154,6 +154,8 @@ class Mapper {
   // Host copies of what the kernels read (packed over cameras; the intensities hold level 0 of
   // every camera, then level 1 at DepthCamera::offset1).
   std::vector<float> download_key_intensity() const;
+  // The row-pair words the search reads (depth_pack_rows.comp), packed like the intensities.
+  std::vector<uint32_t> download_key_rows() const;
   std::vector<float> download_key_gradient() const;  // gx, gy interleaved
   std::vector<float> download_frame_intensity() const;
   const std::vector<gpu::DepthCamera>& cameras() const { return cams_; }
@@ -164,7 +166,9 @@ class Mapper {
   gpu::DepthRegulariseParams regularise_params() const;
 
  private:
-  void record_copy_images(const GpuFrame& frame, vk::Buffer& intensity, vk::Buffer* gradient);
+  // The frame's levels 0 and 1 as the search's row pairs into `rows` (depth_pack_rows.comp),
+  // and level 0's gradient into `gradient` (if given).
+  void record_copy_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient);
   void record_search(const std::vector<MapperPair>& pairs, bool static_stereo);
   void record_fuse();
   void record_regularise();
@@ -185,10 +189,11 @@ class Mapper {
   std::vector<gpu::DepthPair> last_pairs_;
   size_t last_pair_count_ = 0;
 
-  vk::Kernel select_, search_prior_, search_, fuse_, regularise_, prop_zbuf_, prop_write_;
+  vk::Kernel select_, search_prior_, search_, fuse_, regularise_, prop_zbuf_, prop_write_, pack_rows_;
   // search_lists_: the indirect dispatch sizes and list lengths (depth_layouts.h), search_items_:
   // the listed pixels, one slot per observation.
-  vk::Buffer key_intensity_, key_gradient_, frame_intensity_, state_, state_tmp_, cams_buf_,
+  // key_rows_ / frame_rows_: the intensities as the search reads them (depth_pack_rows.comp).
+  vk::Buffer key_gradient_, key_rows_, frame_rows_, state_, state_tmp_, cams_buf_,
       pairs_buf_, obs_, zbuf_, search_counters_, search_lists_, search_items_;
   bool pending_counters_ = false, pending_static_ = false;
   vk::Stream stream_;

@@ -29,6 +29,11 @@ namespace flexvo::gpu {
 #define FLEXVO_SEARCH_LIST_HEADER 8
 // depth_regularise.comp: rows of one column per invocation (its dispatch covers height / this).
 #define FLEXVO_REGULARISE_ROWS 16
+// depth_pack_rows.comp: row pairs of the intensities, FLEXVO_PACK_ROWS rows per invocation.
+#define DEPTH_PACK_INTENSITY 0
+#define DEPTH_PACK_ROW_PAIRS 1
+#define DEPTH_PACK_BINDINGS 2
+#define FLEXVO_PACK_ROWS 16
 // depth_fuse.comp:
 #define DEPTH_FUSE_STATES 0
 #define DEPTH_FUSE_CAMERAS 1
@@ -155,6 +160,14 @@ struct DepthRegulariseParams {
   int min_support;      // fewer agreeing neighbours: removed as isolated
   int fill_min;         // invalid pixel with at least this many valid neighbours: filled
   uint smoothing;       // 0: no smoothing (removal and filling only)
+};
+
+// depth_pack_rows.comp: one camera's pyramid level, from its pyramid to the mapper's buffer.
+struct DepthPackParams {
+  uint src_offset;  // first pixel of the level in the camera's pyramid
+  uint dst_offset;  // DepthCamera.offset or .offset1
+  uint width;
+  uint height;
 };
 
 // depth_propagate_*.comp: forward warp of one camera's state to the new keyframe.
