@@ -819,6 +819,20 @@ TEST(DepthMapper, RefusesFramesWithoutLevelOne) {
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
 }
 
+// The mapper's buffers hold the rig's image sizes: a frame of another size is refused, naming
+// both, before anything is written beyond a camera's range.
+TEST(DepthMapper, RefusesFramesOfAnotherSize) {
+  Gpu gpu;
+  const Rig rig = stereo_rig(64, 48, 60, 0.2);
+  Mapper mapper(gpu.ctx, rig, MapperOptions{});
+  const Rig other = stereo_rig(66, 48, 60, 0.2);
+  const Frames f = render_rig(test_scene(), other, Eigen::Isometry3d::Identity());
+  auto frame = gpu.frame(other, f.images);
+  FLEXVO_EXPECT_ERROR(mapper.initialise(*frame, rest_poses(rig)),
+                      "mapper: camera 0 of the frame is 66x48, the rig's 64x48");
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
+}
+
 // The search lists are dispatched along x alone (at most 65535 workgroups of 64): a larger
 // camera is refused by name before any buffer is made.
 TEST(DepthMapper, RefusesCamerasBeyondOneSearchDispatch) {

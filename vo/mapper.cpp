@@ -258,6 +258,14 @@ void Mapper::record_copy_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buf
   bool first = true;
   for (size_t c = 0; c < cams_.size(); ++c) {
     const auto& pyr = frame.pyramid(static_cast<int>(c));
+    // The packed buffers hold exactly the rig's sizes: a frame of other sizes would write
+    // beyond its camera's range.
+    const uint32_t w = cams_[c].width, h = cams_[c].height;
+    if (pyr.sizes[0].width != w || pyr.sizes[0].height != h ||
+        pyr.sizes[1].width != std::max(w / 2, 1u) || pyr.sizes[1].height != std::max(h / 2, 1u))
+      throw Error("mapper: camera " + std::to_string(c) + " of the frame is " +
+                  std::to_string(pyr.sizes[0].width) + "x" + std::to_string(pyr.sizes[0].height) +
+                  ", the rig's " + std::to_string(w) + "x" + std::to_string(h));
     for (int level = 0; level < 2; ++level) {
       gpu::DepthPackParams p{};
       p.src_offset = pyr.offsets[level];
