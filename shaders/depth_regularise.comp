@@ -81,9 +81,6 @@ void main() {
     }
     const uint idx = cam.offset + y * cam.width + x;
     DepthState s = state_in[idx];
-    int valid = 0;
-    [[unroll]] for (int k = 0; k < kSide * kSide; ++k)
-      if (k != kCentre && qok[k]) ++valid;
 
     // One pass for both cases (on a SIMD device every lane runs both sides of a branch that
     // its vector diverges on): the inverse-variance mean of the valid neighbours (a hole's
@@ -92,8 +89,10 @@ void main() {
     // own variance counts as 0). Same sums in the same order as separate passes.
     const bool has = s.validity > 0;
     float sw_all = 0.0, swd_all = 0.0;
+    int valid = 0;
     [[unroll]] for (int k = 0; k < kSide * kSide; ++k) {
       if (k == kCentre || !qok[k]) continue;
+      ++valid;
       sw_all += 1.0 / qv[k];
       swd_all += qd[k] / qv[k];
     }

@@ -246,7 +246,7 @@ void Mapper::submit() {
   }
 }
 
-void Mapper::record_copy_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient) {
+void Mapper::record_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient) {
   if (frame.num_cameras() != static_cast<int>(cams_.size()))
     throw Error("mapper: frame has " + std::to_string(frame.num_cameras()) +
                 " camera(s), the rig " + std::to_string(cams_.size()));
@@ -434,7 +434,7 @@ void Mapper::set_keyframe(const GpuFrame& frame,
   if (cam_from_rig.size() != cams_.size())
     throw Error("mapper: " + std::to_string(cam_from_rig.size()) +
                 " cam_from_rig pose(s) for a rig of " + std::to_string(cams_.size()));
-  record_copy_images(frame, key_rows_, &key_gradient_);
+  record_images(frame, key_rows_, &key_gradient_);
   key_cam_from_rig_ = cam_from_rig;
   times_.clear();
   counters_.clear();
@@ -449,7 +449,7 @@ void Mapper::initialise(const GpuFrame& frame,
     throw Error("mapper: " + std::to_string(cam_from_rig.size()) +
                 " cam_from_rig pose(s) for a rig of " + std::to_string(cams_.size()));
   key_cam_from_rig_ = cam_from_rig;
-  record_copy_images(frame, key_rows_, &key_gradient_);
+  record_images(frame, key_rows_, &key_gradient_);
   stream_.fill(state_, 0u);
   record_search(make_pairs(pairs_.static_pairs, Eigen::Isometry3d::Identity(), cam_from_rig),
                 true);
@@ -463,7 +463,7 @@ void Mapper::update(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_ri
   times_.clear();
   counters_.clear();
   const auto pairs = make_pairs(pairs_.dynamic_pairs, rigf_from_rigk, cam_from_rig_frame);
-  record_copy_images(frame, frame_rows_, nullptr);
+  record_images(frame, frame_rows_, nullptr);
   record_search(pairs, false);
   record_fuse();
   record_regularise();
@@ -476,7 +476,7 @@ void Mapper::propagate_to(const GpuFrame& frame, const Eigen::Isometry3d& rignew
   counters_.clear();
   record_propagate(rignew_from_rigk, cam_from_rig_new);
   record_regularise();
-  record_copy_images(frame, key_rows_, &key_gradient_);
+  record_images(frame, key_rows_, &key_gradient_);
   if (!pairs_.static_pairs.empty()) {
     record_search(
         make_pairs(pairs_.static_pairs, Eigen::Isometry3d::Identity(), cam_from_rig_new), true);
@@ -489,7 +489,7 @@ void Mapper::propagate_to(const GpuFrame& frame, const Eigen::Isometry3d& rignew
 void Mapper::search(const GpuFrame* frame, const std::vector<MapperPair>& pairs) {
   times_.clear();
   counters_.clear();
-  if (frame) record_copy_images(*frame, frame_rows_, nullptr);
+  if (frame) record_images(*frame, frame_rows_, nullptr);
   record_search(pairs, frame == nullptr);
   submit();
 }

@@ -168,7 +168,7 @@ class Mapper {
  private:
   // The frame's levels 0 and 1 as the search's row pairs into `rows` (depth_pack_rows.comp),
   // and level 0's gradient into `gradient` (if given).
-  void record_copy_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient);
+  void record_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient);
   void record_search(const std::vector<MapperPair>& pairs, bool static_stereo);
   void record_fuse();
   void record_regularise();
