@@ -41,6 +41,15 @@ TEST(TrackOptions, DefaultsValidAndBadFieldsNamed) {
   EXPECT_NE(test::error_of([&] { o.validate("tracker."); }).find("workgroup_size"),
             std::string::npos);
   o = {};
+  o.points_per_invocation = -1;
+  EXPECT_EQ(test::error_of([&] { o.validate("tracker."); }),
+            "tracker.points_per_invocation: must be >= 1, or 0 for the device's choice, got -1");
+  // 0: the device's choice, 16 on a CPU device (lavapipe), 4 on a GPU; a value >= 1 is kept.
+  EXPECT_EQ(points_per_invocation_for(0, "cpu"), 16);
+  EXPECT_EQ(points_per_invocation_for(0, "discrete"), 4);
+  EXPECT_EQ(points_per_invocation_for(0, "integrated"), 4);
+  EXPECT_EQ(points_per_invocation_for(7, "cpu"), 7);
+  o = {};
   o.noise_sigma = 0;
   EXPECT_NE(test::error_of([&] { o.validate("tracker."); }).find("noise_sigma"), std::string::npos);
   o = {};

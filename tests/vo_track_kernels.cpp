@@ -69,6 +69,9 @@ struct ParityCase {
   int level;
   const char* reduction;
   bool depth_variance = false;  // weight residuals by a per-point depth variance
+  // Points per invocation; 0 is the device's choice (16 on lavapipe), which with 64
+  // invocations puts several workgroups and a partial last one on level 0.
+  int points_per_invocation = 3;
 };
 
 // A variance field that spans certain to very uncertain points (sigma 0 to 40% of the depth).
@@ -118,7 +121,7 @@ TEST_P(TrackKernelParity, MatchesReference) {
   const double huber = 6.0;
   if (std::string(pc.reduction) == "subgroup" && !ctx.info().subgroup_arithmetic)
     GTEST_SKIP() << "no subgroup arithmetic on " << ctx.info().name;
-  TrackKernels kernels(ctx, 64, 3, pc.reduction);
+  TrackKernels kernels(ctx, 64, pc.points_per_invocation, pc.reduction);
   kernels.record_frame(stream, frame);
   std::vector<float> debug;
   // Per pair: the same-camera pairs unweighted, as the tracker's default "cross" has them.
@@ -205,10 +208,11 @@ TEST_P(TrackKernelParity, MatchesReference) {
     EXPECT_EQ(down_weighted, 0);
   }
   test::diagf(
-      "[ parity ] %s level %d brightness %d: max rel err H %.2e g %.2e; "
+      "[ parity ] %s level %d brightness %d, %d points per invocation: max rel err H %.2e g %.2e; "
       "per point |dr| %.2e, |dJ|/max|J| %.2e; depth-variance weight < 0.5 / > 0.95: %d / %d "
       "of %d\n",
-      pc.reduction, pc.level, pc.brightness ? 1 : 0, worst_h, worst_g, worst_r, worst_j,
+      pc.reduction, pc.level, pc.brightness ? 1 : 0,
+      points_per_invocation_for(pc.points_per_invocation, ctx.info().type), worst_h, worst_g, worst_r, worst_j,
       down_weighted, near_certain, total_valid);
   EXPECT_EQ(ctx.validation_message_count(), 0u);
 }
@@ -221,7 +225,9 @@ INSTANTIATE_TEST_SUITE_P(Levels, TrackKernelParity,
                                            ParityCase{false, 0, "subgroup"},
                                            ParityCase{true, 1, "subgroup"},
                                            ParityCase{true, 0, "shared", true},
-                                           ParityCase{false, 1, "shared", true}));
+                                           ParityCase{false, 1, "shared", true},
+                                           ParityCase{true, 0, "subgroup", false, 16},
+                                           ParityCase{false, 0, "shared", true, 0}));
 
 // Smooth analytic images with exact gradients, so that numeric differences of the energy see
 // exactly the gradient the Jacobian uses.

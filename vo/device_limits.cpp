@@ -17,7 +17,8 @@ void check_rig_fits_device(const vk::Context& ctx, const Rig& rig, const Tracker
   vkGetPhysicalDeviceProperties(ctx.physical_device(), &props);
   const VkPhysicalDeviceLimits& limits = props.limits;
   const uint64_t points_per_group =
-      uint64_t(std::max(1, tracker.workgroup_size)) * uint64_t(std::max(1, tracker.points_per_invocation));
+      uint64_t(std::max(1, tracker.workgroup_size)) *
+      uint64_t(points_per_invocation_for(tracker.points_per_invocation, ctx.info().type));
   uint64_t total_px = 0;
   for (int c = 0; c < rig.num_cameras(); ++c) {
     const auto& cam = rig.cameras[c];

@@ -102,11 +102,14 @@ struct TrackerOptions {
   // only marks what no converged track gives (docs/decisions.md, "Wrong basins").
   double ok_rms = 20.0;    // intensity units
   double weak_rms = 20.0;  // intensity units
-  // Workgroup size of the residual kernel (power of two) and points per invocation. Both
-  // untuned; 128 is a multiple of the usual subgroup sizes (32, 64), and auto's subgroup
-  // reduction takes workgroups up to 256.
+  // Workgroup size of the residual kernel (power of two); 128 is a multiple of the usual
+  // subgroup sizes (32, 64), and auto's subgroup reduction takes workgroups up to 256.
   int workgroup_size = 128;
-  int points_per_invocation = 4;
+  // Points each invocation of the residual kernel sums before the workgroup reduction; 0 is
+  // the device's choice (points_per_invocation_for): 16 on a CPU device such as lavapipe,
+  // where the reduction's barrier and subgroup sums cost as much as the points they sum, 4 on
+  // a GPU, where the workgroups must stay many (docs/decisions.md, "Points per invocation").
+  int points_per_invocation = 0;
   // Workgroup reduction: "auto" (subgroup where the device has subgroup arithmetic and the
   // workgroup has <= 256 invocations, else shared memory), "subgroup", "shared".
   std::string reduction = "auto";
@@ -135,7 +138,9 @@ struct TrackerOptions {
     check_option(!(workgroup_size < 8 || (workgroup_size & (workgroup_size - 1)) != 0),
                  prefix + "workgroup_size",
                  "must be a power of two >= 8, got " + std::to_string(workgroup_size));
-    check_option(!(points_per_invocation < 1), prefix + "points_per_invocation", "must be >= 1");
+    check_option(!(points_per_invocation < 0), prefix + "points_per_invocation",
+                 "must be >= 1, or 0 for the device's choice, got " +
+                     std::to_string(points_per_invocation));
     check_option(depth_variance_weighting == "off" || depth_variance_weighting == "cross" ||
                      depth_variance_weighting == "all",
                  prefix + "depth_variance_weighting",
@@ -145,5 +150,12 @@ struct TrackerOptions {
                  "expected auto, subgroup or shared, got '" + reduction + "'");
   }
 };
+
+// The residual kernel's points per invocation: `option` when it is >= 1, else 16 on a CPU
+// device (device type "cpu", see vk::DeviceInfo::type) and 4 on any other.
+inline int points_per_invocation_for(int option, const std::string& device_type) {
+  if (option >= 1) return option;
+  return device_type == "cpu" ? 16 : 4;
+}
 
 }  // namespace flexvo

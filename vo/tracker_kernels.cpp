@@ -45,7 +45,8 @@ TrackKernels::TrackKernels(vk::Context& ctx, int workgroup_size, int points_per_
                            const std::string& reduction)
     : ctx_(ctx),
       workgroup_(static_cast<uint32_t>(workgroup_size)),
-      per_invocation_(static_cast<uint32_t>(points_per_invocation)) {
+      per_invocation_(static_cast<uint32_t>(
+          points_per_invocation_for(points_per_invocation, ctx.info().type))) {
   // The subgroup variant keeps at most 64 subgroup partials: <= 256 invocations covers any
   // subgroup size >= 4, whatever size the device reports.
   const bool can_subgroup = ctx.info().subgroup_arithmetic && workgroup_ <= 256;

@@ -44,6 +44,7 @@ struct PairState {
 
 class TrackKernels {
  public:
+  // points_per_invocation: >= 1, or 0 for the device's choice (points_per_invocation_for).
   // reduction: "auto", "subgroup" or "shared" (see TrackerOptions::reduction). Throws
   // flexvo::Error when "subgroup" is asked for on a device that cannot run it.
   TrackKernels(vk::Context& ctx, int workgroup_size, int points_per_invocation,
