@@ -345,11 +345,16 @@ TEST(CliRun, ImagesBeyondTheDeviceLimitsAreRefused) {
   std::string text;
   EXPECT_EQ(test::run_command(cli() + " run " + big.string() + " --out " + out.string(), &text), 1)
       << text;
-  // lavapipe: 65535 workgroups; a GPU with more: 128 MiB to 4 GiB per storage buffer.
-  const bool groups =
-      text.find("error: " + big.string() + ": cameras[0] (cam0): 60000x60000 pixels need up to "
-                "7031250 tracker workgroups of 512 points, beyond the device's "
-                "maxComputeWorkGroupCount[0] of ") != std::string::npos;
+  // lavapipe: 65535 workgroups; a GPU with more: 128 MiB to 4 GiB per storage buffer. The
+  // tracker's workgroups hold 128 invocations of 16 points on a CPU device, of 4 on a GPU
+  // (tracker.points_per_invocation: 0, the device's choice).
+  auto groups_of = [&](const std::string& count, const std::string& points) {
+    return text.find("error: " + big.string() + ": cameras[0] (cam0): 60000x60000 pixels need "
+                     "up to " + count + " tracker workgroups of " + points +
+                     " points, beyond the device's maxComputeWorkGroupCount[0] of ") !=
+           std::string::npos;
+  };
+  const bool groups = groups_of("1757813", "2048") || groups_of("7031250", "512");
   const bool buffer =
       text.find("error: " + big.string() + ": cameras: 7200000000 pixels in 2 camera(s) need a "
                 "storage buffer of 288000000000 bytes for the depth observations, beyond the "

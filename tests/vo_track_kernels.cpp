@@ -208,12 +208,12 @@ TEST_P(TrackKernelParity, MatchesReference) {
     EXPECT_EQ(down_weighted, 0);
   }
   test::diagf(
-      "[ parity ] %s level %d brightness %d, %d points per invocation: max rel err H %.2e g %.2e; "
-      "per point |dr| %.2e, |dJ|/max|J| %.2e; depth-variance weight < 0.5 / > 0.95: %d / %d "
-      "of %d\n",
+      "[ parity ] %s level %d brightness %d, %d points per invocation: max rel err H %.2e "
+      "g %.2e; per point |dr| %.2e, |dJ|/max|J| %.2e; depth-variance weight < 0.5 / > 0.95: "
+      "%d / %d of %d\n",
       pc.reduction, pc.level, pc.brightness ? 1 : 0,
-      points_per_invocation_for(pc.points_per_invocation, ctx.info().type), worst_h, worst_g, worst_r, worst_j,
-      down_weighted, near_certain, total_valid);
+      points_per_invocation_for(pc.points_per_invocation, ctx.info().type), worst_h, worst_g,
+      worst_r, worst_j, down_weighted, near_certain, total_valid);
   EXPECT_EQ(ctx.validation_message_count(), 0u);
 }
 
