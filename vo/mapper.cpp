@@ -537,6 +537,9 @@ void Mapper::upload_observations(const std::vector<gpu::DepthObs>& obs) {
 }
 
 namespace {
+std::vector<uint32_t> words_of(const vk::Buffer& rows) {
+  return rows.download_vector<uint32_t>(rows.size() / sizeof(uint32_t));
+}
 // The intensities of row-pair words (their low halves, exact: depth_pack_rows.comp).
 std::vector<float> intensities_of(const std::vector<uint32_t>& rows) {
   std::vector<float> out(rows.size());
@@ -546,16 +549,14 @@ std::vector<float> intensities_of(const std::vector<uint32_t>& rows) {
 }  // namespace
 
 std::vector<float> Mapper::download_key_intensity() const {
-  return intensities_of(download_key_rows());
+  return intensities_of(words_of(key_rows_));
 }
-std::vector<uint32_t> Mapper::download_key_rows() const {
-  return key_rows_.download_vector<uint32_t>(key_rows_.size() / sizeof(uint32_t));
-}
+std::vector<uint32_t> Mapper::download_key_rows() const { return words_of(key_rows_); }
 std::vector<float> Mapper::download_key_gradient() const {
   return key_gradient_.download_vector<float>(size_t(total_px_) * 2);
 }
 std::vector<float> Mapper::download_frame_intensity() const {
-  return intensities_of(frame_rows_.download_vector<uint32_t>(frame_rows_.size() / sizeof(uint32_t)));
+  return intensities_of(words_of(frame_rows_));
 }
 
 void Mapper::set_depth(const std::vector<cv::Mat>& idepth, const std::vector<cv::Mat>& var) {
