@@ -66,6 +66,40 @@ TEST(Odometry, KittiLikeRigidStereoL2LS) {
   EXPECT_TRUE(run.results[0].is_keyframe);
 }
 
+// The keyframe rules one at a time, every other rule out of reach: keyframe.first_distance
+// replaces the first keyframe of a map and no later one; keyframe.rms_ratio makes keyframes
+// as the residual grows with the distance from the keyframe.
+TEST(Odometry, KeyframeRulesFirstDistanceAndResidualRatio) {
+  auto ds = open_dataset(render_kitti_like(12));
+  auto keyframes = [&](double first_distance, double rms_ratio) {
+    OdometryOptions o;
+    o.rig_model = "rigid";
+    o.pairs = "L2L+S";
+    o.keyframe.distance = 1e6;
+    o.keyframe.first_distance = first_distance;
+    o.keyframe.rms_ratio = rms_ratio;
+    o.keyframe.angle_deg = 1e6;
+    o.keyframe.min_valid_share = 0;
+    o.keyframe.max_frames = 1000;
+    std::vector<size_t> out;
+    const auto run = run_all(*ds, o);
+    for (size_t i = 0; i < run.results.size(); ++i) {
+      EXPECT_NE(run.results[i].status, OdometryStatus::kLost) << "frame " << i;
+      if (run.results[i].is_keyframe) out.push_back(i);
+    }
+    return out;
+  };
+  EXPECT_EQ(keyframes(1e6, 0), std::vector<size_t>{0});
+  // kitti-like moves about 0.26 m per frame with a mean inverse depth near 0.1-0.2 per m: the
+  // first keyframe goes within a few frames at 0.12, and its successor stays.
+  const auto first = keyframes(0.12, 0);
+  ASSERT_EQ(first.size(), 2u);
+  EXPECT_LE(first[1], 6u);
+  const auto by_rms = keyframes(1e6, 1.05);
+  test::diag() << "keyframes by rms_ratio 1.05: " << by_rms.size() << " in 12 frames\n";
+  EXPECT_GE(by_rms.size(), 2u);
+}
+
 // image_scale (a speed option): the pipeline runs on the cameras resampled to half size, with
 // the pyramid's pixel-centre convention, and still follows the ground truth. Images of the
 // wrong size are refused against the size given, not resampled; a scale that leaves fewer
@@ -302,6 +336,14 @@ TEST(Odometry, RejectsBadOptionsAndPairs) {
   FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o),
                       "options: keyframe.min_valid_share: expected a number in [0, 1], found 1.5");
   o = {};
+  o.keyframe.rms_ratio = 0.9;
+  FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o),
+                      "options: keyframe.rms_ratio: expected 0 (off) or a ratio > 1, found 0.9");
+  o = {};
+  o.keyframe.first_distance = 0;
+  FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o),
+                      "options: keyframe.first_distance: expected a positive number, found 0");
+  o = {};
   FLEXVO_EXPECT_ERROR(o.set("tracker.huber_k", "abc", "--set"),
                       "--set: tracker.huber_k: expected a number, found 'abc'");
 }
@@ -324,7 +366,7 @@ TEST(Odometry, OptionsYamlRoundTripAndUnknownKeys) {
   FLEXVO_EXPECT_ERROR(OdometryOptions::from_yaml(dir / "bad.yaml"),
                       (dir / "bad.yaml").string() +
                           ": unknown option 'keyframe.distanse' (known in keyframe.: distance, "
-                          "angle_deg, min_valid_share, max_frames)");
+                          "first_distance, rms_ratio, angle_deg, min_valid_share, max_frames)");
   {
     std::ofstream f(dir / "range.yaml");
     f << "pyramid_levels: 12\n";

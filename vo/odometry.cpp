@@ -91,6 +91,9 @@ struct Odometry::Impl {
     bool lost = false;
     bool suspect = false;  // residual far above the recent frames' (suspect_rms_ratio)
     bool runaway = false;  // lost because a rig parameter left its plausible range
+    // residual_rms over the median of the last tracked frames' (NaN without them): the
+    // keyframe's growing staleness (keyframe.rms_ratio).
+    double rms_ratio = std::numeric_limits<double>::quiet_NaN();
   };
   // What the map does with a tracked frame (decide_keyframe).
   enum class MapStep { kReinitialise, kNone, kRefine, kNewKeyframe };
@@ -288,6 +291,7 @@ struct Odometry::Impl {
   }
 
   void make_first_keyframe(const Eigen::VectorXd& theta, const FrameOracle* oracle) {
+    first_of_map = true;
     const auto cfr = cam_from_rig(theta);
     if (oracle_fields(oracle).depth) {
       mapper.set_keyframe(frame, cfr);
@@ -382,6 +386,7 @@ struct Odometry::Impl {
   Eigen::Isometry3d world_prev = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d world_prev2 = Eigen::Isometry3d::Identity();
   int frames_since_kf = 0;
+  bool first_of_map = true;  // the keyframe tracked against is its map's first (keyframe.first_distance)
   // residual_rms of the last tracked frames (not lost), newest last: the reference of
   // suspect_rms_ratio.
   std::deque<double> recent_rms;
@@ -622,6 +627,7 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
                 prior.max_sigmas_from_rest(m.theta) > options.rig_prior.max_sigmas;
     m.lost = m.lost || !(jump <= 1.0) || m.runaway;
     m.suspect = suspect(tr);
+    m.rms_ratio = tr.residual_rms / ref_rms;
     r.status = tr.status == TrackStatus::kWeak || m.suspect ? OdometryStatus::kWeak
                                                              : OdometryStatus::kOk;
     r.counters["track_suspect"] = m.suspect ? 1 : 0;
@@ -775,7 +781,9 @@ Odometry::Impl::MapStep Odometry::Impl::decide_keyframe(const Motion& m,
   const Eigen::Isometry3d& T = m.rigf_from_rigk;
   const double dist = T.translation().norm() * mean_idepth;
   const double angle = Eigen::AngleAxisd(T.rotation()).angle() * 180.0 / M_PI;
-  const bool new_kf = dist > options.keyframe.distance || angle > options.keyframe.angle_deg ||
+  const double max_dist = first_of_map ? options.keyframe.first_distance : options.keyframe.distance;
+  const bool stale = options.keyframe.rms_ratio > 0 && m.rms_ratio > options.keyframe.rms_ratio;
+  const bool new_kf = dist > max_dist || angle > options.keyframe.angle_deg || stale ||
                       r.valid_share < options.keyframe.min_valid_share ||
                       frames_since_kf >= options.keyframe.max_frames;
   return new_kf ? MapStep::kNewKeyframe : MapStep::kRefine;
@@ -825,6 +833,7 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
         mapper.propagate_to(frame, m.rigf_from_rigk, cfr);
       }
       start_keyframe(bundle, images, m.world_from_rig, m.theta, ++keyframe_id);
+      first_of_map = false;
       ++keyframe_count;
       r.is_keyframe = true;
     } else if (!oracle_depth) {

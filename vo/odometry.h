@@ -36,6 +36,14 @@ struct KeyframeOptions {
   // `distance` (LSD-SLAM's scale-free distance), when the rotation exceeds `angle_deg`, when
   // the share of valid tracked points falls below `min_valid_share`, or after `max_frames`.
   double distance = 0.12;  // docs/decisions.md, "Keyframe distance"
+  // The same rule for the first keyframe of a map (the first frame's, or a re-initialisation's),
+  // whose depth is static stereo alone and whose replacement settles pan ("Initial pan").
+  double first_distance = 0.12;
+  // A new keyframe when the frame's residual RMS exceeds rms_ratio times the median of the
+  // last tracked frames' (the reference of OdometryOptions::suspect_rms_ratio; 0: off): the
+  // residual grows with the distance from the keyframe, and a keyframe replaced before a frame
+  // is suspect by that ratio keeps the tracking against it trustworthy.
+  double rms_ratio = 0;
   // The other three are untuned (set with the first odometry).
   double angle_deg = 8.0;
   double min_valid_share = 0.5;
