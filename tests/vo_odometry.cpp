@@ -214,8 +214,12 @@ TEST(Odometry, ARunawayRestartsFromTheFirstFrameCalibration) {
                 r.rig_params[2] * 180 / M_PI, gt[0] * 180 / M_PI, gt[1] * 180 / M_PI,
                 gt[2] * 180 / M_PI);
     EXPECT_EQ(r.rig_params[1], 0.0) << "frame " << i << ": pan restarts at rest";
-    EXPECT_LT(std::abs(r.rig_params[0] - gt[0]) * 180 / M_PI, 0.05) << "frame " << i;
-    EXPECT_LT(std::abs(r.rig_params[2] - gt[2]) * 180 / M_PI, 0.05) << "frame " << i;
+    // The restart's roll and tilt are the first-frame calibration of this frame: what an
+    // odometry started at this frame gives (that calibration's accuracy against the truth is
+    // FirstFrameRigParametersFromStaticStereo's), not the diverged parameters.
+    Odometry fresh(test::context(), ds->rig(), o);
+    const Eigen::VectorXd cal = fresh.track(ds->frame(i)).rig_params;
+    EXPECT_EQ(r.rig_params, cal) << "frame " << i;
   }
   EXPECT_GE(reinitialised, 1);  // the case happened
 }

@@ -40,10 +40,12 @@ struct KeyframeOptions {
   // whose depth is static stereo alone and whose replacement settles pan ("Initial pan").
   double first_distance = 0.12;
   // A new keyframe when the frame's residual RMS exceeds rms_ratio times the median of the
-  // last tracked frames' (the reference of OdometryOptions::suspect_rms_ratio; 0: off): the
-  // residual grows with the distance from the keyframe, and a keyframe replaced before a frame
-  // is suspect by that ratio keeps the tracking against it trustworthy.
-  double rms_ratio = 0;
+  // last tracked frames' (the reference of OdometryOptions::suspect_rms_ratio; 0: off; else
+  // > 1): the residual grows with the distance from the keyframe, and a keyframe replaced
+  // before a frame is suspect by that ratio keeps the tracking against it trustworthy. 1.25
+  // lies between 1 and suspect_rms_ratio's 1.5; the one value measured (docs/decisions.md,
+  // "Keyframe by residual growth").
+  double rms_ratio = 1.25;
   // The other three are untuned (set with the first odometry).
   double angle_deg = 8.0;
   double min_valid_share = 0.5;
