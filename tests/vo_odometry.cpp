@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 
 #include "rigs/se3.h"
 #include "runtime/error.h"
@@ -335,18 +336,19 @@ TEST(Odometry, RejectsBadOptionsAndPairs) {
   o.pairs = "0-2";
   FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o),
                       "tracking_pairs: '0-2' names camera 2 but the rig has 2 camera(s) (0..1)");
-  o = {};
-  o.keyframe.min_valid_share = 1.5;
-  FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o),
-                      "options: keyframe.min_valid_share: expected a number in [0, 1], found 1.5");
-  o = {};
-  o.keyframe.rms_ratio = 0.9;
-  FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o),
-                      "options: keyframe.rms_ratio: expected 0 (off) or a ratio > 1, found 0.9");
-  o = {};
-  o.keyframe.first_distance = 0;
-  FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o),
-                      "options: keyframe.first_distance: expected a positive number, found 0");
+  const std::vector<std::pair<std::function<void(KeyframeOptions&)>, std::string>> bad = {
+      {[](KeyframeOptions& k) { k.min_valid_share = 1.5; },
+       "options: keyframe.min_valid_share: expected a number in [0, 1], found 1.5"},
+      {[](KeyframeOptions& k) { k.rms_ratio = 0.9; },
+       "options: keyframe.rms_ratio: expected 0 (off) or a ratio > 1, found 0.9"},
+      {[](KeyframeOptions& k) { k.first_distance = 0; },
+       "options: keyframe.first_distance: expected a positive number, found 0"},
+  };
+  for (const auto& [set, message] : bad) {
+    o = {};
+    set(o.keyframe);
+    FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o), message);
+  }
   o = {};
   FLEXVO_EXPECT_ERROR(o.set("tracker.huber_k", "abc", "--set"),
                       "--set: tracker.huber_k: expected a number, found 'abc'");
