@@ -336,17 +336,19 @@ TEST(Odometry, RejectsBadOptionsAndPairs) {
   o.pairs = "0-2";
   FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o),
                       "tracking_pairs: '0-2' names camera 2 but the rig has 2 camera(s) (0..1)");
-  const std::vector<std::pair<std::function<void(KeyframeOptions&)>, std::string>> bad = {
-      {[](KeyframeOptions& k) { k.min_valid_share = 1.5; },
+  const std::vector<std::pair<std::function<void(OdometryOptions&)>, std::string>> bad = {
+      {[](OdometryOptions& x) { x.keyframe.min_valid_share = 1.5; },
        "options: keyframe.min_valid_share: expected a number in [0, 1], found 1.5"},
-      {[](KeyframeOptions& k) { k.rms_ratio = 0.9; },
+      {[](OdometryOptions& x) { x.keyframe.rms_ratio = 0.9; },
        "options: keyframe.rms_ratio: expected 0 (off) or a ratio > 1, found 0.9"},
-      {[](KeyframeOptions& k) { k.first_distance = 0; },
+      {[](OdometryOptions& x) { x.keyframe.first_distance = 0; },
        "options: keyframe.first_distance: expected a positive number, found 0"},
+      {[](OdometryOptions& x) { x.suspect_rms_ratio = INFINITY; },
+       "options: suspect_rms_ratio: expected 0 (off) or a ratio > 1, found inf"},
   };
   for (const auto& [set, message] : bad) {
     o = {};
-    set(o.keyframe);
+    set(o);
     FLEXVO_EXPECT_ERROR(Odometry odo(test::context(), ds->rig(), o), message);
   }
   o = {};

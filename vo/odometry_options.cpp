@@ -33,6 +33,9 @@ struct Field {
 
 std::string positive(double v) { return v > 0 && std::isfinite(v) ? "" : "expected a positive number"; }
 std::string share(double v) { return v >= 0 && v <= 1 ? "" : "expected a number in [0, 1]"; }
+std::string ratio_or_off(double v) {
+  return v == 0 || (v > 1 && std::isfinite(v)) ? "" : "expected 0 (off) or a ratio > 1";
+}
 
 // Every field of OdometryOptions and its nested options, except tracker.tracking_pairs and
 // mapper.pairs, which the odometry sets from pairs / tracking_pairs / mapping_pairs. Fields of
@@ -66,7 +69,7 @@ std::vector<Field> fields(OdometryOptions& o) {
       {"keyframe.first_distance", &k.first_distance,
        [](const OdometryOptions& x) { return positive(x.keyframe.first_distance); }},
       {"keyframe.rms_ratio", &k.rms_ratio,
-       [](const OdometryOptions& x) { return x.keyframe.rms_ratio == 0 || (x.keyframe.rms_ratio > 1 && std::isfinite(x.keyframe.rms_ratio)) ? "" : "expected 0 (off) or a ratio > 1"; }},
+       [](const OdometryOptions& x) { return ratio_or_off(x.keyframe.rms_ratio); }},
       {"keyframe.angle_deg", &k.angle_deg, [](const OdometryOptions& x) { return positive(x.keyframe.angle_deg); }},
       {"keyframe.min_valid_share", &k.min_valid_share,
        [](const OdometryOptions& x) { return share(x.keyframe.min_valid_share); }},
@@ -82,7 +85,7 @@ std::vector<Field> fields(OdometryOptions& o) {
       {"hypothesis_angle_deg", &o.hypothesis_angle_deg,
        [](const OdometryOptions& x) { return positive(x.hypothesis_angle_deg); }},
       {"suspect_rms_ratio", &o.suspect_rms_ratio,
-       [](const OdometryOptions& x) { return x.suspect_rms_ratio == 0 || x.suspect_rms_ratio > 1 ? "" : "expected 0 (off) or a ratio > 1"; }},
+       [](const OdometryOptions& x) { return ratio_or_off(x.suspect_rms_ratio); }},
       {"retry_level", &o.retry_level,
        [](const OdometryOptions& x) { return x.retry_level >= -1 && x.retry_level <= 12 ? "" : "expected -1 (off) or a pyramid level in [0, 12]"; }},
       {"initial_pan_range_deg", &o.initial_pan_range_deg,
