@@ -56,8 +56,12 @@ std::vector<SelectedPoint> select_points(const float* intensity, const float* gr
   const int bs = options.block_size;
   const int bw = (width + bs - 1) / bs, bh = (height + bs - 1) / bs;
   std::vector<float> mag(size_t(width) * height);
-  for (size_t i = 0; i < mag.size(); ++i)
-    mag[i] = std::hypot(gradient[2 * i], gradient[2 * i + 1]);
+  // sqrt in double of squares exact in double, rounded once: the same value as hypotf (glibc
+  // computes it so), but inlined and vectorised instead of a call per pixel.
+  for (size_t i = 0; i < mag.size(); ++i) {
+    const double gx = gradient[2 * i], gy = gradient[2 * i + 1];
+    mag[i] = static_cast<float>(std::sqrt(gx * gx + gy * gy));
+  }
 
   // Median |grad| per block, then a 3x3 box over blocks so thresholds do not jump at block
   // edges (DSO's smoothed threshold map).
