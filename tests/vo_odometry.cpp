@@ -259,6 +259,70 @@ TEST(Odometry, StartsInATurnAtDrivingSpeed) {
     EXPECT_EQ(run.results[i].status, OdometryStatus::kOk) << "frame " << i;
 }
 
+// Issue 12: real KITTI 03 from frame 60, every second frame (a turn that tightens from 1 to 2
+// deg per frame at 1 to 1.5 m per frame), with the defaults. The first keyframe's pan settles
+// at frame 66; its result was tracked without the rig prior, and with L2L every rig parameter
+// is a rotation of camera 0 that the rig's own rotation makes up for, so pan came out at
+// -0.35 deg on this rigid rig and the trajectory at 3.6% of path (docs/decisions.md, "Initial
+// pan"). Measured after the fix: at most 0.07 deg, ATE 0.84%.
+TEST(Odometry, RealKittiInATurnKeepsTheRigAtRest) {
+  FLEXVO_REQUIRE_DATA(dir, "kitti03_f0-98");
+  auto ds = open_dataset(dir);
+  ASSERT_GE(ds->size(), 77u);
+  OdometryOptions o;
+  o.pairs = "L2L+S";
+  Odometry odo(test::context(), ds->rig(), o);
+  AssociatedPoses poses;
+  double worst_deg = 0;
+  const size_t first = 60;
+  for (size_t i = first; i <= 76; i += 2) {
+    const OdometryResult r = odo.track(ds->frame(i));
+    if (i > first) {
+      EXPECT_EQ(r.status, OdometryStatus::kOk) << "frame " << i;
+    }
+    for (Eigen::Index k = 0; k < r.rig_params.size(); ++k)
+      worst_deg = std::max(worst_deg, std::abs(r.rig_params[k]) * 180 / M_PI);
+    poses.gt.push_back(ds->gt_world_from_rig(first).inverse() * ds->gt_world_from_rig(i));
+    poses.est.push_back(r.world_from_rig);
+    poses.timestamps_ns.push_back(ds->timestamp_ns(i));
+  }
+  poses.gt_count = poses.est_count = poses.gt.size();
+  const auto ev = evaluate_trajectory(poses);
+  const double ate = 100 * ev.ate_m.rmse / ev.path_length_m;
+  test::diagf("[ odometry ] KITTI 03 frames 60-76 every 2nd: ATE %.3f%% of path, largest rig "
+              "parameter %.3f deg\n", ate, worst_deg);
+  EXPECT_GT(ev.path_length_m, 4.0);
+  EXPECT_LE(worst_deg, 0.1);  // issue 12: a rigid rig's parameters within 0.1 deg of rest
+  EXPECT_LE(ate, 2.0);
+}
+
+// Issue 12: real KITTI 03 every second frame from its start (1.9 m per frame from a zero-motion
+// guess, the first frame of a map has no velocity). From the coarsest level (38x11 px) the
+// first frame converged backwards, to a 10 m step reported `ok`, and the next frame was lost;
+// from the next finer level as well, the better of the two is the true 1.9 m (docs/decisions.md,
+// "Wrong basins").
+TEST(Odometry, RealKittiAtTwiceTheSpeedFromTheStart) {
+  FLEXVO_REQUIRE_DATA(dir, "kitti03_f0-98");
+  auto ds = open_dataset(dir);
+  OdometryOptions o;
+  o.pairs = "L2L+S";
+  Odometry odo(test::context(), ds->rig(), o);
+  Eigen::Isometry3d prev_est = Eigen::Isometry3d::Identity();
+  double worst = 0;
+  for (size_t i = 0; i <= 6; i += 2) {
+    const OdometryResult r = odo.track(ds->frame(i));
+    if (i > 0) {
+      EXPECT_EQ(r.status, OdometryStatus::kOk) << "frame " << i;
+      const Eigen::Isometry3d g = ds->gt_world_from_rig(i - 2).inverse() * ds->gt_world_from_rig(i);
+      const Eigen::Isometry3d e = prev_est.inverse() * r.world_from_rig;
+      worst = std::max(worst, (g.inverse() * e).translation().norm());
+    }
+    prev_est = r.world_from_rig;
+  }
+  test::diagf("[ odometry ] KITTI 03 frames 0-6 every 2nd: worst step error %.3f m\n", worst);
+  EXPECT_LT(worst, 0.15);
+}
+
 // Issue 7 target: real EuRoC V1_01 (raw radial-tangential images, undistorted inside), the
 // drone stands still: the estimate moves less than 1 cm and 0.2 degrees over the 40 frames.
 TEST(Odometry, EurocStaticStaysStill) {

@@ -145,6 +145,9 @@ struct Odometry::Impl {
       if (std::isfinite(st.gpu_ms)) r.times.ms["map." + st.name] += st.gpu_ms;
   }
 
+  // Pyramid levels the tracker descends (0 .. tracker_levels() - 1).
+  int tracker_levels() const { return std::min(tracker.options().levels, frame.num_levels()); }
+
   // Tracking results ranked: a better status first, then the lower residual.
   static bool better(const TrackResult& a, const TrackResult& b) {
     auto rank = [](TrackStatus s) { return s == TrackStatus::kOk ? 0 : s == TrackStatus::kWeak ? 1 : 2; };
@@ -168,7 +171,7 @@ struct Odometry::Impl {
         w[3 + axis] = sign * a;
         prev_from_cand.push_back(prev_from_next * se3_exp(w));
       }
-    const int coarse = std::max(0, std::min(tracker.options().levels, frame.num_levels()) - 2);
+    const int coarse = std::max(0, tracker_levels() - 2);
     std::vector<std::pair<double, Eigen::Isometry3d>> scored;
     for (const auto& pc : prev_from_cand) {
       const Eigen::Isometry3d rigf_from_rigk = normalized((world_prev * pc).inverse() * world_from_kf);
@@ -385,6 +388,7 @@ struct Odometry::Impl {
   Eigen::VectorXd theta_kf, theta_prev;
   Eigen::Isometry3d world_prev = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d world_prev2 = Eigen::Isometry3d::Identity();
+  bool velocity_known = false;  // world_prev2 -> world_prev is a tracked step (not a start)
   int frames_since_kf = 0;
   bool first_of_map = true;  // the keyframe tracked against is its map's first (keyframe.first_distance)
   // residual_rms of the last tracked frames (not lost), newest last: the reference of
@@ -534,6 +538,7 @@ void Odometry::Impl::initialise(const FrameBundle& bundle, const std::vector<cv:
   ++keyframe_count;
   initialised = true;
   world_prev = world_prev2 = world_from_rig;
+  velocity_known = false;
   theta_prev = theta;
   prior.reset(theta);
   r.status = OdometryStatus::kInitialising;
@@ -563,9 +568,28 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
     const RigPrior frame_prior = prior.predict(dt);
     const RigPrior* use_prior = prior.enabled() ? &frame_prior : nullptr;
     const Eigen::Isometry3d guess = constant_velocity_guess(world_prev2, world_prev, world_from_kf);
+    const std::vector<Eigen::Vector2d> brightness_before = tracker.brightness();
     TrackResult tr = tracker.track(frame, guess, theta_prev, use_prior);
     int tracks = 1;
     double points = tr.points_evaluated, submissions = tr.submissions, dispatches = tr.dispatches;
+    if (!velocity_known && tracker_levels() > 2) {
+      // No velocity yet (the first frame of a map): zero motion is a guess of nothing, and a
+      // rig that already moves at speed may lie outside the coarsest level's basin or in a wrong
+      // one. The same guess from the next finer level as well; it replaces the first result
+      // when its status is better or its residual lower by more than 1%: two descents into the
+      // same basin end within rounding of each other (KITTI 06 frame 1: 9.762 both), and
+      // keeping the first then leaves a sequence that needs no second start as it was
+      // (docs/decisions.md, "Wrong basins").
+      TrackResult alt = tracker.track(frame, guess, theta_prev, use_prior, tracker_levels() - 2);
+      ++tracks;
+      points += alt.points_evaluated;
+      submissions += alt.submissions;
+      dispatches += alt.dispatches;
+      const bool same_status = alt.status == tr.status;
+      if ((!same_status && better(alt, tr)) ||
+          (same_status && alt.residual_rms < 0.99 * tr.residual_rms))
+        tr = std::move(alt);
+    }
     const double ref_rms = reference_rms();
     auto suspect = [&](const TrackResult& t) {
       return options.suspect_rms_ratio > 0 && std::isfinite(ref_rms) &&
@@ -602,6 +626,12 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
         if (better(alt, tr)) tr = std::move(alt);
         if (tr.status == TrackStatus::kOk && !suspect(tr)) break;
       }
+    }
+    // The next frame starts from the kept result's brightness, not from the last one tried.
+    if (tracks > 1) {
+      const bool kept = tr.status != TrackStatus::kLost &&
+                        tr.brightness.size() == brightness_before.size();
+      tracker.set_brightness(kept ? tr.brightness : brightness_before);
     }
     m.rigf_from_rigk = tr.rigf_from_rigk;
     m.theta = oracle_theta ? *oracle->rig_params : tr.theta;
@@ -684,9 +714,10 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // Tracked without the depth-variance weighting: the candidates are compared by their
   // photometric error, and each candidate's own variances would weigh each differently (with
   // them, paper-720p seed 10 settled its pan 0.05 deg off instead of 0.01).
-  auto track_with = [&](const Eigen::VectorXd& th, const DepthMaps& depth) {
+  auto track_with = [&](const Eigen::VectorXd& th, const DepthMaps& depth,
+                        const RigPrior* frame_prior = nullptr) {
     tracker.set_keyframe(key, depth.idepth, th);
-    TrackResult tr = tracker.track(frame, m.rigf_from_rigk, th + dtheta, nullptr);
+    TrackResult tr = tracker.track(frame, m.rigf_from_rigk, th + dtheta, frame_prior);
     r.counters["initial_pan_candidates"] += 1;
     r.counters["track_points_evaluated"] += tr.points_evaluated;
     r.counters["submissions"] += tr.submissions;
@@ -754,7 +785,20 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   if (!std::isfinite(fe[b])) best = 0.0;  // nothing tracked: keep the calibration's pan
   const Eigen::VectorXd th = with_pan(best);
   const DepthMaps depth = static_stereo(th);
-  const TrackResult tr = track_with(th, depth);
+  // The frame's result is tracked with its prior (this frame's posterior, moved with the
+  // keyframe's pan), as every other frame is. Without it, a rig parameter that no tracked pair
+  // sees apart from the rig's own rotation (with L2L, every parameter: a camera's rotation about
+  // its centre is the rig's) is left to rounding: on real KITTI 03 from frame 60, every second
+  // frame, pan came out at -0.35 deg on a rigid rig and its rotation went into the motion
+  // (docs/decisions.md, "Initial pan").
+  RigPrior settled_prior;
+  const RigPrior* use_prior = nullptr;
+  if (prior.enabled()) {
+    settled_prior = prior.predict(0.0);
+    settled_prior.mean = th + dtheta;
+    use_prior = &settled_prior;
+  }
+  const TrackResult tr = track_with(th, depth, use_prior);
   theta_kf = th;
   pending.rig_params = th;
   pending.cam_from_rig = cam_from_rig(th);
@@ -846,6 +890,7 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
   // starts without one (zero motion plus the hypotheses).
   world_prev2 = m.lost ? m.world_from_rig : world_prev;
   world_prev = m.world_from_rig;
+  velocity_known = !m.lost;
   theta_prev = m.theta;
   r.world_from_rig = m.world_from_rig;
   r.rig_params = m.theta;

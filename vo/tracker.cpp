@@ -156,6 +156,13 @@ double Tracker::energy_at(int level, const Eigen::Isometry3d& rigf_from_rigk,
   return ev.count > 0 ? ev.energy / ev.count : std::numeric_limits<double>::infinity();
 }
 
+void Tracker::set_brightness(const std::vector<Eigen::Vector2d>& brightness) {
+  if (brightness.size() != brightness_.size())
+    throw Error("tracker: set_brightness: " + std::to_string(brightness.size()) +
+                " pair(s) for " + std::to_string(brightness_.size()) + " tracked pair(s)");
+  brightness_ = brightness;
+}
+
 TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk_guess,
                            const Eigen::VectorXd& theta_guess, const RigPrior* prior,
                            int start_level) {

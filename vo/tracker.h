@@ -86,6 +86,11 @@ class Tracker {
   TrackResult track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk_guess,
                     const Eigen::VectorXd& theta_guess, const RigPrior* prior = nullptr,
                     int start_level = -1);
+  // The affine brightness per pair that the next track() starts from: each track() that is not
+  // lost leaves its own result there. A caller that tracks one frame several times (retries,
+  // hypotheses) and keeps one result puts that result's back with set_brightness.
+  const std::vector<Eigen::Vector2d>& brightness() const { return brightness_; }
+  void set_brightness(const std::vector<Eigen::Vector2d>& brightness);
   // Mean robust photometric energy per valid point of one pose at one level (no LM) against
   // the frame of the last track() call (not copied again): used to compare starting
   // hypotheses on a coarse level. The evaluation's work is added to *work when given.
