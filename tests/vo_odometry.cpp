@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <string>
 
 #include "rigs/se3.h"
 #include "runtime/error.h"
@@ -31,6 +32,14 @@ struct RunResult {
   AssociatedPoses poses;
 };
 
+// Stereo options with the pairs L2L+S; rig model as given ("auto": stereo3 for two cameras).
+OdometryOptions l2l_s(const std::string& rig_model = "auto") {
+  OdometryOptions o;
+  o.rig_model = rig_model;
+  o.pairs = "L2L+S";
+  return o;
+}
+
 RunResult run_all(const Dataset& ds, const OdometryOptions& options, size_t max_frames = SIZE_MAX) {
   Odometry odo(test::context(), ds.rig(), options);
   RunResult out;
@@ -48,9 +57,7 @@ RunResult run_all(const Dataset& ds, const OdometryOptions& options, size_t max_
 // Issue 7 target: kitti-like rigid stereo with L2L+S, ATE <= 0.5% of the path.
 TEST(Odometry, KittiLikeRigidStereoL2LS) {
   auto ds = open_dataset(render_kitti_like(24));
-  OdometryOptions o;
-  o.rig_model = "rigid";
-  o.pairs = "L2L+S";
+  const OdometryOptions o = l2l_s("rigid");
   const auto run = run_all(*ds, o);
   const auto ev = evaluate_trajectory(run.poses);
   const double ate_percent = 100 * ev.ate_m.rmse / ev.path_length_m;
@@ -107,9 +114,7 @@ TEST(Odometry, KeyframeRulesFirstDistanceAndResidualRatio) {
 // than 16 px a side is refused when the Odometry is made.
 TEST(Odometry, ImageScaleRunsAtHalfSize) {
   auto ds = open_dataset(render_kitti_like(16));
-  OdometryOptions o;
-  o.rig_model = "rigid";
-  o.pairs = "L2L+S";
+  OdometryOptions o = l2l_s("rigid");
   o.image_scale = 0.5;
   {
     Odometry odo(test::context(), ds->rig(), o);
@@ -237,8 +242,7 @@ TEST(Odometry, StartsInATurnAtDrivingSpeed) {
   so.write_depth = false;
   synth::write_sequence(so, dir);
   auto ds = open_dataset(dir);
-  OdometryOptions o;
-  o.pairs = "L2L+S";
+  const OdometryOptions o = l2l_s();
   const auto run = run_all(*ds, o);
   const auto ev = evaluate_trajectory(run.poses);
   const double ate = 100 * ev.ate_m.rmse / ev.path_length_m;
@@ -269,8 +273,7 @@ TEST(Odometry, RealKittiInATurnKeepsTheRigAtRest) {
   FLEXVO_REQUIRE_DATA(dir, "kitti03_f0-98");
   auto ds = open_dataset(dir);
   ASSERT_GE(ds->size(), 77u);
-  OdometryOptions o;
-  o.pairs = "L2L+S";
+  const OdometryOptions o = l2l_s();
   Odometry odo(test::context(), ds->rig(), o);
   AssociatedPoses poses;
   double worst_deg = 0;
@@ -304,8 +307,7 @@ TEST(Odometry, RealKittiInATurnKeepsTheRigAtRest) {
 TEST(Odometry, RealKittiAtTwiceTheSpeedFromTheStart) {
   FLEXVO_REQUIRE_DATA(dir, "kitti03_f0-98");
   auto ds = open_dataset(dir);
-  OdometryOptions o;
-  o.pairs = "L2L+S";
+  const OdometryOptions o = l2l_s();
   Odometry odo(test::context(), ds->rig(), o);
   Eigen::Isometry3d prev_est = Eigen::Isometry3d::Identity();
   double worst = 0;
@@ -329,9 +331,7 @@ TEST(Odometry, EurocStaticStaysStill) {
   FLEXVO_REQUIRE_DATA(dir, "euroc_v101_static");
   auto ds = open_dataset(dir);
   ASSERT_EQ(ds->size(), 40u);
-  OdometryOptions o;
-  o.rig_model = "rigid";
-  o.pairs = "L2L+S";
+  const OdometryOptions o = l2l_s("rigid");
   Odometry odo(test::context(), ds->rig(), o);
   double max_t = 0, max_r = 0;
   Eigen::Isometry3d first = Eigen::Isometry3d::Identity();
