@@ -601,15 +601,32 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
       submissions += t.submissions;
       dispatches += t.dispatches;
     };
-    if ((tr.status != TrackStatus::kOk || suspect(tr)) && options.retry_level >= 0 &&
-        options.retry_level < frame.num_levels() - 1) {
+    // A result whose residual has grown past keyframe.rms_ratio (but not to suspect_rms_ratio)
+    // would become the next keyframe: a wrong basin there is baked into the map (real KITTI 03,
+    // another float order: frames 69-71 turned 6-11 deg wrong at residual 19.7-20 against a
+    // median of about 13.5, each a keyframe; docs/decisions.md, "Wrong basins"). Such a frame
+    // gets the same alternatives as a suspect one, but keeps its own result unless one is
+    // clearly better (a better status, or a residual more than 1% lower).
+    const bool stale_only = tr.status == TrackStatus::kOk && !suspect(tr) &&
+                            options.keyframe.rms_ratio > 0 && std::isfinite(ref_rms) &&
+                            tr.residual_rms > options.keyframe.rms_ratio * ref_rms;
+    auto keep = [&](TrackResult& alt) {
+      const bool clearly = alt.status != tr.status ? better(alt, tr)
+                                                   : alt.residual_rms < 0.99 * tr.residual_rms;
+      if (stale_only ? clearly : better(alt, tr)) tr = std::move(alt);
+    };
+    auto doubtful = [&](const TrackResult& t) {
+      return t.status != TrackStatus::kOk || suspect(t) ||
+             (stale_only && t.residual_rms > options.keyframe.rms_ratio * ref_rms);
+    };
+    if (doubtful(tr) && options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1) {
       // The guess is usually close (constant velocity); what goes wrong is the coarsest
       // levels pulling it into another basin. The same guess again from a finer level:
       TrackResult alt = tracker.track(frame, guess, theta_prev, use_prior, options.retry_level);
       account(alt);
-      if (better(alt, tr)) tr = std::move(alt);
+      keep(alt);
     }
-    if ((tr.status != TrackStatus::kOk || suspect(tr)) && options.max_hypotheses > 0) {
+    if (doubtful(tr) && options.max_hypotheses > 0) {
       // A weak, lost or suspect result from the constant-velocity guess may be a wrong basin (a
       // turn that starts from rest, a sudden stop, a double step on a repetitive facade): score
       // other starting points on a coarse level, track the best in full and keep the best
@@ -623,8 +640,8 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
       for (const auto& start : starts) {
         TrackResult alt = tracker.track(frame, start, theta_prev, use_prior);
         account(alt);
-        if (better(alt, tr)) tr = std::move(alt);
-        if (tr.status == TrackStatus::kOk && !suspect(tr)) break;
+        keep(alt);
+        if (!doubtful(tr)) break;
       }
     }
     // The next frame starts from the kept result's brightness, not from the last one tried.
