@@ -148,6 +148,13 @@ struct Odometry::Impl {
   // Pyramid levels the tracker descends (0 .. tracker_levels() - 1).
   int tracker_levels() const { return std::min(tracker.options().levels, frame.num_levels()); }
 
+  // Whether a second result should replace a first one that may well be right: a better status,
+  // or the same status and a residual more than 1% lower (two descents into one basin end
+  // within rounding of each other, and the first is then kept as it was).
+  static bool clearly_better(const TrackResult& a, const TrackResult& b) {
+    return a.status != b.status ? better(a, b) : a.residual_rms < 0.99 * b.residual_rms;
+  }
+
   // Tracking results ranked: a better status first, then the lower residual.
   static bool better(const TrackResult& a, const TrackResult& b) {
     auto rank = [](TrackStatus s) { return s == TrackStatus::kOk ? 0 : s == TrackStatus::kWeak ? 1 : 2; };
@@ -572,6 +579,12 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
     TrackResult tr = tracker.track(frame, guess, theta_prev, use_prior);
     int tracks = 1;
     double points = tr.points_evaluated, submissions = tr.submissions, dispatches = tr.dispatches;
+    auto account = [&](const TrackResult& t) {
+      ++tracks;
+      points += t.points_evaluated;
+      submissions += t.submissions;
+      dispatches += t.dispatches;
+    };
     if (!velocity_known && tracker_levels() > 2) {
       // No velocity yet (the first frame of a map): zero motion is a guess of nothing, and a
       // rig that already moves at speed may lie outside the coarsest level's basin or in a wrong
@@ -581,43 +594,28 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
       // keeping the first then leaves a sequence that needs no second start as it was
       // (docs/decisions.md, "Wrong basins").
       TrackResult alt = tracker.track(frame, guess, theta_prev, use_prior, tracker_levels() - 2);
-      ++tracks;
-      points += alt.points_evaluated;
-      submissions += alt.submissions;
-      dispatches += alt.dispatches;
-      const bool same_status = alt.status == tr.status;
-      if ((!same_status && better(alt, tr)) ||
-          (same_status && alt.residual_rms < 0.99 * tr.residual_rms))
-        tr = std::move(alt);
+      account(alt);
+      if (clearly_better(alt, tr)) tr = std::move(alt);
     }
     const double ref_rms = reference_rms();
-    auto suspect = [&](const TrackResult& t) {
-      return options.suspect_rms_ratio > 0 && std::isfinite(ref_rms) &&
-             t.residual_rms > options.suspect_rms_ratio * ref_rms;
+    // The residual above `ratio` times the recent frames' median (never without them).
+    auto above = [&](double ratio, const TrackResult& t) {
+      return ratio > 0 && std::isfinite(ref_rms) && t.residual_rms > ratio * ref_rms;
     };
-    auto account = [&](const TrackResult& t) {
-      ++tracks;
-      points += t.points_evaluated;
-      submissions += t.submissions;
-      dispatches += t.dispatches;
-    };
+    auto suspect = [&](const TrackResult& t) { return above(options.suspect_rms_ratio, t); };
     // A result whose residual has grown past keyframe.rms_ratio (but not to suspect_rms_ratio)
     // would become the next keyframe: a wrong basin there is baked into the map (real KITTI 03,
     // another float order: frames 69-71 turned 6-11 deg wrong at residual 19.7-20 against a
     // median of about 13.5, each a keyframe; docs/decisions.md, "Wrong basins"). Such a frame
     // gets the same alternatives as a suspect one, but keeps its own result unless one is
     // clearly better (a better status, or a residual more than 1% lower).
-    const bool stale_only = tr.status == TrackStatus::kOk && !suspect(tr) &&
-                            options.keyframe.rms_ratio > 0 && std::isfinite(ref_rms) &&
-                            tr.residual_rms > options.keyframe.rms_ratio * ref_rms;
+    auto stale = [&](const TrackResult& t) { return above(options.keyframe.rms_ratio, t); };
+    const bool stale_only = tr.status == TrackStatus::kOk && !suspect(tr) && stale(tr);
     auto keep = [&](TrackResult& alt) {
-      const bool clearly = alt.status != tr.status ? better(alt, tr)
-                                                   : alt.residual_rms < 0.99 * tr.residual_rms;
-      if (stale_only ? clearly : better(alt, tr)) tr = std::move(alt);
+      if (stale_only ? clearly_better(alt, tr) : better(alt, tr)) tr = std::move(alt);
     };
     auto doubtful = [&](const TrackResult& t) {
-      return t.status != TrackStatus::kOk || suspect(t) ||
-             (stale_only && t.residual_rms > options.keyframe.rms_ratio * ref_rms);
+      return t.status != TrackStatus::kOk || suspect(t) || (stale_only && stale(t));
     };
     if (doubtful(tr) && options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1) {
       // The guess is usually close (constant velocity); what goes wrong is the coarsest
