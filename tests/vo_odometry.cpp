@@ -74,6 +74,39 @@ TEST(Odometry, KittiLikeRigidStereoL2LS) {
   EXPECT_TRUE(run.results[0].is_keyframe);
 }
 
+// keyframe.min_frames: a keyframe other than a map's first is not replaced by distance within
+// its first min_frames frames unless it is beyond keyframe.far_distance (issue 12: at driving
+// speed a keyframe no more often than every third frame). Every other rule out of reach and
+// every frame past `distance`, so the keyframes are where the frame count alone puts them.
+TEST(Odometry, KeyframeRuleMinFramesUnlessFar) {
+  auto ds = open_dataset(render_kitti_like(12));
+  auto keyframes = [&](int min_frames, double far_distance) {
+    OdometryOptions o;
+    o.rig_model = "rigid";
+    o.pairs = "L2L+S";
+    o.keyframe.distance = 1e-6;
+    o.keyframe.first_distance = 1e-6;
+    o.keyframe.min_frames = min_frames;
+    o.keyframe.far_distance = far_distance;
+    o.keyframe.rms_ratio = 0;
+    o.keyframe.angle_deg = 1e6;
+    o.keyframe.min_valid_share = 0;
+    o.keyframe.max_frames = 1000;
+    std::vector<size_t> out;
+    const auto run = run_all(*ds, o);
+    for (size_t i = 0; i < run.results.size(); ++i) {
+      EXPECT_NE(run.results[i].status, OdometryStatus::kLost) << "frame " << i;
+      if (run.results[i].is_keyframe) out.push_back(i);
+    }
+    return out;
+  };
+  // The map's first keyframe goes at once (first_distance), then every third frame.
+  EXPECT_EQ(keyframes(3, 1e6), (std::vector<size_t>{0, 1, 4, 7, 10}));
+  EXPECT_EQ(keyframes(4, 1e6), (std::vector<size_t>{0, 1, 5, 9}));
+  // Beyond far_distance (here every frame's distance) a young keyframe goes as well.
+  EXPECT_EQ(keyframes(3, 1e-6), (std::vector<size_t>{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11}));
+}
+
 // The keyframe rules one at a time, every other rule out of reach: keyframe.first_distance
 // replaces the first keyframe of a map and no later one; keyframe.rms_ratio makes keyframes
 // as the residual grows with the distance from the keyframe.
@@ -407,6 +440,10 @@ TEST(Odometry, RejectsBadOptionsAndPairs) {
        "options: keyframe.rms_ratio: expected 0 (off) or a ratio > 1, found 0.9"},
       {[](OdometryOptions& x) { x.keyframe.first_distance = 0; },
        "options: keyframe.first_distance: expected a positive number, found 0"},
+      {[](OdometryOptions& x) { x.keyframe.min_frames = 0; },
+       "options: keyframe.min_frames: expected an integer >= 1, found 0"},
+      {[](OdometryOptions& x) { x.keyframe.far_distance = -1; },
+       "options: keyframe.far_distance: expected a positive number, found -1"},
       {[](OdometryOptions& x) { x.suspect_rms_ratio = INFINITY; },
        "options: suspect_rms_ratio: expected 0 (off) or a ratio > 1, found inf"},
   };
@@ -438,7 +475,8 @@ TEST(Odometry, OptionsYamlRoundTripAndUnknownKeys) {
   FLEXVO_EXPECT_ERROR(OdometryOptions::from_yaml(dir / "bad.yaml"),
                       (dir / "bad.yaml").string() +
                           ": unknown option 'keyframe.distanse' (known in keyframe.: distance, "
-                          "first_distance, rms_ratio, angle_deg, min_valid_share, max_frames)");
+                          "first_distance, min_frames, far_distance, rms_ratio, angle_deg, min_valid_share, "
+                          "max_frames)");
   {
     std::ofstream f(dir / "range.yaml");
     f << "pyramid_levels: 12\n";

@@ -840,11 +840,16 @@ Odometry::Impl::MapStep Odometry::Impl::decide_keyframe(const Motion& m,
   const Eigen::Isometry3d& T = m.rigf_from_rigk;
   const double dist = T.translation().norm() * mean_idepth;
   const double angle = Eigen::AngleAxisd(T.rotation()).angle() * 180.0 / M_PI;
-  const double max_dist = first_of_map ? options.keyframe.first_distance : options.keyframe.distance;
-  const bool stale = options.keyframe.rms_ratio > 0 && m.rms_ratio > options.keyframe.rms_ratio;
-  const bool new_kf = dist > max_dist || angle > options.keyframe.angle_deg || stale ||
-                      r.valid_share < options.keyframe.min_valid_share ||
-                      frames_since_kf >= options.keyframe.max_frames;
+  // frames_since_kf counts this frame: with min_frames 3 a keyframe made at frame k goes by
+  // distance at frame k + 3 at the earliest, sooner only beyond far_distance.
+  const KeyframeOptions& ko = options.keyframe;
+  const bool young = frames_since_kf < ko.min_frames;
+  const double max_dist = first_of_map ? ko.first_distance
+                          : young      ? std::max(ko.distance, ko.far_distance)
+                                       : ko.distance;
+  const bool stale = ko.rms_ratio > 0 && m.rms_ratio > ko.rms_ratio;
+  const bool new_kf = dist > max_dist || angle > ko.angle_deg || stale ||
+                      r.valid_share < ko.min_valid_share || frames_since_kf >= ko.max_frames;
   return new_kf ? MapStep::kNewKeyframe : MapStep::kRefine;
 }
 

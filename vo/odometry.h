@@ -39,6 +39,13 @@ struct KeyframeOptions {
   // The same rule for the first keyframe of a map (the first frame's, or a re-initialisation's),
   // whose depth is static stereo alone and whose replacement settles pan ("Initial pan").
   double first_distance = 0.12;
+  // A keyframe (not a map's first) gets min_frames frames of temporal stereo before the
+  // distance rule replaces it, unless it is already beyond far_distance: at driving speed
+  // (about 1 m per frame) `distance` alone made a keyframe of nearly every frame, each with one
+  // temporal observation before its depth was propagated (docs/decisions.md, "Keyframe
+  // distance"). 1: off.
+  int min_frames = 3;
+  double far_distance = 0.3;
   // A new keyframe when the frame's residual RMS exceeds rms_ratio times the median of the
   // last tracked frames' (the reference of OdometryOptions::suspect_rms_ratio; 0: off; else
   // > 1): the residual grows with the distance from the keyframe, and a keyframe replaced
