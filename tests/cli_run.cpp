@@ -294,6 +294,8 @@ TEST(CliRun, ChecksComeBeforeTheOutputFolder) {
        "error: --set: tracker.huber_k: expected a number, found 'x'"},
       {" run " + d + " --out " + old.string() + " --frames 0:5:0",
        "error: --frames: expected a step S >= 1 in A:B:S, found '0'"},
+      {" run " + d + " --out " + old.string() + " --cloud-step 0",
+       "error: --cloud-step: expected an integer >= 1, found 0"},
       {" run /nonexistent/data --out " + old.string(), "/nonexistent/data"},
       {" run " + d + " --out " + (base / "new").string() + " --pairs 0-3", "tracking_pairs"},
       {" run " + d + " --out " + old.string() + " --config " + base.string(),

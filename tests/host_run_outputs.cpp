@@ -143,6 +143,29 @@ TEST(RunOutputs, LiveRunsCountDroppedFrames) {
   EXPECT_EQ(s["frames_planned"], 9);
 }
 
+// --cloud-step N: cloud.ply takes every N-th pixel of every N-th row; the keyframe maps stay
+// whole, and summary.json says which step the cloud has.
+TEST(RunOutputs, CloudStepThinsTheCloudOnly) {
+  const fs::path dir = test::temp_dir("run_outputs_cloud_step") / "run";
+  const Rig rig = two_cameras();
+  RunWriter w(dir);
+  configure(w, rig);
+  FLEXVO_EXPECT_ERROR(w.set_cloud_step(0), "--cloud-step: expected an integer >= 1, found 0");
+  w.set_cloud_step(2);
+  w.start();
+  w.add_frame(0, frame_result(0));
+  w.on_keyframe(keyframe(rig, 0));
+  w.finish("finished");
+  // Of a 4x3 map, pixels (0,0), (2,0), (0,2), (2,2); (0,0) has no depth: 3 per camera.
+  EXPECT_EQ(cloud_counts(dir / "cloud.ply"), std::make_pair(size_t(6), size_t(6 * 13)));
+  const auto s = read_json(dir / "summary.json");
+  EXPECT_EQ(s["cloud_points"], 6);
+  EXPECT_EQ(s["cloud_step"], 2);
+  const cv::Mat map = read_pfm(dir / "keyframes" / "000000_cam1_invdepth.pfm");
+  EXPECT_EQ(map.size(), cv::Size(4, 3));
+  EXPECT_EQ(map.at<float>(1, 3), 0.5f);
+}
+
 TEST(RunOutputs, EveryFileValidAfterEveryFrame) {
   const fs::path dir = test::temp_dir("run_outputs_frames") / "run";
   const Rig rig = two_cameras();

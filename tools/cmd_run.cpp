@@ -77,6 +77,7 @@ struct RunOptions {
   bool oracle_poses = false;
   std::string rig_params = "true";
   bool quiet = false;
+  int cloud_step = 1;  // cloud.ply: every N-th pixel of every N-th row
   LiveArgs live;  // --camera / --gstreamer and their options
   bool view = false;       // --view: serve the viewer during the run
   std::string view_port;   // its port; empty: kDefaultViewPort
@@ -266,6 +267,7 @@ void run(const RunOptions& o) {
     for (std::string line; std::getline(in, line);) std::cerr << "  " << line << "\n";
   }
   RunWriter writer(o.out);
+  writer.set_cloud_step(o.cloud_step);
   writer.set_device(ctx.info().name);
   if (ctx.validation_enabled()) writer.set_validation_counter([&ctx] { return ctx.validation_message_count(); });
 #ifdef FLEXVO_HAVE_VIEWER
@@ -433,6 +435,10 @@ void register_run(CLI::App& app) {
   cmd->add_option("--rig-params", o->rig_params, "With --oracle-poses: true (GT rig parameters) or rest")
       ->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "No progress output");
+  cmd->add_option("--cloud-step", o->cloud_step,
+                  "cloud.ply takes every N-th pixel of every N-th row of each keyframe map (the "
+                  "maps themselves stay whole); 2 writes a quarter of the points")
+      ->capture_default_str();
   auto* view = cmd->add_option("--view", o->view_port,
                                std::string("Serve the viewer (flexvo view) during the run, on "
                                            "127.0.0.1:PORT (default ") +

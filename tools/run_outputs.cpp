@@ -372,6 +372,11 @@ void RunWriter::on_keyframe(const KeyframeEvent& e) {
   }
 }
 
+void RunWriter::set_cloud_step(int step) {
+  if (step < 1) throw Error("--cloud-step: expected an integer >= 1, found " + std::to_string(step));
+  cloud_step_ = step;
+}
+
 void RunWriter::write_keyframe(const KeyframeEvent& e) {
   const Eigen::Isometry3d world_from_rig = world_from_start_ * e.world_from_rig;
   std::string vertices;
@@ -387,8 +392,8 @@ void RunWriter::write_keyframe(const KeyframeEvent& e) {
     const auto& cam = rig_.cameras[c];
     const Eigen::Isometry3d world_from_cam = world_from_rig * e.cam_from_rig[c].inverse();
     const cv::Mat& d = e.inverse_depth[c];
-    for (int y = 0; y < d.rows; ++y)
-      for (int x = 0; x < d.cols; ++x) {
+    for (int y = 0; y < d.rows; y += cloud_step_)
+      for (int x = 0; x < d.cols; x += cloud_step_) {
         const float v = d.at<float>(y, x);
         if (!(std::isfinite(v) && v > 0)) continue;
         const double z = 1.0 / v;
@@ -421,6 +426,7 @@ void RunWriter::write_summary(bool complete, const std::string* stopped) {
   s["keyframes"] = keyframes_;
   s["keyframes_written"] = keyframes_written_;
   s["cloud_points"] = cloud_points_;
+  s["cloud_step"] = cloud_step_;
   s["lost"] = lost_ + reinit_;
   s["reinitialised"] = reinit_;
   s["weak"] = weak_;

@@ -82,6 +82,9 @@ class RunWriter : public OdometryObserver {
   void set_param_names(const std::vector<std::string>& names) { param_names_ = names; }
   void set_world_from_start(const Eigen::Isometry3d& T) { world_from_start_ = T; }
   void set_frames_planned(size_t n) { frames_planned_ = n; }
+  // cloud.ply takes every step-th pixel of every step-th row of each keyframe map (1: every
+  // pixel; the maps in keyframes/ stay whole). Throws flexvo::Error naming --cloud-step for 0.
+  void set_cloud_step(int step);
   // With the validation layer on: how many messages it has reported so far (summary.json's
   // "validation_messages"; null when validation is off).
   void set_validation_counter(std::function<size_t()> count) { validation_count_ = std::move(count); }
@@ -137,6 +140,7 @@ class RunWriter : public OdometryObserver {
   OutputFile tum_, kitti_, params_, frames_jsonl_, cloud_;
   bool param_header_ = false, with_sigma_ = false;
   long cloud_count_offset_ = 0;
+  int cloud_step_ = 1;
   size_t cloud_points_ = 0;
 
   bool live_ = false;
