@@ -154,6 +154,33 @@ TEST(CliView, RefusesBadInputByName) {
             "error: " + page.string() + ": cannot write: No such file or directory\n");
 }
 
+// A run with --cloud-step 2 (a quarter of the points) is read with the step its summary.json
+// names; a step that is not a positive integer is refused by name.
+TEST(CliView, ReadsAThinnedCloud) {
+  const fs::path dir = test::temp_dir("cli_view_thinned");
+  std::string out;
+  ASSERT_EQ(test::run_command(cli() + " run " + finished_run().dataset.string() + " --out " +
+                                  dir.string() + " --frames 0:12 --pairs L2L+S --quiet --cloud-step 2",
+                              &out),
+            0) << out;
+  const size_t thinned = cloud_count(dir), whole = cloud_count(finished_run().dir);
+  EXPECT_GT(thinned, 0u);
+  EXPECT_LT(thinned, whole / 3) << whole;
+  const fs::path page = test::temp_dir("cli_view_thinned_page") / "page.html";
+  EXPECT_EQ(test::run_command(cli() + " view " + dir.string() + " --export " + page.string(), &out),
+            0) << out;
+  EXPECT_TRUE(fs::exists(page));
+  // The same folder read as a run of every point would not add up.
+  std::string summary = read_text(dir / "summary.json");
+  const std::string key = "\"cloud_step\": 2";
+  ASSERT_NE(summary.find(key), std::string::npos) << summary;
+  summary.replace(summary.find(key), key.size(), "\"cloud_step\": 0");
+  std::ofstream(dir / "summary.json") << summary;
+  EXPECT_EQ(view_error(dir.string()),
+            "error: " + (dir / "summary.json").string() +
+                ": cloud_step: expected an integer >= 1, found 0\n");
+}
+
 TEST(CliView, RefusesAPortInUse) {
   const int s = ::socket(AF_INET, SOCK_STREAM, 0);
   ASSERT_GE(s, 0);

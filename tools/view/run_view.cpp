@@ -223,10 +223,11 @@ std::string cloud_range(const fs::path& path, std::ifstream& in, const CloudFile
   return out;
 }
 
-int64_t pixels_with_depth(const cv::Mat& d) {
+// Pixels with depth on the grid cloud.ply takes (every step-th pixel of every step-th row).
+int64_t pixels_with_depth(const cv::Mat& d, int step) {
   int64_t n = 0;
-  for (int y = 0; y < d.rows; ++y)
-    for (int x = 0; x < d.cols; ++x) {
+  for (int y = 0; y < d.rows; y += step)
+    for (int x = 0; x < d.cols; x += step) {
       const float v = d.at<float>(y, x);
       n += std::isfinite(v) && v > 0;
     }
@@ -393,6 +394,15 @@ json load_run(const fs::path& dir, const LoadOptions& o) {
 
   // Keyframes: their maps in keyframes/, in frame order; each one's points follow the earlier
   // ones' in cloud.ply (tools/run_outputs.cpp writes them so).
+  // A run with --cloud-step N (summary.json's cloud_step; runs before it have none: 1).
+  int cloud_step = 1;
+  if (summary.is_object() && summary.contains("cloud_step")) {
+    const json& st = summary["cloud_step"];
+    if (!st.is_number_integer() || st.get<int64_t>() < 1 || st.get<int64_t>() > 1000000)
+      throw Error(summary_path.string() + ": cloud_step: expected an integer >= 1, found " +
+                  st.dump());
+    cloud_step = int(st.get<int64_t>());
+  }
   std::ifstream cloud_in;
   const fs::path cloud_path = dir / "cloud.ply";
   const CloudFile cloud = read_cloud_header(cloud_path, cloud_in);
@@ -431,7 +441,7 @@ json load_run(const fs::path& dir, const LoadOptions& o) {
         complete = false;
         break;
       }
-      with_depth += pixels_with_depth(read_pfm(pfm));
+      with_depth += pixels_with_depth(read_pfm(pfm), cloud_step);
       images.push_back(o.inline_data ? "data:image/png;base64," + base64(read_text(png))
                                      : "api/file/keyframes/" + stem + ".png");
     }
