@@ -74,6 +74,26 @@ TEST(Odometry, KittiLikeRigidStereoL2LS) {
   EXPECT_TRUE(run.results[0].is_keyframe);
 }
 
+// The keyframes of a rigid L2L+S run in which every keyframe rule is out of reach but those
+// `set` brings back; no frame may be lost.
+std::vector<size_t> keyframes_by(const Dataset& ds, const std::function<void(KeyframeOptions&)>& set) {
+  OdometryOptions o = l2l_s("rigid");
+  o.keyframe.distance = 1e6;
+  o.keyframe.first_distance = 1e6;
+  o.keyframe.rms_ratio = 0;
+  o.keyframe.angle_deg = 1e6;
+  o.keyframe.min_valid_share = 0;
+  o.keyframe.max_frames = 1000;
+  set(o.keyframe);
+  std::vector<size_t> out;
+  const auto run = run_all(ds, o);
+  for (size_t i = 0; i < run.results.size(); ++i) {
+    EXPECT_NE(run.results[i].status, OdometryStatus::kLost) << "frame " << i;
+    if (run.results[i].is_keyframe) out.push_back(i);
+  }
+  return out;
+}
+
 // keyframe.min_frames: a keyframe other than a map's first is not replaced by distance within
 // its first min_frames frames unless it is beyond keyframe.far_distance (issue 12: at driving
 // speed a keyframe no more often than every third frame). Every other rule out of reach and
@@ -81,24 +101,11 @@ TEST(Odometry, KittiLikeRigidStereoL2LS) {
 TEST(Odometry, KeyframeRuleMinFramesUnlessFar) {
   auto ds = open_dataset(render_kitti_like(12));
   auto keyframes = [&](int min_frames, double far_distance) {
-    OdometryOptions o;
-    o.rig_model = "rigid";
-    o.pairs = "L2L+S";
-    o.keyframe.distance = 1e-6;
-    o.keyframe.first_distance = 1e-6;
-    o.keyframe.min_frames = min_frames;
-    o.keyframe.far_distance = far_distance;
-    o.keyframe.rms_ratio = 0;
-    o.keyframe.angle_deg = 1e6;
-    o.keyframe.min_valid_share = 0;
-    o.keyframe.max_frames = 1000;
-    std::vector<size_t> out;
-    const auto run = run_all(*ds, o);
-    for (size_t i = 0; i < run.results.size(); ++i) {
-      EXPECT_NE(run.results[i].status, OdometryStatus::kLost) << "frame " << i;
-      if (run.results[i].is_keyframe) out.push_back(i);
-    }
-    return out;
+    return keyframes_by(*ds, [&](KeyframeOptions& k) {
+      k.distance = k.first_distance = 1e-6;
+      k.min_frames = min_frames;
+      k.far_distance = far_distance;
+    });
   };
   // The map's first keyframe goes at once (first_distance), then every third frame.
   EXPECT_EQ(keyframes(3, 1e6), (std::vector<size_t>{0, 1, 4, 7, 10}));
@@ -113,22 +120,10 @@ TEST(Odometry, KeyframeRuleMinFramesUnlessFar) {
 TEST(Odometry, KeyframeRulesFirstDistanceAndResidualRatio) {
   auto ds = open_dataset(render_kitti_like(12));
   auto keyframes = [&](double first_distance, double rms_ratio) {
-    OdometryOptions o;
-    o.rig_model = "rigid";
-    o.pairs = "L2L+S";
-    o.keyframe.distance = 1e6;
-    o.keyframe.first_distance = first_distance;
-    o.keyframe.rms_ratio = rms_ratio;
-    o.keyframe.angle_deg = 1e6;
-    o.keyframe.min_valid_share = 0;
-    o.keyframe.max_frames = 1000;
-    std::vector<size_t> out;
-    const auto run = run_all(*ds, o);
-    for (size_t i = 0; i < run.results.size(); ++i) {
-      EXPECT_NE(run.results[i].status, OdometryStatus::kLost) << "frame " << i;
-      if (run.results[i].is_keyframe) out.push_back(i);
-    }
-    return out;
+    return keyframes_by(*ds, [&](KeyframeOptions& k) {
+      k.first_distance = first_distance;
+      k.rms_ratio = rms_ratio;
+    });
   };
   EXPECT_EQ(keyframes(1e6, 0), std::vector<size_t>{0});
   // kitti-like moves about 0.26 m per frame with a mean inverse depth near 0.1-0.2 per m: the
