@@ -95,23 +95,28 @@ std::vector<size_t> keyframes_by(const Dataset& ds, const std::function<void(Key
 }
 
 // keyframe.min_frames: a keyframe other than a map's first is not replaced by distance within
-// its first min_frames frames unless it is beyond keyframe.far_distance (issue 12: at driving
+// its first min_frames frames unless it is beyond keyframe.far_distance or has turned by more
+// than keyframe.far_angle_deg (issue 12: at driving
 // speed a keyframe no more often than every third frame). Every other rule out of reach and
 // every frame past `distance`, so the keyframes are where the frame count alone puts them.
 TEST(Odometry, KeyframeRuleMinFramesUnlessFar) {
   auto ds = open_dataset(render_kitti_like(12));
-  auto keyframes = [&](int min_frames, double far_distance) {
+  auto keyframes = [&](int min_frames, double far_distance, double far_angle_deg = 1e6) {
     return keyframes_by(*ds, [&](KeyframeOptions& k) {
       k.distance = k.first_distance = 1e-6;
       k.min_frames = min_frames;
       k.far_distance = far_distance;
+      k.far_angle_deg = far_angle_deg;
     });
   };
   // The map's first keyframe goes at once (first_distance), then every third frame.
   EXPECT_EQ(keyframes(3, 1e6), (std::vector<size_t>{0, 1, 4, 7, 10}));
   EXPECT_EQ(keyframes(4, 1e6), (std::vector<size_t>{0, 1, 5, 9}));
-  // Beyond far_distance (here every frame's distance) a young keyframe goes as well.
-  EXPECT_EQ(keyframes(3, 1e-6), (std::vector<size_t>{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11}));
+  // Beyond far_distance (here every frame's distance), or turned by more than far_angle_deg
+  // (here any rotation), a young keyframe goes as well.
+  const std::vector<size_t> every{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11};
+  EXPECT_EQ(keyframes(3, 1e-6), every);
+  EXPECT_EQ(keyframes(3, 1e6, 1e-9), every);
 }
 
 // The keyframe rules one at a time, every other rule out of reach: keyframe.first_distance
@@ -439,6 +444,8 @@ TEST(Odometry, RejectsBadOptionsAndPairs) {
        "options: keyframe.min_frames: expected an integer >= 1, found 0"},
       {[](OdometryOptions& x) { x.keyframe.far_distance = -1; },
        "options: keyframe.far_distance: expected a positive number, found -1"},
+      {[](OdometryOptions& x) { x.keyframe.far_angle_deg = NAN; },
+       "options: keyframe.far_angle_deg: expected a positive number, found nan"},
       {[](OdometryOptions& x) { x.suspect_rms_ratio = INFINITY; },
        "options: suspect_rms_ratio: expected 0 (off) or a ratio > 1, found inf"},
   };
@@ -470,8 +477,8 @@ TEST(Odometry, OptionsYamlRoundTripAndUnknownKeys) {
   FLEXVO_EXPECT_ERROR(OdometryOptions::from_yaml(dir / "bad.yaml"),
                       (dir / "bad.yaml").string() +
                           ": unknown option 'keyframe.distanse' (known in keyframe.: distance, "
-                          "first_distance, min_frames, far_distance, rms_ratio, angle_deg, min_valid_share, "
-                          "max_frames)");
+                          "first_distance, min_frames, far_distance, far_angle_deg, rms_ratio, angle_deg, "
+                          "min_valid_share, max_frames)");
   {
     std::ofstream f(dir / "range.yaml");
     f << "pyramid_levels: 12\n";

@@ -841,9 +841,9 @@ Odometry::Impl::MapStep Odometry::Impl::decide_keyframe(const Motion& m,
   const double dist = T.translation().norm() * mean_idepth;
   const double angle = Eigen::AngleAxisd(T.rotation()).angle() * 180.0 / M_PI;
   // frames_since_kf counts this frame: with min_frames 3 a keyframe made at frame k goes by
-  // distance at frame k + 3 at the earliest, sooner only beyond far_distance.
+  // distance at frame k + 3 at the earliest, sooner only beyond far_distance or far_angle_deg.
   const KeyframeOptions& ko = options.keyframe;
-  const bool young = frames_since_kf < ko.min_frames;
+  const bool young = frames_since_kf < ko.min_frames && !(angle > ko.far_angle_deg);
   const double max_dist = first_of_map ? ko.first_distance
                           : young      ? std::max(ko.distance, ko.far_distance)
                                        : ko.distance;

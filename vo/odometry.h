@@ -40,12 +40,14 @@ struct KeyframeOptions {
   // whose depth is static stereo alone and whose replacement settles pan ("Initial pan").
   double first_distance = 0.12;
   // A keyframe (not a map's first) gets min_frames frames of temporal stereo before the
-  // distance rule replaces it, unless it is already beyond far_distance: at driving speed
-  // (about 1 m per frame) `distance` alone made a keyframe of nearly every frame, each with one
-  // temporal observation before its depth was propagated (docs/decisions.md, "Keyframe
-  // distance"). 1: off.
+  // distance rule replaces it, unless it is already beyond far_distance or has turned by more
+  // than far_angle_deg: at driving speed (about 1 m per frame) `distance` alone made a keyframe
+  // of nearly every frame, each with one temporal observation before its depth was propagated;
+  // in a turn the overlap goes faster, and the rule is not held back there (docs/decisions.md,
+  // "Keyframe distance"). 1: off.
   int min_frames = 3;
   double far_distance = 0.3;
+  double far_angle_deg = 4.0;
   // A new keyframe when the frame's residual RMS exceeds rms_ratio times the median of the
   // last tracked frames' (the reference of OdometryOptions::suspect_rms_ratio; 0: off; else
   // > 1): the residual grows with the distance from the keyframe, and a keyframe replaced

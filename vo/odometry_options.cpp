@@ -72,6 +72,8 @@ std::vector<Field> fields(OdometryOptions& o) {
        [](const OdometryOptions& x) { return x.keyframe.min_frames >= 1 ? "" : "expected an integer >= 1"; }},
       {"keyframe.far_distance", &k.far_distance,
        [](const OdometryOptions& x) { return positive(x.keyframe.far_distance); }},
+      {"keyframe.far_angle_deg", &k.far_angle_deg,
+       [](const OdometryOptions& x) { return positive(x.keyframe.far_angle_deg); }},
       {"keyframe.rms_ratio", &k.rms_ratio,
        [](const OdometryOptions& x) { return ratio_or_off(x.keyframe.rms_ratio); }},
       {"keyframe.angle_deg", &k.angle_deg, [](const OdometryOptions& x) { return positive(x.keyframe.angle_deg); }},
