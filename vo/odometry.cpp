@@ -91,9 +91,9 @@ struct Odometry::Impl {
     bool lost = false;
     bool suspect = false;  // residual far above the recent frames' (suspect_rms_ratio)
     bool runaway = false;  // lost because a rig parameter left its plausible range
-    // residual_rms over the median of the last tracked frames' (NaN without them): the
-    // keyframe's growing staleness (keyframe.rms_ratio).
-    double rms_ratio = std::numeric_limits<double>::quiet_NaN();
+    // residual above keyframe.rms_ratio times the recent frames' median: the keyframe has grown
+    // stale (never without recent frames).
+    bool stale = false;
   };
   // What the map does with a tracked frame (decide_keyframe).
   enum class MapStep { kReinitialise, kNone, kRefine, kNewKeyframe };
@@ -672,7 +672,7 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
                 prior.max_sigmas_from_rest(m.theta) > options.rig_prior.max_sigmas;
     m.lost = m.lost || !(jump <= 1.0) || m.runaway;
     m.suspect = suspect(tr);
-    m.rms_ratio = tr.residual_rms / ref_rms;
+    m.stale = stale(tr);
     r.status = tr.status == TrackStatus::kWeak || m.suspect ? OdometryStatus::kWeak
                                                              : OdometryStatus::kOk;
     r.counters["track_suspect"] = m.suspect ? 1 : 0;
@@ -847,8 +847,7 @@ Odometry::Impl::MapStep Odometry::Impl::decide_keyframe(const Motion& m,
   const double max_dist = first_of_map ? ko.first_distance
                           : young      ? std::max(ko.distance, ko.far_distance)
                                        : ko.distance;
-  const bool stale = ko.rms_ratio > 0 && m.rms_ratio > ko.rms_ratio;
-  const bool new_kf = dist > max_dist || angle > ko.angle_deg || stale ||
+  const bool new_kf = dist > max_dist || angle > ko.angle_deg || m.stale ||
                       r.valid_share < ko.min_valid_share || frames_since_kf >= ko.max_frames;
   return new_kf ? MapStep::kNewKeyframe : MapStep::kRefine;
 }
