@@ -6,6 +6,7 @@ foreach(kernel u8_to_float downsample gradients depth_search depth_fuse depth_re
 endforeach()
 flexvo_shader(depth_search_select depth_search.comp DEFINES FLEXVO_SEARCH_SELECT)
 flexvo_shader(depth_search_prior depth_search.comp DEFINES FLEXVO_SEARCH_PRIOR)
+flexvo_shader(depth_fuse_listed depth_fuse.comp DEFINES FLEXVO_FUSE_LISTED)
 flexvo_shader(reduce29_shared reduce29.comp)
 flexvo_shader(reduce29_subgroup reduce29.comp DEFINES FLEXVO_SUBGROUP)
 foreach(kernel track_residual track_reduce)

@@ -3,6 +3,10 @@
 #include "common.glsl"
 // Multi-observation fusion (§3.5): one invocation per (pixel, keyframe camera) merges the
 // observations of every pair of that camera into its state with product-then-merge (14-16).
+// Variant FLEXVO_FUSE_LISTED (depth_fuse_listed): one invocation per pixel the search listed
+// (the lists of depth_search.comp, dispatched with their indirect sizes), for updates whose
+// states all passed a fusion before, where a pixel no pair searched keeps its state exactly
+// (docs/decisions.md, "Fusion of the listed pixels").
 #include "depth_common.glsl"
 
 layout(std430, binding = DEPTH_FUSE_STATES) buffer States { DepthState states[]; };
@@ -10,6 +14,13 @@ layout(std430, binding = DEPTH_FUSE_CAMERAS) readonly buffer Cameras { DepthCame
 layout(std430, binding = DEPTH_FUSE_PAIRS) readonly buffer Pairs { DepthPair pairs[]; };
 layout(std430, binding = DEPTH_FUSE_OBSERVATIONS) readonly buffer Observations { DepthObs obs[]; };
 layout(push_constant) uniform Push { DepthFuseParams p; };
+#ifdef FLEXVO_FUSE_LISTED
+layout(std430, binding = DEPTH_FUSE_LISTS) readonly buffer Lists {
+  uint dispatch_size[FLEXVO_SEARCH_LIST_HEADER];
+  uvec2 list_length[];  // per pair: (with prior, without prior)
+};
+layout(std430, binding = DEPTH_FUSE_ITEMS) readonly buffer Items { uint items[]; };
+#endif
 
 // An observation that agrees with the prior (d0, v0) within outlier_sigmas combined sigma.
 bool agrees(DepthObs ob, float d0, float v0) {
@@ -17,12 +28,8 @@ bool agrees(DepthObs ob, float d0, float v0) {
   return diff * diff <= p.outlier_sigmas * p.outlier_sigmas * (v0 + ob.var);
 }
 
-void main() {
-  const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y, c = gl_GlobalInvocationID.z;
-  if (c >= p.num_cams) return;
-  const DepthCamera cam = cams[c];
-  if (x >= cam.width || y >= cam.height) return;
-  const uint pix = y * cam.width + x;
+// Merges camera c's pixel pix (y * width + x).
+void fuse(uint c, DepthCamera cam, uint pix) {
   DepthState s = states[cam.offset + pix];
   if (s.blacklist > p.max_blacklist) return;  // the search skipped it, nothing to fuse
 
@@ -110,3 +117,37 @@ void main() {
   if (!(v0 <= p.max_var) || !(d0 > 0.0) || s.blacklist > p.max_blacklist) s.validity = 0;
   states[cam.offset + pix] = s;
 }
+
+#ifdef FLEXVO_FUSE_LISTED
+// A searched pixel's observation: OK, ambiguous or a bad match (a pixel the select pass
+// rejected is skipped or out of the image).
+bool searched(uint k, uint pix) {
+  const int st = obs[pairs[k].obs_offset + pix].status;
+  return st == FLEXVO_OBS_OK || st == FLEXVO_OBS_AMBIGUOUS || st == FLEXVO_OBS_BAD_MATCH;
+}
+
+void main() {
+  // Listed pixel i of pair z's list p.list (0: with prior, 1: without; a camera's pixel is in
+  // the same list of each of its pairs, so the two dispatches write disjoint states).
+  const uint i = gl_GlobalInvocationID.x, z = gl_WorkGroupID.z;
+  if (z >= p.num_pairs) return;
+  const uint n = p.list == 0u ? list_length[z].x : list_length[z].y;
+  if (i >= n) return;
+  const uint c = pairs[z].key_cam;
+  const DepthCamera cam = cams[c];
+  const uint cap = cam.width * cam.height;
+  const uint pix = items[pairs[z].obs_offset + (p.list == 0u ? i : cap - 1u - i)];
+  // A pixel several pairs of its camera searched is merged once, by the first of them.
+  for (uint k = 0; k < z; ++k)
+    if (pairs[k].key_cam == c && searched(k, pix)) return;
+  fuse(c, cam, pix);
+}
+#else
+void main() {
+  const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y, c = gl_GlobalInvocationID.z;
+  if (c >= p.num_cams) return;
+  const DepthCamera cam = cams[c];
+  if (x >= cam.width || y >= cam.height) return;
+  fuse(c, cam, y * cam.width + x);
+}
+#endif

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <random>
@@ -247,6 +248,20 @@ size_t expect_search_parity(const Mapper& mapper, bool static_stereo) {
   EXPECT_LE(pos_bad, ok / 2000 + 1);
   EXPECT_LT(max_rel_d, 1e-3);
   return ok;
+}
+
+// Bit for bit (NaN payloads included): two kernels meant to compute the same states.
+void expect_states_equal(const std::vector<gpu::DepthState>& a,
+                         const std::vector<gpu::DepthState>& b, const char* what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  size_t diff = 0, valid = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    diff += std::memcmp(&a[i], &b[i], sizeof(gpu::DepthState)) != 0;
+    valid += b[i].validity > 0;
+  }
+  test::diagf("%s: %zu of %zu states differ (%zu valid)\n", what, diff, a.size(), valid);
+  EXPECT_GT(valid, 0u) << what;
+  EXPECT_EQ(diff, 0u) << what;
 }
 
 void expect_states_near(const std::vector<gpu::DepthState>& gpu_state,
@@ -521,6 +536,12 @@ TEST(DepthKernels, SearchFusionRegularisationMatchReference) {
   expect_states_near(fused, reference::depth_fuse(before, mapper.cameras(), mapper.last_pairs(), obs,
                                                   mapper.fuse_params()),
                      1e-5, "fusion (new pixels)");
+  // The fusion of the listed pixels alone (an update's) gives the same states bit for bit; with
+  // all+S every camera is the key camera of several pairs, so a pixel is in several lists.
+  mapper.upload_state(before);
+  mapper.fuse_listed();
+  expect_states_equal(mapper.download_state(), fused, "listed fusion (new pixels)");
+  mapper.upload_state(fused);
   mapper.regularise();
   const auto reg = mapper.download_state();
   expect_states_near(reg, reference::depth_regularise(fused, mapper.cameras(),
@@ -534,10 +555,14 @@ TEST(DepthKernels, SearchFusionRegularisationMatchReference) {
   before = mapper.download_state();
   obs = mapper.download_observations();
   mapper.fuse();
-  expect_states_near(mapper.download_state(),
+  const auto fused_prior = mapper.download_state();
+  expect_states_near(fused_prior,
                      reference::depth_fuse(before, mapper.cameras(), mapper.last_pairs(), obs,
                                            mapper.fuse_params()),
                      1e-5, "fusion (prior)");
+  mapper.upload_state(before);
+  mapper.fuse_listed();
+  expect_states_equal(mapper.download_state(), fused_prior, "listed fusion (prior)");
 
   // The estimates themselves are right: accuracy on this clean scene.
   for (int c = 0; c < 2; ++c) {

@@ -125,6 +125,8 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
                              sizeof(gpu::DepthSearchParams), {FLEXVO_SEARCH_GROUP, 1, 1}, {}});
   fuse_ = vk::Kernel(ctx, {"depth_fuse", DEPTH_FUSE_BINDINGS, sizeof(gpu::DepthFuseParams),
                            kLocal2d, {}});
+  fuse_listed_ = vk::Kernel(ctx, {"depth_fuse_listed", DEPTH_FUSE_LISTED_BINDINGS,
+                                  sizeof(gpu::DepthFuseParams), {FLEXVO_SEARCH_GROUP, 1, 1}, {}});
   regularise_ = vk::Kernel(ctx, {"depth_regularise", DEPTH_REGULARISE_BINDINGS,
                                  sizeof(gpu::DepthRegulariseParams), kLocal2d,
                                  {uint32_t(options_.regularise_radius)}});
@@ -358,16 +360,33 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
   stream_.end_stage();
 }
 
-void Mapper::record_fuse() {
+void Mapper::record_fuse(bool listed) {
   if (last_pair_count_ == 0) return;
   stream_.begin_stage("fusion");
-  stream_.dispatch(fuse_,
-                   {{DEPTH_FUSE_STATES, &state_},
-                    {DEPTH_FUSE_CAMERAS, &cams_buf_},
-                    {DEPTH_FUSE_PAIRS, &pairs_buf_},
-                    {DEPTH_FUSE_OBSERVATIONS, &obs_}},
-                   fuse_params(),
-                   fuse_.groups_for(max_w_, max_h_, static_cast<uint32_t>(cams_.size())));
+  if (!listed) {
+    stream_.dispatch(fuse_,
+                     {{DEPTH_FUSE_STATES, &state_},
+                      {DEPTH_FUSE_CAMERAS, &cams_buf_},
+                      {DEPTH_FUSE_PAIRS, &pairs_buf_},
+                      {DEPTH_FUSE_OBSERVATIONS, &obs_}},
+                     fuse_params(),
+                     fuse_.groups_for(max_w_, max_h_, static_cast<uint32_t>(cams_.size())));
+  } else {
+    // The search's two lists: a camera's pixel is in the same one for each of its pairs, so
+    // the second dispatch writes other states than the first and may overlap it.
+    const std::initializer_list<vk::Binding> buffers = {{DEPTH_FUSE_STATES, &state_},
+                                                        {DEPTH_FUSE_CAMERAS, &cams_buf_},
+                                                        {DEPTH_FUSE_PAIRS, &pairs_buf_},
+                                                        {DEPTH_FUSE_OBSERVATIONS, &obs_},
+                                                        {DEPTH_FUSE_LISTS, &search_lists_},
+                                                        {DEPTH_FUSE_ITEMS, &search_items_}};
+    gpu::DepthFuseParams params = fuse_params();
+    params.list = 0;
+    stream_.dispatch_indirect(fuse_listed_, buffers, params, search_lists_, 0);
+    params.list = 1;
+    stream_.dispatch_indirect_concurrent(fuse_listed_, buffers, params, search_lists_,
+                                         3 * sizeof(uint32_t));
+  }
   stream_.end_stage();
 }
 
@@ -465,7 +484,9 @@ void Mapper::update(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_ri
   const auto pairs = make_pairs(pairs_.dynamic_pairs, rigf_from_rigk, cam_from_rig_frame);
   record_images(frame, frame_rows_, nullptr);
   record_search(pairs, false);
-  record_fuse();
+  // Every state here passed a fusion (static stereo's or an update's) and a regularisation
+  // since, which keeps what the fusion checks: only the searched pixels can change.
+  record_fuse(true);
   record_regularise();
   submit();
 }
@@ -498,6 +519,13 @@ void Mapper::fuse() {
   times_.clear();
   counters_.clear();
   record_fuse();
+  submit();
+}
+
+void Mapper::fuse_listed() {
+  times_.clear();
+  counters_.clear();
+  record_fuse(true);
   submit();
 }
 

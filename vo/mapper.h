@@ -144,6 +144,10 @@ class Mapper {
   // Search of the given pairs; `frame` null: the keyframe's own images (static stereo).
   void search(const GpuFrame* frame, const std::vector<MapperPair>& pairs);
   void fuse();
+  // Fusion of the pixels the last search listed, as update() runs it: the same states as
+  // fuse() bit for bit where every valid state has passed a fusion (variance at most max_var,
+  // inverse depth positive); a pixel no pair searched keeps its state.
+  void fuse_listed();
   void regularise();
   void propagate(const Eigen::Isometry3d& rignew_from_rigk,
                  const std::vector<Eigen::Isometry3d>& cam_from_rig_new);
@@ -170,7 +174,8 @@ class Mapper {
   // and level 0's gradient into `gradient` (if given).
   void record_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient);
   void record_search(const std::vector<MapperPair>& pairs, bool static_stereo);
-  void record_fuse();
+  // listed: only the pixels the last search listed (an update; see Mapper::update).
+  void record_fuse(bool listed = false);
   void record_regularise();
   void record_propagate(const Eigen::Isometry3d& rignew_from_rigk,
                         const std::vector<Eigen::Isometry3d>& cam_from_rig_new);
@@ -189,7 +194,7 @@ class Mapper {
   std::vector<gpu::DepthPair> last_pairs_;
   size_t last_pair_count_ = 0;
 
-  vk::Kernel select_, search_prior_, search_, fuse_, regularise_, prop_zbuf_, prop_write_, pack_rows_;
+  vk::Kernel select_, search_prior_, search_, fuse_, fuse_listed_, regularise_, prop_zbuf_, prop_write_, pack_rows_;
   // search_lists_: the indirect dispatch sizes and list lengths (depth_layouts.h), search_items_:
   // the listed pixels, one slot per observation.
   // key_rows_ / frame_rows_: the intensities as the search reads them (depth_pack_rows.comp).

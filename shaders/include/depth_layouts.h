@@ -39,7 +39,11 @@ namespace flexvo::gpu {
 #define DEPTH_FUSE_CAMERAS 1
 #define DEPTH_FUSE_PAIRS 2
 #define DEPTH_FUSE_OBSERVATIONS 3
+// depth_fuse_listed also binds the search's lists and items:
+#define DEPTH_FUSE_LISTS 4
+#define DEPTH_FUSE_ITEMS 5
 #define DEPTH_FUSE_BINDINGS 4
+#define DEPTH_FUSE_LISTED_BINDINGS 6
 // depth_regularise.comp:
 #define DEPTH_REGULARISE_STATES_IN 0
 #define DEPTH_REGULARISE_STATES_OUT 1
@@ -146,7 +150,7 @@ struct DepthFuseParams {
   // Correlation of repeated observations: an update leaves the variance no smaller than this
   // times its most certain observation's (0: independent observations, no floor).
   float obs_correlation;
-  uint pad1;
+  uint list;  // depth_fuse_listed: the list (0: pixels with prior, 1: without)
   uint pad2;
 };
 
