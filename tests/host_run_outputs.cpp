@@ -9,6 +9,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <tuple>
 #include <nlohmann/json.hpp>
 
 #include "runtime/error.h"
@@ -171,6 +172,7 @@ TEST(RunOutputs, EveryFileValidAfterEveryFrame) {
   const Rig rig = two_cameras();
   RunWriter w(dir);
   configure(w, rig);
+  w.set_background(true);
   EXPECT_FALSE(fs::exists(dir)) << "the constructor touches nothing";
   w.start();
   auto s = read_json(dir / "summary.json");
@@ -201,7 +203,9 @@ TEST(RunOutputs, EveryFileValidAfterEveryFrame) {
   EXPECT_EQ(lines_of(dir / "rig_params.csv")[0], "timestamp,roll,pan,roll_sigma,pan_sigma");
   // Written at frame 0 (the first) and frame 3 (a keyframe).
   EXPECT_EQ(read_json(dir / "summary.json")["frames"], 4);
-  // Keyframe 0: 11 of 12 pixels per camera have depth.
+  // Keyframe 0 is written on the writer's thread; flush waits for it. 11 of 12 pixels per
+  // camera have depth.
+  w.flush();
   EXPECT_EQ(cloud_counts(dir / "cloud.ply"), std::make_pair(size_t(22), size_t(22 * 13)));
   const cv::Mat map = read_pfm(dir / "keyframes" / "000000_cam1_invdepth.pfm");
   EXPECT_EQ(map.at<float>(2, 3), 0.5f);
@@ -314,23 +318,74 @@ TEST(RunOutputs, WriteFailureNamesTheFileAndIsTheOneReported) {
             lines_of(dir / "frames.jsonl").size() + 1);
 }
 
-TEST(RunOutputs, KeyframeWriteFailureComesOutOfTheNextFrame) {
-  const fs::path dir = test::temp_dir("run_outputs_keyframe_full");
+TEST(RunOutputs, KeyframeWriteFailureComesOutOfALaterCall) {
+  for (const bool background : {false, true}) {
+    SCOPED_TRACE(background ? "in the background" : "on the caller's thread");
+    const fs::path dir = test::temp_dir("run_outputs_keyframe_full");
+    const Rig rig = two_cameras();
+    RunWriter w(dir);
+    configure(w, rig);
+    w.set_background(background);
+    w.start();
+    w.add_frame(0, frame_result(0));
+    const FileSizeLimit limit(8192);
+    // A 64x64 map is 16 kB: over the limit. The failure waits inside the writer.
+    Rig big = rig;
+    for (auto& c : big.cameras) c.width = c.height = 64;
+    w.set_rig(big);
+    EXPECT_NO_THROW(w.on_keyframe(keyframe(big, 0, 64, 64)));
+    const std::string expected = (dir / "keyframes" / "000000_cam0_invdepth.pfm.tmp").string() +
+                                 ": write failed: " + std::strerror(EFBIG);
+    EXPECT_EQ(error_of([&] { w.flush(); }), expected);
+    // Every later call says it again, and nothing more is written.
+    EXPECT_EQ(error_of([&] { w.add_frame(1, frame_result(1)); }), expected);
+    EXPECT_NO_THROW(w.on_keyframe(keyframe(big, 1, 64, 64)));
+    EXPECT_EQ(error_of([&] { w.finish("finished"); }), expected);
+    EXPECT_EQ(lines_of(dir / "frames.jsonl").size(), 1u) << "no frame after the failure";
+    w.abandon(expected);
+    const auto s = read_json(dir / "summary.json");
+    EXPECT_EQ(s["stopped"], "error: " + expected);
+    EXPECT_EQ(s["keyframes_written"], 0);
+  }
+}
+
+// In the background the keyframes are written on the writer's thread, in order, while the run
+// goes on: finish and abandon wait for every one queued, and the callback sees each one's
+// cloud points, as on the caller's thread.
+TEST(RunOutputs, KeyframesWrittenInOrderBeforeTheEnd) {
   const Rig rig = two_cameras();
-  RunWriter w(dir);
-  configure(w, rig);
-  w.start();
-  w.add_frame(0, frame_result(0));
-  const FileSizeLimit limit(8192);
-  // A 64x64 map is 16 kB: over the limit. The failure waits inside the writer.
-  Rig big = rig;
-  for (auto& c : big.cameras) c.width = c.height = 64;
-  w.set_rig(big);
-  EXPECT_NO_THROW(w.on_keyframe(keyframe(big, 0, 64, 64)));
-  const std::string first = error_of([&] { w.add_frame(1, frame_result(1)); });
-  EXPECT_EQ(first, (dir / "keyframes" / "000000_cam0_invdepth.pfm.tmp").string() +
-                       ": write failed: " + std::strerror(EFBIG));
-  EXPECT_EQ(lines_of(dir / "frames.jsonl").size(), 1u) << "no frame after the failure";
+  for (const bool background : {false, true}) {
+    for (const bool error : {false, true}) {
+      SCOPED_TRACE(std::string(background ? "in the background" : "on the caller's thread") +
+                   (error ? ", abandoned" : ", finished"));
+      const fs::path dir = test::temp_dir(error ? "run_outputs_kf_abandon" : "run_outputs_kf_order");
+      RunWriter w(dir);
+      configure(w, rig);
+      w.set_background(background);
+      std::vector<std::tuple<int, size_t, size_t>> written;  // by the thread that writes
+      w.set_on_keyframe_written([&](const KeyframeEvent& e, size_t from, size_t to) {
+        written.emplace_back(e.frame_index, from, to);
+      });
+      w.start();
+      for (int i = 0; i < 6; ++i) {
+        w.add_frame(i, frame_result(i));
+        w.on_keyframe(keyframe(rig, i));  // in the background, returns before it is written
+      }
+      if (error)
+        w.abandon("frame 6: a corrupt image");
+      else
+        w.finish("finished");
+      ASSERT_EQ(written.size(), 6u);
+      for (int i = 0; i < 6; ++i)
+        EXPECT_EQ(written[i], std::make_tuple(i, size_t(22 * i), size_t(22 * (i + 1)))) << i;
+      EXPECT_EQ(cloud_counts(dir / "cloud.ply"), std::make_pair(size_t(132), size_t(132 * 13)));
+      EXPECT_TRUE(fs::exists(dir / "keyframes" / "000005_cam1_invdepth.pfm"));
+      const auto s = read_json(dir / "summary.json");
+      EXPECT_EQ(s["keyframes_written"], 6);
+      EXPECT_EQ(s["cloud_points"], 132);
+      EXPECT_EQ(s["complete"], !error);
+    }
+  }
 }
 
 TEST(RunOutputs, CheckedWritesAndAtomicReplace) {

@@ -269,10 +269,16 @@ void run(const RunOptions& o) {
   RunWriter writer(o.out);
   writer.set_cloud_step(o.cloud_step);
   writer.set_device(ctx.info().name);
+  // Keyframe files on a thread of their own where the device is not the CPU itself.
+  writer.set_background(ctx.info().type != "cpu");
   if (ctx.validation_enabled()) writer.set_validation_counter([&ctx] { return ctx.validation_message_count(); });
 #ifdef FLEXVO_HAVE_VIEWER
   // With --view the keyframes pass the viewer, which hands them to the writer first.
   view::LiveView viewer(o.out, &writer, [&writer] { return writer.cloud_points(); });
+  if (o.view)
+    writer.set_on_keyframe_written([&viewer](const KeyframeEvent& e, size_t from, size_t to) {
+      viewer.keyframe_written(e, from, to);
+    });
   Odometry odo(ctx, rig, options, o.view ? static_cast<OdometryObserver*>(&viewer) : &writer);
 #else
   Odometry odo(ctx, rig, options, &writer);

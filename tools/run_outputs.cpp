@@ -228,6 +228,13 @@ std::vector<size_t> parse_frames(const std::string& spec, size_t n) {
 
 RunWriter::RunWriter(const fs::path& dir) : dir_(dir) {}
 
+RunWriter::~RunWriter() { stop_writing(); }
+
+size_t RunWriter::cloud_points() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return cloud_points_;
+}
+
 void RunWriter::start() {
   std::error_code ec;
   fs::create_directories(dir_ / "keyframes", ec);
@@ -270,13 +277,72 @@ void RunWriter::start() {
   if (rig_.num_cameras() > 0) save_rig(rig_, dir_ / "run_rig.yaml");
   started_ = true;
   write_summary(false, nullptr);
+  if (background_) writer_thread_ = std::thread(&RunWriter::write_loop, this);
 }
 
 void RunWriter::rethrow_pending() {
-  if (pending_) {
-    failed_ = true;
-    std::rethrow_exception(pending_);
+  std::exception_ptr e;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    e = pending_;
   }
+  if (e) {
+    failed_ = true;
+    std::rethrow_exception(e);
+  }
+}
+
+void RunWriter::write_loop() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  for (;;) {
+    changed_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+    if (queue_.empty()) return;  // stopped, and every queued keyframe written
+    KeyframeEvent e = std::move(queue_.front());
+    queue_.pop_front();
+    write_counted(lock, e);
+  }
+}
+
+void RunWriter::write_counted(std::unique_lock<std::mutex>& lock, const KeyframeEvent& e) {
+  writing_ = true;
+  const size_t from = cloud_points_;
+  lock.unlock();
+  std::exception_ptr failure;
+  size_t to = from;
+  try {
+    to = write_keyframe(e);
+    if (on_written_) on_written_(e, from, to);
+  } catch (...) {
+    failure = std::current_exception();
+  }
+  lock.lock();
+  writing_ = false;
+  if (failure) {
+    // The first failure is the one reported; nothing after it is written.
+    if (!pending_) pending_ = failure;
+    queue_.clear();
+  } else {
+    cloud_points_ = to;
+    ++keyframes_written_;
+  }
+  changed_.notify_all();
+}
+
+void RunWriter::stop_writing() noexcept {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  changed_.notify_all();
+  if (writer_thread_.joinable()) writer_thread_.join();
+}
+
+void RunWriter::flush() {
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return (queue_.empty() && !writing_) || pending_; });
+  }
+  rethrow_pending();
 }
 
 void RunWriter::write_param_header(const OdometryResult& first) {
@@ -362,14 +428,21 @@ void RunWriter::add_frame(int index, const OdometryResult& r) {
 }
 
 void RunWriter::on_keyframe(const KeyframeEvent& e) {
-  // Called from inside Odometry::track: a failure waits for add_frame or finish, so that it
-  // is not thrown through the pipeline.
-  if (failed_ || pending_ || !started_) return;
-  try {
-    write_keyframe(e);
-  } catch (...) {
-    pending_ = std::current_exception();
+  // Called from inside Odometry::track: a failure waits for add_frame, flush or finish, so
+  // that it is not thrown through the pipeline.
+  if (failed_ || !started_ || finished_) return;
+  // What the files need; the maps are shared, not copied (OdometryObserver's contract).
+  KeyframeEvent copy = e;
+  copy.variance.clear();
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (!background_) {
+    if (!pending_) write_counted(lock, copy);
+    return;
   }
+  changed_.wait(lock, [&] { return queue_.size() < kKeyframesQueued || pending_; });
+  if (pending_) return;
+  queue_.push_back(std::move(copy));
+  changed_.notify_all();
 }
 
 void RunWriter::set_cloud_step(int step) {
@@ -377,14 +450,15 @@ void RunWriter::set_cloud_step(int step) {
   cloud_step_ = step;
 }
 
-void RunWriter::write_keyframe(const KeyframeEvent& e) {
+size_t RunWriter::write_keyframe(const KeyframeEvent& e) {
+  size_t points = cloud_points_;  // only this thread changes it
   const Eigen::Isometry3d world_from_rig = world_from_start_ * e.world_from_rig;
   std::string vertices;
   for (int c = 0; c < rig_.num_cameras(); ++c) {
     const std::string stem = frame_name(e.frame_index) + "_cam" + std::to_string(c);
     write_file_atomic(dir_ / "keyframes" / (stem + "_invdepth.pfm"), encode_pfm(e.inverse_depth[c]));
     std::vector<uint8_t> png;
-    if (!cv::imencode(".png", preview(e.inverse_depth[c]), png))
+    if (!cv::imencode(".png", preview(e.inverse_depth[c]), png, {cv::IMWRITE_PNG_COMPRESSION, 1}))
       throw Error((dir_ / "keyframes" / (stem + "_invdepth.png")).string() +
                   ": cannot encode the preview");
     write_file_atomic(dir_ / "keyframes" / (stem + "_invdepth.png"),
@@ -402,16 +476,16 @@ void RunWriter::write_keyframe(const KeyframeEvent& e) {
         const float xyz[3] = {float(p.x()), float(p.y()), float(p.z())};
         vertices.append(reinterpret_cast<const char*>(xyz), sizeof(xyz));
         vertices.push_back(static_cast<char>(e.images[c].at<uint8_t>(y, x)));
-        ++cloud_points_;
+        ++points;
       }
   }
   // Points first, then the count that makes them visible: a kill in between leaves a valid
   // file with a few trailing bytes.
   cloud_.write(vertices);
   cloud_.flush();
-  cloud_.write_at(cloud_count_offset_, padded_count(cloud_points_));
+  cloud_.write_at(cloud_count_offset_, padded_count(points));
   cloud_.flush();
-  ++keyframes_written_;
+  return points;
 }
 
 void RunWriter::write_summary(bool complete, const std::string* stopped) {
@@ -424,8 +498,11 @@ void RunWriter::write_summary(bool complete, const std::string* stopped) {
   s["frames_planned"] =
       live_ && frames_planned_ == 0 ? nlohmann::json(nullptr) : nlohmann::json(frames_planned_);
   s["keyframes"] = keyframes_;
-  s["keyframes_written"] = keyframes_written_;
-  s["cloud_points"] = cloud_points_;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    s["keyframes_written"] = keyframes_written_;
+    s["cloud_points"] = cloud_points_;
+  }
   s["cloud_step"] = cloud_step_;
   s["lost"] = lost_ + reinit_;
   s["reinitialised"] = reinit_;
@@ -472,6 +549,8 @@ void RunWriter::set_drop_totals(const std::vector<int64_t>& queue_full,
 
 void RunWriter::finish(const std::string& stopped) {
   if (!started_ || finished_) return;
+  flush();
+  stop_writing();
   rethrow_pending();
   try {
     if (!param_header_) write_param_header(OdometryResult{});
@@ -486,6 +565,8 @@ void RunWriter::finish(const std::string& stopped) {
 
 void RunWriter::abandon(const std::string& message) noexcept {
   if (!started_ || finished_) return;
+  // The keyframes finished before the error are written (or their failure is dropped).
+  stop_writing();
   finished_ = true;
   try {
     const std::string stopped = "error: " + message;

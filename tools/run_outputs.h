@@ -3,21 +3,26 @@
 // --frames parser.
 //
 // Crash safety: every per-frame file gets its line as the frame finishes (flushed), keyframe
-// maps and cloud points as each keyframe finishes, and summary.json is replaced atomically
-// (temporary file, fsync, rename) with "complete": false from the start. So after a kill -9
-// the folder holds valid files for every frame finished before it. Every write is checked: a
-// failure throws flexvo::Error naming the file and the system's reason.
+// maps and cloud points as each keyframe's writing on the writer's thread finishes (during the
+// frames after it), and summary.json is replaced atomically (temporary file, fsync, rename)
+// with "complete": false from the start. So after a kill -9 the folder holds valid files for
+// every frame finished before it and every keyframe whose writing finished. Every write is
+// checked: a failure throws flexvo::Error naming the file and the system's reason.
 #pragma once
 
 #include <Eigen/Geometry>
 
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
 #include <exception>
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <string>
 #include <string_view>
+#include <thread>
 #include <vector>
 
 #include "rigs/rig.h"
@@ -74,6 +79,10 @@ class RunWriter : public OdometryObserver {
  public:
   // Touches nothing: start() does, once every option, the device and the dataset are checked.
   explicit RunWriter(const std::filesystem::path& dir);
+  RunWriter(const RunWriter&) = delete;
+  RunWriter& operator=(const RunWriter&) = delete;
+  // Waits for the keyframes still queued (written; a failure is dropped).
+  ~RunWriter();
 
   void set_device(const std::string& name) { device_ = name; }
   // The (pinhole) rig the keyframe maps refer to; distorted inputs are undistorted first.
@@ -108,7 +117,24 @@ class RunWriter : public OdometryObserver {
   // and every kSummaryEveryFrames frames. Throws the first write failure (also one of a
   // keyframe written from inside Odometry::track).
   void add_frame(int index, const OdometryResult& r);
+  // Writes the keyframe's maps, previews and cloud points (on llvmpipe, KITTI 06: about 75 ms
+  // of a keyframe frame, fsyncs included). In the background (set_background(true)) it queues
+  // the keyframe for the writer's thread and returns: at most kKeyframesQueued wait besides the
+  // one being written, and a further one waits for room (a disk slower than the run slows the
+  // run down, it loses nothing). A failure is thrown by the next add_frame, flush or finish.
   void on_keyframe(const KeyframeEvent& e) override;
+  // Keyframes written on a thread of the writer's own (before start()). flexvo run takes it on
+  // a GPU, whose run leaves the CPU idle while it computes; on a CPU device (lavapipe) the
+  // thread would take a core from the device's own threads (docs/decisions.md, "Keyframe
+  // files in the background").
+  void set_background(bool on) { background_ = on; }
+  // Returns once every queued keyframe is written; throws the first failure.
+  void flush();
+  // Called on the writer's thread after a keyframe's files are written, with the cloud's points
+  // [from, to) it added (the event as queued: no variance maps). Set before start().
+  using KeyframeWritten = std::function<void(const KeyframeEvent&, size_t from, size_t to)>;
+  void set_on_keyframe_written(KeyframeWritten f) { on_written_ = std::move(f); }
+  static constexpr size_t kKeyframesQueued = 1;
   // The run stopped normally ("finished", "interrupted (SIGINT)", "terminated (SIGTERM)"):
   // final summary.json; throws on a write failure.
   void finish(const std::string& stopped);
@@ -117,13 +143,19 @@ class RunWriter : public OdometryObserver {
   void abandon(const std::string& message) noexcept;
 
   size_t frames_written() const { return frames_; }
-  // Points in cloud.ply so far (every keyframe written).
-  size_t cloud_points() const { return cloud_points_; }
+  // Points in cloud.ply so far (the keyframes written; any thread).
+  size_t cloud_points() const;
   static constexpr size_t kSummaryEveryFrames = 20;
 
  private:
   void rethrow_pending();
-  void write_keyframe(const KeyframeEvent& e);
+  void write_loop();
+  // Writes one keyframe and counts it, or keeps its failure; `lock` (of mutex_) is held on
+  // entry and on return, and released while writing.
+  void write_counted(std::unique_lock<std::mutex>& lock, const KeyframeEvent& e);
+  void stop_writing() noexcept;
+  // Writes one keyframe's files and cloud points; returns the cloud's new point count.
+  size_t write_keyframe(const KeyframeEvent& e);
   void write_summary(bool complete, const std::string* stopped);
   void write_param_header(const OdometryResult& first);
 
@@ -135,7 +167,17 @@ class RunWriter : public OdometryObserver {
   size_t frames_planned_ = 0;
   std::function<size_t()> validation_count_;
   bool started_ = false, finished_ = false, failed_ = false;
-  std::exception_ptr pending_;  // a failure inside on_keyframe, thrown by the next add_frame
+  KeyframeWritten on_written_;
+
+  // The keyframe writer's thread and what it shares with the run's (under mutex_): the queue,
+  // whether it is writing one, its first failure (thrown by the next add_frame, flush or
+  // finish), the counts of what it wrote. After start() only that thread touches cloud_.
+  std::thread writer_thread_;
+  mutable std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<KeyframeEvent> queue_;
+  bool background_ = false, writing_ = false, stop_ = false;
+  std::exception_ptr pending_;
 
   OutputFile tum_, kitti_, params_, frames_jsonl_, cloud_;
   bool param_header_ = false, with_sigma_ = false;

@@ -193,7 +193,8 @@ class OdometryObserver {
  public:
   virtual ~OdometryObserver() = default;
   // A keyframe is finished (its depth will no longer change): called when the next keyframe
-  // replaces it, and by finish() for the last one.
+  // replaces it, and by finish() for the last one. The event's images and maps are the
+  // observer's to keep: the odometry never writes into them again (a cv::Mat copy shares them).
   virtual void on_keyframe(const KeyframeEvent&) {}
   virtual void on_frame(const OdometryResult&) {}
 };

@@ -62,8 +62,10 @@ int LiveView::start(int port) {
 
 void LiveView::on_keyframe(const KeyframeEvent& e) {
   if (next_) next_->on_keyframe(e);
+}
+
+void LiveView::keyframe_written(const KeyframeEvent& e, size_t from, size_t to) {
   if (!server_ || !model_) return;
-  const size_t points = cloud_points_();
   char stem[32];
   json images = json::array();
   for (int c = 0; c < rig_.num_cameras(); ++c) {
@@ -73,9 +75,8 @@ void LiveView::on_keyframe(const KeyframeEvent& e) {
   json k = {{"frame", e.frame_index},
             {"p", pose_json(world_from_start_ * e.world_from_rig)},
             {"cams", cameras_json(rig_, *model_, e.rig_params)},
-            {"points", {points_sent_, points}},
+            {"points", {from, to}},
             {"images", images}};
-  points_sent_ = points;
   server_->publish("keyframe", k.dump());
 }
 

@@ -18,8 +18,9 @@ class ViewServer;
 
 class LiveView : public OdometryObserver {
  public:
-  // Keyframes go to `next` (the run's writer) first, then to the browsers with the points
-  // `cloud_points` counts after them.
+  // Keyframes go to `next` (the run's writer); the browsers hear of each once its files are
+  // written (keyframe_written, which the writer calls); `cloud_points` counts the cloud's
+  // points for the last event.
   LiveView(std::filesystem::path out, OdometryObserver* next, std::function<size_t()> cloud_points);
   ~LiveView() override;
 
@@ -32,6 +33,8 @@ class LiveView : public OdometryObserver {
   // naming --view when it cannot listen.
   int start(int port);
   void on_keyframe(const KeyframeEvent& e) override;
+  // A keyframe's files are written, with the cloud's points [from, to) (any thread).
+  void keyframe_written(const KeyframeEvent& e, size_t from, size_t to);
   // A frame as the writer wrote it (after RunWriter::add_frame).
   void frame(int index, const OdometryResult& r);
   // The run stopped ("finished", "interrupted (SIGINT)", ...): the last event, then the
@@ -46,7 +49,7 @@ class LiveView : public OdometryObserver {
   Rig rig_;
   const RigModel* model_ = nullptr;
   Eigen::Isometry3d world_from_start_ = Eigen::Isometry3d::Identity();
-  size_t points_sent_ = 0, frames_ = 0;
+  size_t frames_ = 0;
   std::unique_ptr<ViewServer> server_;
 };
 
