@@ -157,7 +157,7 @@ struct Segment {
 int segment(uint x, uint y, DepthPair pr, DepthCamera ci, DepthCamera cj, DepthState s,
             out Segment sg) {
   sg.prior = s.validity > 0;
-  if (s.blacklist > p.max_blacklist) return FLEXVO_OBS_SKIPPED;
+  if (s.blacklist > (sg.prior ? p.max_blacklist : p.max_blacklist_new)) return FLEXVO_OBS_SKIPPED;
 
   const mat3 R = pose_rotation(pr.camj_from_cami);
   const vec3 t = pose_translation(pr.camj_from_cami);

@@ -647,6 +647,59 @@ cv::Mat read_pfm(const std::filesystem::path& path) {
   return in ? out : cv::Mat();
 }
 
+// mapper.max_blacklist_new: a pixel without prior whose whole-range searches failed more often
+// than that in this keyframe is skipped; one with a prior keeps the looser max_blacklist. The
+// kernel and the reference skip the same pixels.
+TEST(DepthKernels, FailedNewPixelsAreNotSearchedAgain) {
+  Gpu gpu;
+  const Scene scene = test_scene();
+  const Rig rig = stereo_rig(157, 101, 140, 0.12);
+  const Frames key = render_rig(scene, rig, Eigen::Isometry3d::Identity());
+  auto key_frame = gpu.frame(rig, key.images);
+  MapperOptions opt;
+  opt.pairs = "L2L+S";
+  Mapper mapper(gpu.ctx, rig, opt);
+  ASSERT_EQ(opt.max_blacklist_new, 1);
+  mapper.set_keyframe(*key_frame, rest_poses(rig));
+  std::vector<MapperPair> stat;
+  for (const auto& p : mapper.pairs().static_pairs)
+    stat.push_back({p, rig.cam_from_rig(p.frame_cam) * rig.cam_from_rig(p.key_cam).inverse()});
+  // Stripes of 10 rows: no prior with blacklist 0, 1, 2, then true depth as a prior with
+  // blacklist 2, one camera's pixels after the other's.
+  auto state = mapper.download_state();
+  const auto& cams = mapper.cameras();
+  auto stripe = [](uint32_t y) { return int(y / 10) % 4; };
+  for (size_t c = 0; c < cams.size(); ++c)
+    for (uint32_t y = 0; y < cams[c].height; ++y)
+      for (uint32_t x = 0; x < cams[c].width; ++x) {
+        auto& st = state[cams[c].offset + y * cams[c].width + x];
+        const int k = stripe(y);
+        const float d = key.idepth[c].at<float>(int(y), int(x));
+        st = k < 3 ? gpu::DepthState{0, 0, 0, k} : gpu::DepthState{d, 1e-4f, 5, 2};
+      }
+  mapper.upload_state(state);
+  mapper.search(nullptr, stat);
+  expect_search_parity(mapper, true);
+  size_t searched[4] = {0, 0, 0, 0};
+  const auto obs = mapper.download_observations();
+  for (const auto& pr : mapper.last_pairs()) {
+    const auto& ci = cams[pr.key_cam];
+    for (uint32_t y = 0; y < ci.height; ++y)
+      for (uint32_t x = 0; x < ci.width; ++x) {
+        const int st = obs[pr.obs_offset + y * ci.width + x].status;
+        searched[stripe(y)] += st == FLEXVO_OBS_OK || st == FLEXVO_OBS_AMBIGUOUS ||
+                               st == FLEXVO_OBS_BAD_MATCH;
+      }
+  }
+  test::diagf("searched by stripe: %zu, %zu, %zu; with prior %zu\n", searched[0], searched[1],
+              searched[2], searched[3]);
+  EXPECT_GT(searched[0], 500u);
+  EXPECT_GT(searched[1], 500u);
+  EXPECT_EQ(searched[2], 0u) << "a new pixel that failed twice";
+  EXPECT_GT(searched[3], 500u) << "a prior's limit is max_blacklist";
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
+}
+
 TEST(DepthStaticStereo, MiddleburyMotorcycleAccuracy) {
   FLEXVO_REQUIRE_DATA(dir, "middlebury2014_motorcycle_q");
   Gpu gpu;
@@ -829,6 +882,9 @@ TEST(DepthMapper, OptionsValidateNamesTheField) {
   opt = MapperOptions{};
   opt.obs_correlation = NAN;
   EXPECT_EQ(message(opt), "mapper option obs_correlation: must be in [0, 1]");
+  opt = MapperOptions{};
+  opt.max_blacklist_new = -1;
+  EXPECT_EQ(message(opt), "mapper option max_blacklist_new: must be >= 0");
 }
 
 // The coarse pass of the search reads pyramid level 1: a frame without one is refused by name.

@@ -20,7 +20,7 @@ static_assert(sizeof(gpu::DepthState) == 16);
 static_assert(sizeof(gpu::DepthObs) == 20);
 static_assert(sizeof(gpu::DepthCamera) == 16);
 static_assert(sizeof(gpu::DepthPair) == 96);
-static_assert(sizeof(gpu::DepthSearchParams) == 80);
+static_assert(sizeof(gpu::DepthSearchParams) == 84);
 static_assert(sizeof(gpu::DepthFuseParams) == 48);
 static_assert(sizeof(gpu::DepthRegulariseParams) == 32);
 static_assert(sizeof(gpu::DepthPackParams) == 16);
@@ -61,6 +61,7 @@ void MapperOptions::validate(const std::string& prefix) const {
   require(max_var > 0, "max_var", "must be > 0");
   require(max_validity >= 1, "max_validity", "must be >= 1");
   require(max_blacklist >= 0, "max_blacklist", "must be >= 0");
+  require(max_blacklist_new >= 0, "max_blacklist_new", "must be >= 0");
   require(obs_correlation >= 0 && obs_correlation <= 1, "obs_correlation", "must be in [0, 1]");
   require(regularise_radius >= 1 && regularise_radius <= 4, "regularise_radius", "must be 1..4");
   require(agree_sigmas > 0, "agree_sigmas", "must be > 0");
@@ -183,6 +184,7 @@ gpu::DepthSearchParams Mapper::search_params() const {
   p.ambiguity = static_cast<float>(options_.ambiguity);
   p.min_search_px = static_cast<float>(options_.min_search_px);
   p.max_blacklist = options_.max_blacklist;
+  p.max_blacklist_new = std::min(options_.max_blacklist, options_.max_blacklist_new);
   p.min_scale = static_cast<float>(1.0 / options_.max_scale_change);
   p.max_scale = static_cast<float>(options_.max_scale_change);
   p.init_half_window = options_.init_half_window;

@@ -79,6 +79,10 @@ struct MapperOptions {
   double max_var = 0.25;           // variance above this: no estimate
   int max_validity = 20;
   int max_blacklist = 8;           // pixels failing more often are no longer searched
+  // A pixel without estimate whose whole-range searches failed more often than this in the
+  // current keyframe is no longer searched (LSD-SLAM's MIN_BLACKLIST -1: two failures); the
+  // smaller of the two limits applies (docs/decisions.md, "Failed new pixels").
+  int max_blacklist_new = 1;
   // Correlation of repeated observations of one keyframe pixel: an update leaves its variance
   // no smaller than this times the update's most certain observation's, so that no more than
   // 1/obs_correlation observations' worth of certainty builds up (docs/decisions.md,

@@ -148,6 +148,7 @@ std::vector<Field> fields(OdometryOptions& o) {
       {"mapper.max_var", &m.max_var, nullptr},
       {"mapper.max_validity", &m.max_validity, nullptr},
       {"mapper.max_blacklist", &m.max_blacklist, nullptr},
+      {"mapper.max_blacklist_new", &m.max_blacklist_new, nullptr},
       {"mapper.obs_correlation", &m.obs_correlation, nullptr},
       {"mapper.regularise_radius", &m.regularise_radius, nullptr},
       {"mapper.agree_sigmas", &m.agree_sigmas, nullptr},

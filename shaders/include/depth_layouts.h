@@ -132,6 +132,7 @@ struct DepthSearchParams {
   int coarse_min_steps;  // lines of a pixel without prior this long: coarse to fine (0: never)
   uint list;             // depth_search: the list searched (0: pixels with prior, 1: without)
   float min_epl_grad_new;  // the same for a pixel without prior (a whole-range search)
+  int max_blacklist_new;   // a pixel without prior with blacklist > this is skipped
 };
 
 #define FLEXVO_MAX_HALF_WINDOW 6

@@ -57,7 +57,7 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
   const auto& ci = (*in.cams)[pr.key_cam];
   const auto& cj = (*in.cams)[pr.frame_cam];
   const auto& s = (*in.state)[ci.offset + size_t(y) * ci.width + x];
-  if (s.blacklist > p.max_blacklist) return r;
+  if (s.blacklist > (s.validity > 0 ? p.max_blacklist : p.max_blacklist_new)) return r;
   const gpu::PackedPose& T = pr.camj_from_cami;
   Eigen::Matrix3d R;
   R << T.r00, T.r01, T.r02, T.r10, T.r11, T.r12, T.r20, T.r21, T.r22;
