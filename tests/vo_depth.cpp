@@ -172,6 +172,14 @@ std::vector<Eigen::Isometry3d> rest_poses(const Rig& rig) {
   return out;
 }
 
+// The mapper's static pairs with the rig at rest (static stereo of the keyframe's own images).
+std::vector<MapperPair> static_pairs_at_rest(const Mapper& mapper, const Rig& rig) {
+  std::vector<MapperPair> out;
+  for (const auto& p : mapper.pairs().static_pairs)
+    out.push_back({p, rig.cam_from_rig(p.frame_cam) * rig.cam_from_rig(p.key_cam).inverse()});
+  return out;
+}
+
 Eigen::Isometry3d moved_rig() {
   Eigen::Isometry3d world_from_rig = Eigen::Isometry3d::Identity();
   world_from_rig.linear() = Eigen::AngleAxisd(0.02, Eigen::Vector3d(0.2, 1, 0.1).normalized())
@@ -491,9 +499,8 @@ TEST(DepthKernels, SearchFusionRegularisationMatchReference) {
   mapper.set_keyframe(*key_frame, rest_poses(rig));
 
   // 1. New pixels (full range), static stereo then dynamic pairs.
-  std::vector<MapperPair> stat, dyn;
-  for (const auto& p : mapper.pairs().static_pairs)
-    stat.push_back({p, rig.cam_from_rig(p.frame_cam) * rig.cam_from_rig(p.key_cam).inverse()});
+  const std::vector<MapperPair> stat = static_pairs_at_rest(mapper, rig);
+  std::vector<MapperPair> dyn;
   const Eigen::Isometry3d rigf_from_rigk = world_from_f.inverse();
   for (const auto& p : mapper.pairs().dynamic_pairs)
     dyn.push_back({p, rig.cam_from_rig(p.frame_cam) * rigf_from_rigk *
@@ -590,10 +597,7 @@ TEST(DepthKernels, GradientThresholdForNewPixelsMatchesReference) {
     opt.min_epl_gradient_new = threshold;
     Mapper mapper(gpu.ctx, rig, opt);
     mapper.set_keyframe(*key_frame, rest_poses(rig));
-    std::vector<MapperPair> stat;
-    for (const auto& p : mapper.pairs().static_pairs)
-      stat.push_back({p, rig.cam_from_rig(p.frame_cam) * rig.cam_from_rig(p.key_cam).inverse()});
-    mapper.search(nullptr, stat);
+    mapper.search(nullptr, static_pairs_at_rest(mapper, rig));
     expect_search_parity(mapper, true);
     size_t n = 0;
     for (const auto& o : mapper.download_observations()) n += o.status != FLEXVO_OBS_SKIPPED;
@@ -652,18 +656,14 @@ cv::Mat read_pfm(const std::filesystem::path& path) {
 // kernel and the reference skip the same pixels.
 TEST(DepthKernels, FailedNewPixelsAreNotSearchedAgain) {
   Gpu gpu;
-  const Scene scene = test_scene();
   const Rig rig = stereo_rig(157, 101, 140, 0.12);
-  const Frames key = render_rig(scene, rig, Eigen::Isometry3d::Identity());
+  const Frames key = render_rig(test_scene(), rig, Eigen::Isometry3d::Identity());
   auto key_frame = gpu.frame(rig, key.images);
   MapperOptions opt;
   opt.pairs = "L2L+S";
   Mapper mapper(gpu.ctx, rig, opt);
   ASSERT_EQ(opt.max_blacklist_new, 1);
   mapper.set_keyframe(*key_frame, rest_poses(rig));
-  std::vector<MapperPair> stat;
-  for (const auto& p : mapper.pairs().static_pairs)
-    stat.push_back({p, rig.cam_from_rig(p.frame_cam) * rig.cam_from_rig(p.key_cam).inverse()});
   // Stripes of 10 rows: no prior with blacklist 0, 1, 2, then true depth as a prior with
   // blacklist 2, one camera's pixels after the other's.
   auto state = mapper.download_state();
@@ -678,7 +678,7 @@ TEST(DepthKernels, FailedNewPixelsAreNotSearchedAgain) {
         st = k < 3 ? gpu::DepthState{0, 0, 0, k} : gpu::DepthState{d, 1e-4f, 5, 2};
       }
   mapper.upload_state(state);
-  mapper.search(nullptr, stat);
+  mapper.search(nullptr, static_pairs_at_rest(mapper, rig));
   expect_search_parity(mapper, true);
   size_t searched[4] = {0, 0, 0, 0};
   const auto obs = mapper.download_observations();

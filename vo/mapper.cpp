@@ -308,6 +308,16 @@ std::vector<MapperPair> Mapper::make_pairs(
   return out;
 }
 
+template <class Params>
+void Mapper::dispatch_lists(const vk::Kernel& with_prior, const vk::Kernel& without,
+                            std::initializer_list<vk::Binding> buffers, Params params) {
+  params.list = 0;
+  stream_.dispatch_indirect(with_prior, buffers, params, search_lists_, 0);
+  params.list = 1;
+  stream_.dispatch_indirect_concurrent(without, buffers, params, search_lists_,
+                                       3 * sizeof(uint32_t));
+}
+
 void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_stereo) {
   last_pairs_.clear();
   uint32_t obs_offset = 0;
@@ -351,14 +361,9 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
       {DEPTH_SEARCH_COUNTERS, &search_counters_},
       {DEPTH_SEARCH_LISTS, &search_lists_},
       {DEPTH_SEARCH_ITEMS, &search_items_}};
-  gpu::DepthSearchParams params = search_params();
+  const gpu::DepthSearchParams params = search_params();
   stream_.dispatch(select_, buffers, params, select_.groups_for(max_w_, max_h_, num_pairs));
-  // The two lists write disjoint observations: the second dispatch may overlap the first.
-  params.list = 0;
-  stream_.dispatch_indirect(search_prior_, buffers, params, search_lists_, 0);
-  params.list = 1;
-  stream_.dispatch_indirect_concurrent(search_, buffers, params, search_lists_,
-                                       3 * sizeof(uint32_t));
+  dispatch_lists(search_prior_, search_, buffers, params);
   stream_.end_stage();
 }
 
@@ -374,20 +379,16 @@ void Mapper::record_fuse(bool listed) {
                      fuse_params(),
                      fuse_.groups_for(max_w_, max_h_, static_cast<uint32_t>(cams_.size())));
   } else {
-    // The search's two lists: a camera's pixel is in the same one for each of its pairs, so
-    // the second dispatch writes other states than the first and may overlap it.
-    const std::initializer_list<vk::Binding> buffers = {{DEPTH_FUSE_STATES, &state_},
-                                                        {DEPTH_FUSE_CAMERAS, &cams_buf_},
-                                                        {DEPTH_FUSE_PAIRS, &pairs_buf_},
-                                                        {DEPTH_FUSE_OBSERVATIONS, &obs_},
-                                                        {DEPTH_FUSE_LISTS, &search_lists_},
-                                                        {DEPTH_FUSE_ITEMS, &search_items_}};
-    gpu::DepthFuseParams params = fuse_params();
-    params.list = 0;
-    stream_.dispatch_indirect(fuse_listed_, buffers, params, search_lists_, 0);
-    params.list = 1;
-    stream_.dispatch_indirect_concurrent(fuse_listed_, buffers, params, search_lists_,
-                                         3 * sizeof(uint32_t));
+    // A camera's pixel is in the same list for each of its pairs, so the two dispatches
+    // write different states.
+    dispatch_lists(fuse_listed_, fuse_listed_,
+                   {{DEPTH_FUSE_STATES, &state_},
+                    {DEPTH_FUSE_CAMERAS, &cams_buf_},
+                    {DEPTH_FUSE_PAIRS, &pairs_buf_},
+                    {DEPTH_FUSE_OBSERVATIONS, &obs_},
+                    {DEPTH_FUSE_LISTS, &search_lists_},
+                    {DEPTH_FUSE_ITEMS, &search_items_}},
+                   fuse_params());
   }
   stream_.end_stage();
 }

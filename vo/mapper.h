@@ -178,6 +178,12 @@ class Mapper {
   // and level 0's gradient into `gradient` (if given).
   void record_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient);
   void record_search(const std::vector<MapperPair>& pairs, bool static_stereo);
+  // A kernel's two dispatches over the search's lists, sized by them: the list with prior
+  // (params.list 0), then the one without (1), which may overlap the first (the lists hold
+  // different pixels of each camera).
+  template <class Params>
+  void dispatch_lists(const vk::Kernel& with_prior, const vk::Kernel& without,
+                      std::initializer_list<vk::Binding> buffers, Params params);
   // listed: only the pixels the last search listed (an update; see Mapper::update).
   void record_fuse(bool listed = false);
   void record_regularise();
