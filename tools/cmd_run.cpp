@@ -273,7 +273,8 @@ void run(const RunOptions& o) {
   writer.set_background(ctx.info().type != "cpu");
   if (ctx.validation_enabled()) writer.set_validation_counter([&ctx] { return ctx.validation_message_count(); });
 #ifdef FLEXVO_HAVE_VIEWER
-  // With --view the keyframes pass the viewer, which hands them to the writer first.
+  // With --view the keyframes pass the viewer, which hands them to the writer; the writer
+  // tells the viewer once a keyframe's files are written.
   view::LiveView viewer(o.out, &writer, [&writer] { return writer.cloud_points(); });
   if (o.view)
     writer.set_on_keyframe_written([&viewer](const KeyframeEvent& e, size_t from, size_t to) {
