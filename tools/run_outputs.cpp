@@ -431,14 +431,15 @@ void RunWriter::on_keyframe(const KeyframeEvent& e) {
   // Called from inside Odometry::track: a failure waits for add_frame, flush or finish, so
   // that it is not thrown through the pipeline.
   if (failed_ || !started_ || finished_) return;
-  // What the files need; the maps are shared, not copied (OdometryObserver's contract).
-  KeyframeEvent copy = e;
-  copy.variance.clear();
   std::unique_lock<std::mutex> lock(mutex_);
   if (!background_) {
-    if (!pending_) write_counted(lock, copy);
+    if (!pending_) write_counted(lock, e);
     return;
   }
+  // What the files need, for the writer's thread; the maps are shared, not copied
+  // (OdometryObserver's contract).
+  KeyframeEvent copy = e;
+  copy.variance.clear();
   changed_.wait(lock, [&] { return queue_.size() < kKeyframesQueued || pending_; });
   if (pending_) return;
   queue_.push_back(std::move(copy));

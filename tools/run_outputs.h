@@ -131,7 +131,7 @@ class RunWriter : public OdometryObserver {
   // Returns once every queued keyframe is written; throws the first failure.
   void flush();
   // Called on the writer's thread after a keyframe's files are written, with the cloud's points
-  // [from, to) it added (the event as queued: no variance maps). Set before start().
+  // [from, to) it added (in the background without its variance maps). Set before start().
   using KeyframeWritten = std::function<void(const KeyframeEvent&, size_t from, size_t to)>;
   void set_on_keyframe_written(KeyframeWritten f) { on_written_ = std::move(f); }
   static constexpr size_t kKeyframesQueued = 1;
