@@ -17,16 +17,18 @@ Rig stereo_rig() { return test::parallel_stereo_rig(640, 360, 500, 0.3); }
 
 // Points 2-40 m in front of camera i, seen by camera j of the rig bent to theta_true: the
 // matches a perfect matcher would return (normalised coordinates in both cameras).
+// y_low..y_high: the range of normalised y (a symmetric band by default).
 std::vector<StereoMatch> exact_matches(const RigModel& model, const Eigen::VectorXd& theta_true,
-                                       int count) {
+                                       int count, double y_low = -0.35, double y_high = 0.35) {
   std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(-0.5, 0.5), inv_depth(1.0 / 40, 1.0 / 2);
+  std::uniform_real_distribution<double> u(-0.5, 0.5), v(y_low, y_high),
+      inv_depth(1.0 / 40, 1.0 / 2);
   std::vector<StereoMatch> out;
   for (int n = 0; n < count; ++n) {
     const int i = n % 2, j = 1 - i;
     const Eigen::Isometry3d camj_from_cami =
         model.cam_from_rig(j, theta_true) * model.cam_from_rig(i, theta_true).inverse();
-    const Eigen::Vector3d xi(1.2 * u(rng), 0.7 * u(rng), 1.0);
+    const Eigen::Vector3d xi(1.2 * u(rng), v(rng), 1.0);
     const Eigen::Vector3d Xj = camj_from_cami * Eigen::Vector3d(xi / inv_depth(rng));
     out.push_back({i, j, xi, Xj / Xj.z()});
   }
@@ -57,6 +59,34 @@ TEST(FirstFrameCalibration, FitRecoversKnownRollAndTiltAndKeepsPan) {
   const Eigen::VectorXd fit_pan =
       fit_static_params(exact_matches(*model, theta_pan, 400), *model, {500.0, 500.0}, start);
   EXPECT_EQ(fit_pan[1], start[1]);
+}
+
+// What the fit gives for the other parameters depends on the pan it holds: a pan error tilts
+// the epipolar lines by about pan * x * y / f, which roll takes up where the matches are not
+// symmetric in y (here the lower half of the image, as a street's ground). So the pan settling
+// refits them at each candidate pan (vo/odometry.cpp, settle_initial_pan): at the true pan the
+// fit recovers roll and tilt, at rest pan roll is off by about pan times the mean y.
+TEST(FirstFrameCalibration, RollAndTiltFollowTheHeldPan) {
+  const Rig rig = stereo_rig();
+  const auto model = make_rig_model("stereo3", rig);
+  Eigen::VectorXd theta_true(3);
+  theta_true << 0.33 * kDeg, -0.49 * kDeg, 0.58 * kDeg;  // paper-720p seed 7 at frame 0
+  const auto matches = exact_matches(*model, theta_true, 400, 0.05, 0.35);
+  Eigen::VectorXd at_truth = Eigen::VectorXd::Zero(3);
+  at_truth[1] = theta_true[1];
+  const Eigen::VectorXd fit_true = fit_static_params(matches, *model, {500.0, 500.0}, at_truth);
+  EXPECT_NEAR(fit_true[0], theta_true[0], 1e-3 * kDeg);
+  EXPECT_NEAR(fit_true[2], theta_true[2], 1e-3 * kDeg);
+  EXPECT_EQ(fit_true[1], theta_true[1]);
+  const Eigen::VectorXd fit_rest =
+      fit_static_params(matches, *model, {500.0, 500.0}, Eigen::VectorXd::Zero(3));
+  test::diagf("[ calibration ] roll at the true pan %.4f deg, at rest pan %.4f deg (true %.4f)\n",
+              fit_true[0] / kDeg, fit_rest[0] / kDeg, theta_true[0] / kDeg);
+  EXPECT_GT(std::abs(fit_rest[0] - theta_true[0]), 0.03 * kDeg);  // the bias the refit removes
+  // Symmetric in y: the same pan error leaves roll alone.
+  const auto symmetric = exact_matches(*model, theta_true, 400);
+  EXPECT_NEAR(fit_static_params(symmetric, *model, {500.0, 500.0}, Eigen::VectorXd::Zero(3))[0],
+              theta_true[0], 0.01 * kDeg);
 }
 
 TEST(FirstFrameCalibration, TooFewMatchesOrNoParametersLeaveTheta0) {

@@ -222,10 +222,34 @@ TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
   test::diagf("[ odometry ] paper-720p seed 2 320x180 40 frames: ATE %.3f%% of path, max pan error "
               "%.3f deg\n", ate, pan_err * 180 / M_PI);
   // At this size (a quarter of the demo's pixels) the settled pan is ~0.1 deg off (measured
-  // 1.006% and 0.104 deg); at 640x360 100 frames it is 0.01 deg off (docs/decisions.md,
-  // "Initial pan").
+  // 1.006% and 0.104 deg, 0.806% and 0.085 deg since the settling refits roll and tilt); at
+  // 640x360 100 frames it is 0.01 deg off (docs/decisions.md, "Initial pan").
   EXPECT_LE(pan_err * 180 / M_PI, 0.15);
   EXPECT_LE(ate, 1.5);
+  for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
+}
+
+// Issue 12: the same with a pan error that biases the first-frame calibration's roll. Seed 7's
+// true pan at frame 0 is -0.49 deg; the calibration, which holds pan at rest, puts roll 0.04
+// deg off at this size (0.05 at 640x360). The pan settling refits roll and tilt at each
+// candidate pan (docs/decisions.md, "Initial pan"). Measured at 320x180, 40 frames: max pan
+// error after frame 10 0.036 -> 0.008 deg, ATE 1.10% -> 0.63% of path (recall@3% 0.60 -> 0.70)
+// with the refit; the bounds lie between.
+TEST(Odometry, PanSettlingRefitsTheCalibrationsRollAndTilt) {
+  auto ds = open_dataset(render_paper720p(7, 40, 320, 180));
+  ASSERT_LT(ds->gt_rig_params(0)[1], -0.45 * M_PI / 180);  // the case
+  OdometryOptions o;
+  o.pairs = "all+S";
+  const auto run = run_all(*ds, o);
+  const auto ev = evaluate_trajectory(run.poses);
+  double pan_err = 0;
+  for (size_t i = 10; i < ds->size(); ++i)
+    pan_err = std::max(pan_err, std::abs(run.results[i].rig_params[1] - ds->gt_rig_params(i)[1]));
+  const double ate = 100 * ev.ate_m.rmse / ev.path_length_m;
+  test::diagf("[ odometry ] paper-720p seed 7 320x180 40 frames: ATE %.3f%% of path, max pan error "
+              "%.4f deg\n", ate, pan_err * 180 / M_PI);
+  EXPECT_LE(pan_err * 180 / M_PI, 0.02);
+  EXPECT_LE(ate, 0.85);
   for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 

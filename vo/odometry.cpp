@@ -293,8 +293,11 @@ struct Odometry::Impl {
     // Built for this call and released after it: it runs once per map, and its pipeline and
     // buffers would otherwise stay resident for the whole run.
     StaticPairMatcher matcher(ctx);
-    const Eigen::VectorXd theta =
-        calibrate_static_params(matcher, frame, *model, mapper.pairs().static_pairs, rest);
+    calib_matches = matcher.match(frame, *model, mapper.pairs().static_pairs, rest);
+    calib_fx.clear();
+    for (int c = 0; c < frame.num_cameras(); ++c) calib_fx.push_back(frame.intrinsics(c)[0].fx);
+    calib_keyframe_id = keyframe_id + 1;  // the keyframe made from this frame next
+    const Eigen::VectorXd theta = fit_static_params(calib_matches, *model, calib_fx, rest);
     r.counters["submissions"] += 1;
     r.times.ms["calibrate"] += ms_since(t0);
     return theta;
@@ -384,6 +387,11 @@ struct Odometry::Impl {
   Mapper mapper;
   std::mt19937 rng;
   RigPriorFilter prior;
+  // The first-frame calibration's matches and focal lengths, and the keyframe made from that
+  // frame: its pan settling fits the other rig parameters again at each candidate pan.
+  std::vector<StereoMatch> calib_matches;
+  std::vector<double> calib_fx;
+  int calib_keyframe_id = -1;
   bool pan_settled = false;  // settle_initial_pan ran (or does not apply)
   int keyframes_since_pan = 0;  // keyframes made since settle_initial_pan last ran
   double bytes_read = 0;  // device-to-host bytes of keyframe maps since the last frame's report
@@ -716,10 +724,22 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   const Eigen::VectorXd theta_kf0 = theta_kf;
   // theta of the current frame relative to the keyframe's is kept while the keyframe's pan moves.
   const Eigen::VectorXd dtheta = m.theta - theta_kf0;
+  // A candidate pan with the other parameters the keyframe's static pairs give at that pan.
+  // The calibration holds pan at rest (static stereo cannot see it), and what it fits for the
+  // others depends on that pan: a pan error tilts the epipolar lines by about pan * x * y / f
+  // pixels, which a roll takes up where the matches are not symmetric in y (paper-720p seed 7:
+  // true pan -0.49 deg, roll calibrated 0.380 at rest pan and 0.327 at the true pan, true
+  // 0.328). So each candidate refits them to the keyframe's matches with its pan held: the
+  // candidate at the current pan gets the calibration itself (the same fit). Without matches
+  // of this keyframe (a later settling, or calibrate_first_frame off) only pan moves.
+  const bool refit = calib_keyframe_id == pending.id && !calib_matches.empty();
   auto with_pan = [&](double pan_offset) {
     Eigen::VectorXd th = theta_kf0;
     th[ip] += pan_offset;
-    return th;
+    if (!refit) return th;
+    Eigen::VectorXd start = model->rest_params();
+    start[ip] = th[ip];
+    return fit_static_params(calib_matches, *model, calib_fx, start);
   };
   auto static_stereo = [&](const Eigen::VectorXd& th) {
     mapper.initialise(key, cam_from_rig(th));
