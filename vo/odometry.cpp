@@ -772,9 +772,12 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     if (std::isnan(score0)) score0 = score(track_with(theta_kf0, depth0));
     return score0;
   };
-  // Coarse grid: re-triangulated depth. Fine grid (a fifth of the step, +-2 points around the
-  // coarse best): static stereo searched again, which the re-triangulation only approximates
-  // (regularisation and range clipping are not pan-invariant). Then a parabola.
+  // Coarse grid: re-triangulated depth. Fine grid (a fifth of the step, +-1 point around the
+  // coarse best, walked on while its minimum is at an end): static stereo searched again, which
+  // the re-triangulation only approximates (regularisation and range clipping are not
+  // pan-invariant). Then a parabola through the minimum and its neighbours. Where the error is
+  // unimodal over the points walked this ends at the same three points as a +-2 grid would,
+  // with one or two static stereo runs fewer.
   auto coarse = [&](double pan_offset) {
     if (pan_offset == 0.0) return at_current_pan();
     const Eigen::VectorXd th = with_pan(pan_offset);
@@ -795,19 +798,28 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   }
   int b = int(std::min_element(energy.begin(), energy.end()) - energy.begin());
   const double fine = step / 5;
+  // Fine point i: the coarse best plus i fine steps, beyond +-2 one step from its neighbour
+  // (the same values as the +-2 grid this replaced, extended step by step).
+  const double centre = offsets[b];
+  auto fine_offset = [&](int i) {
+    double o = centre + std::clamp(i, -2, 2) * fine;
+    for (int k = 2; k < std::abs(i); ++k) o += i < 0 ? -fine : fine;
+    return o;
+  };
   std::vector<double> fo, fe;
-  for (int i = -2; i <= 2; ++i) {
-    fo.push_back(offsets[b] + i * fine);
-    fe.push_back(searched(offsets[b] + i * fine));
+  for (int i = -1; i <= 1; ++i) {
+    fo.push_back(fine_offset(i));
+    fe.push_back(searched(fo.back()));
   }
+  int lo = -1, hi = 1;  // the fine points walked
   b = int(std::min_element(fe.begin(), fe.end()) - fe.begin());
-  // A minimum at an end of the fine grid: extend the grid that way (a few steps at most).
-  for (int extra = 0; extra < 4 && (b == 0 || b + 1 == int(fe.size())) && std::isfinite(fe[b]); ++extra) {
+  // A minimum at an end of the fine grid: extend the grid that way (to +-6 points at most).
+  for (int extra = 0; extra < 5 && (b == 0 || b + 1 == int(fe.size())) && std::isfinite(fe[b]); ++extra) {
     if (b == 0) {
-      fo.insert(fo.begin(), fo.front() - fine);
+      fo.insert(fo.begin(), fine_offset(--lo));
       fe.insert(fe.begin(), searched(fo.front()));
     } else {
-      fo.push_back(fo.back() + fine);
+      fo.push_back(fine_offset(++hi));
       fe.push_back(searched(fo.back()));
     }
     b = int(std::min_element(fe.begin(), fe.end()) - fe.begin());
