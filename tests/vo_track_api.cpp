@@ -254,5 +254,64 @@ TEST(TrackerApi, SpeculativeStepsGiveTheSameResultInFewerSubmissions) {
   EXPECT_EQ(ctx.validation_message_count(), 0u);
 }
 
+// end_level stops the descent after that level: the result is the full descent's state after
+// that level (continued from it at the next level, the descent ends where the full one does,
+// bit for bit), with that level's residual. The pan settling scores its coarse grid so.
+TEST(TrackerApi, EndLevelStopsTheDescentWhereTheFullOnePasses) {
+  auto& ctx = test::context();
+  NoiseKeyframe k(ctx, 9);
+  // The frame: the keyframe's images moved by a fraction of a pixel, so that every level moves
+  // the pose.
+  GpuFrame frame(ctx, k.ops, k.rig, 4);
+  {
+    std::vector<cv::Mat> ims;
+    const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, 0.6, 0, 1, -0.4);
+    for (int c = 0; c < 2; ++c) {
+      cv::Mat moved, u8;
+      cv::warpAffine(blurred_noise(k.w, k.h, 9 + c), moved, shift, cv::Size(k.w, k.h),
+                     cv::INTER_LINEAR, cv::BORDER_REFLECT);
+      moved.convertTo(u8, CV_8U);
+      ims.push_back(u8);
+    }
+    vk::Stream stream(ctx);
+    frame.upload_and_record(stream, ims);
+    stream.submit_and_wait();
+  }
+  TrackerOptions opt;
+  opt.levels = 4;
+  opt.tracking_pairs = "intra";
+  opt.apply_post_step = false;
+  Tracker tracker(ctx, k.rig, *k.model, opt);
+  Vec6 xi;
+  xi << 0.02, 0.01, -0.02, 0.008, -0.006, 0.004;
+  const Eigen::VectorXd rest = k.model->rest_params();
+  tracker.set_keyframe(k.kf, {k.depth, k.depth}, rest);
+  const TrackResult full = tracker.track(frame, se3_exp(xi), rest);
+  tracker.set_keyframe(k.kf, {k.depth, k.depth}, rest);  // resets brightness
+  const TrackResult part = tracker.track(frame, se3_exp(xi), rest, nullptr, -1, 2);
+  ASSERT_EQ(full.iterations_per_level.size(), 4u);
+  ASSERT_EQ(part.iterations_per_level.size(), 2u);  // levels 3, 2
+  for (int l = 2; l < 4; ++l)
+    EXPECT_EQ(part.iterations_per_level[l - 2], full.iterations_per_level[l]) << "level " << l;
+  EXPECT_NE(part.rigf_from_rigk.matrix(), full.rigf_from_rigk.matrix());  // levels 1, 0 moved it
+  // Levels 1 and 0 from the partial result (its brightness stays in the tracker): the full one.
+  const TrackResult rest_of =
+      tracker.track(frame, part.rigf_from_rigk, part.theta_optimized, nullptr, 1);
+  EXPECT_EQ(rest_of.rigf_from_rigk.matrix(), full.rigf_from_rigk.matrix());
+  EXPECT_EQ(rest_of.theta_optimized, full.theta_optimized);
+  EXPECT_EQ(rest_of.residual_rms, full.residual_rms);
+  ASSERT_EQ(rest_of.iterations_per_level.size(), 2u);
+  EXPECT_EQ(rest_of.iterations_per_level[0], full.iterations_per_level[0]);
+  EXPECT_EQ(rest_of.iterations_per_level[1], full.iterations_per_level[1]);
+  // An end level below finest_level is finest_level; above the start level, the start level.
+  opt.finest_level = 2;
+  Tracker coarse(ctx, k.rig, *k.model, opt);
+  coarse.set_keyframe(k.kf, {k.depth, k.depth}, rest);
+  EXPECT_EQ(coarse.track(frame, se3_exp(xi), rest, nullptr, -1, 0).iterations_per_level.size(), 2u);
+  coarse.set_keyframe(k.kf, {k.depth, k.depth}, rest);
+  EXPECT_EQ(coarse.track(frame, se3_exp(xi), rest, nullptr, 2, 3).iterations_per_level.size(), 1u);
+  EXPECT_EQ(ctx.validation_message_count(), 0u);
+}
+
 }  // namespace
 }  // namespace flexvo

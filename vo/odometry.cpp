@@ -750,9 +750,10 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // photometric error, and each candidate's own variances would weigh each differently (with
   // them, paper-720p seed 10 settled its pan 0.05 deg off instead of 0.01).
   auto track_with = [&](const Eigen::VectorXd& th, const DepthMaps& depth,
-                        const RigPrior* frame_prior = nullptr) {
+                        const RigPrior* frame_prior = nullptr, int end_level = -1) {
     tracker.set_keyframe(key, depth.idepth, th);
-    TrackResult tr = tracker.track(frame, m.rigf_from_rigk, th + dtheta, frame_prior);
+    TrackResult tr =
+        tracker.track(frame, m.rigf_from_rigk, th + dtheta, frame_prior, -1, end_level);
     r.counters["initial_pan_candidates"] += 1;
     r.counters["track_points_evaluated"] += tr.points_evaluated;
     r.counters["submissions"] += tr.submissions;
@@ -778,10 +779,18 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // pan-invariant). Then a parabola through the minimum and its neighbours. Where the error is
   // unimodal over the points walked this ends at the same three points as a +-2 grid would,
   // with one or two static stereo runs fewer.
+  // The coarse grid only brackets the fine one, so its candidates are tracked down to level 1:
+  // at level 0 a candidate 0.25 deg or more off converges slowly (up to the iteration cap) to
+  // an error that ranks the same.
+  const int coarse_end = std::min(1, tracker_levels() - 1);
+  const bool coarse_is_full = tracker.options().finest_level >= coarse_end;
   auto coarse = [&](double pan_offset) {
-    if (pan_offset == 0.0) return at_current_pan();
+    if (pan_offset == 0.0)
+      return coarse_is_full ? at_current_pan()
+                            : score(track_with(theta_kf0, depth0, nullptr, coarse_end));
     const Eigen::VectorXd th = with_pan(pan_offset);
-    return score(track_with(th, {retriangulate(depth0.idepth, theta_kf0, th), {}}));
+    return score(track_with(th, {retriangulate(depth0.idepth, theta_kf0, th), {}}, nullptr,
+                            coarse_end));
   };
   auto searched = [&](double pan_offset) {
     if (pan_offset == 0.0) return at_current_pan();

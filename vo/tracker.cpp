@@ -165,7 +165,7 @@ void Tracker::set_brightness(const std::vector<Eigen::Vector2d>& brightness) {
 
 TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk_guess,
                            const Eigen::VectorXd& theta_guess, const RigPrior* prior,
-                           int start_level) {
+                           int start_level, int end_level) {
   const auto t0 = std::chrono::steady_clock::now();
   if (!has_keyframe_) throw Error("Tracker::track: no keyframe set");
   const int k = model_.num_params();
@@ -186,6 +186,8 @@ TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_
   Evaluation last;
   const int top = start_level >= 0 ? std::max(options_.finest_level, std::min(levels - 1, start_level))
                                     : levels - 1;
+  const int bottom = end_level >= 0 ? std::min(top, std::max(options_.finest_level, end_level))
+                                    : options_.finest_level;
   // One LM step from `from` with damping `lam` (the candidate state and the step).
   struct Step {
     State cand;
@@ -208,7 +210,7 @@ TrackResult Tracker::track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_
     return st;
   };
   auto raised = [&](double lam) { return lam > 0 ? lam * options_.lambda_up : 1e-6; };
-  for (int level = top; level >= options_.finest_level; --level) {
+  for (int level = top; level >= bottom; --level) {
     Evaluation cur = evaluate(frame, level, state, result, prior);
     // Speculation (TrackerOptions::speculate_max_points): the step of the next, larger lambda
     // is evaluated with each step; `spare` holds it (and its evaluation) for the iteration

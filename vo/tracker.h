@@ -47,7 +47,7 @@ struct TrackResult {
   std::vector<Eigen::Vector2d> brightness;  // (a, b) per tracked pair, r = I_j - (a I_i + b)
   std::vector<CameraPair> pairs;            // the tracked pairs, same order
   int iterations = 0;                       // LM iterations over all levels (incl. rejected)
-  std::vector<int> iterations_per_level;    // finest level first
+  std::vector<int> iterations_per_level;    // finest level descended first
   double residual_rms = 0;  // sqrt(robust energy / valid points) at the finest level
   double valid_share = 0;   // valid points / points of all pairs at the finest level
   TrackStatus status = TrackStatus::kLost;
@@ -82,10 +82,12 @@ class Tracker {
   // prior: optional Gaussian prior on theta (without one, a parameter the tracked pairs cannot
   // see is held only by the LM damping). start_level >= 0 starts the coarse-to-fine descent at
   // that pyramid level instead of the coarsest (a retry from a guess that is already close,
-  // which the coarsest levels could pull into a wrong basin).
+  // which the coarsest levels could pull into a wrong basin). end_level >= 0 stops the descent
+  // after that level instead of finest_level (never finer than finest_level); the result's
+  // residual, status and covariance are that level's.
   TrackResult track(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk_guess,
                     const Eigen::VectorXd& theta_guess, const RigPrior* prior = nullptr,
-                    int start_level = -1);
+                    int start_level = -1, int end_level = -1);
   // The affine brightness per pair that the next track() starts from: each track() that is not
   // lost leaves its own result there. A caller that tracks one frame several times (retries,
   // hypotheses) and keeps one result puts that result's back with set_brightness.
