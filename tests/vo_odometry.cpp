@@ -202,31 +202,45 @@ TEST(Odometry, RefusesImagesBeyondTheDeviceLimits) {
   EXPECT_EQ(test::context().validation_message_count(), 0u);
 }
 
+// paper-720p `seed` at 320x180, 40 frames, all+S with the defaults: the ATE in % of path, the
+// largest pan error from frame 10 on (deg), the true pan at frame 0 (deg) and the results.
+struct BentStartRun {
+  double ate_pct = 0, max_pan_err_deg = 0, true_pan0_deg = 0;
+  std::vector<OdometryResult> results;
+};
+BentStartRun run_bent_start(uint32_t seed) {
+  auto ds = open_dataset(render_paper720p(seed, 40, 320, 180));
+  OdometryOptions o;
+  o.pairs = "all+S";
+  auto run = run_all(*ds, o);
+  const auto ev = evaluate_trajectory(run.poses);
+  BentStartRun b;
+  b.true_pan0_deg = ds->gt_rig_params(0)[1] * 180 / M_PI;
+  for (size_t i = 10; i < ds->size(); ++i)
+    b.max_pan_err_deg = std::max(
+        b.max_pan_err_deg,
+        std::abs(run.results[i].rig_params[1] - ds->gt_rig_params(i)[1]) * 180 / M_PI);
+  b.ate_pct = 100 * ev.ate_m.rmse / ev.path_length_m;
+  b.results = std::move(run.results);
+  test::diagf("[ odometry ] paper-720p seed %u 320x180 40 frames: ATE %.3f%% of path, max pan "
+              "error %.4f deg\n", seed, b.ate_pct, b.max_pan_err_deg);
+  return b;
+}
+
 // Issue 12: a rig already bent at the first frame, pan included. Seed 2's true pan at frame 0
 // is -0.34 deg, which static stereo cannot see; the first keyframe's pan is settled when it
 // is first replaced. With the defaults the pan error stays small and the trajectory follows
 // the truth. Keeping the calibration's pan (initial_pan_range_deg 0) gave ATE 3.48% of path
 // and a pan error of 0.364 deg on this sequence; the bounds below are under half of those.
 TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
-  auto ds = open_dataset(render_paper720p(2, 40, 320, 180));
-  const Eigen::VectorXd truth0 = ds->gt_rig_params(0);
-  ASSERT_LT(truth0[1], -0.3 * M_PI / 180);  // the case: pan well away from rest at frame 0
-  OdometryOptions o;
-  o.pairs = "all+S";
-  const auto run = run_all(*ds, o);
-  const auto ev = evaluate_trajectory(run.poses);
-  double pan_err = 0;
-  for (size_t i = 10; i < ds->size(); ++i)
-    pan_err = std::max(pan_err, std::abs(run.results[i].rig_params[1] - ds->gt_rig_params(i)[1]));
-  const double ate = 100 * ev.ate_m.rmse / ev.path_length_m;
-  test::diagf("[ odometry ] paper-720p seed 2 320x180 40 frames: ATE %.3f%% of path, max pan error "
-              "%.3f deg\n", ate, pan_err * 180 / M_PI);
+  const BentStartRun b = run_bent_start(2);
+  ASSERT_LT(b.true_pan0_deg, -0.3);  // the case: pan well away from rest at frame 0
   // At this size (a quarter of the demo's pixels) the settled pan is ~0.1 deg off (measured
   // 1.006% and 0.104 deg, 0.806% and 0.085 deg since the settling refits roll and tilt); at
   // 640x360 100 frames it is 0.01 deg off (docs/decisions.md, "Initial pan").
-  EXPECT_LE(pan_err * 180 / M_PI, 0.15);
-  EXPECT_LE(ate, 1.5);
-  for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
+  EXPECT_LE(b.max_pan_err_deg, 0.15);
+  EXPECT_LE(b.ate_pct, 1.5);
+  for (const auto& r : b.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 
 // Issue 12: the same with a pan error that biases the first-frame calibration's roll. Seed 7's
@@ -236,21 +250,11 @@ TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
 // error after frame 10 0.036 -> 0.008 deg, ATE 1.10% -> 0.63% of path (recall@3% 0.60 -> 0.70)
 // with the refit; the bounds lie between.
 TEST(Odometry, PanSettlingRefitsTheCalibrationsRollAndTilt) {
-  auto ds = open_dataset(render_paper720p(7, 40, 320, 180));
-  ASSERT_LT(ds->gt_rig_params(0)[1], -0.45 * M_PI / 180);  // the case
-  OdometryOptions o;
-  o.pairs = "all+S";
-  const auto run = run_all(*ds, o);
-  const auto ev = evaluate_trajectory(run.poses);
-  double pan_err = 0;
-  for (size_t i = 10; i < ds->size(); ++i)
-    pan_err = std::max(pan_err, std::abs(run.results[i].rig_params[1] - ds->gt_rig_params(i)[1]));
-  const double ate = 100 * ev.ate_m.rmse / ev.path_length_m;
-  test::diagf("[ odometry ] paper-720p seed 7 320x180 40 frames: ATE %.3f%% of path, max pan error "
-              "%.4f deg\n", ate, pan_err * 180 / M_PI);
-  EXPECT_LE(pan_err * 180 / M_PI, 0.02);
-  EXPECT_LE(ate, 0.85);
-  for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
+  const BentStartRun b = run_bent_start(7);
+  ASSERT_LT(b.true_pan0_deg, -0.45);  // the case
+  EXPECT_LE(b.max_pan_err_deg, 0.02);
+  EXPECT_LE(b.ate_pct, 0.85);
+  for (const auto& r : b.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 
 // Issue 14 (soak): a rig parameter that runs away (beyond rig_prior.max_sigmas of rest) loses
