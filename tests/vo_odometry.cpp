@@ -236,7 +236,7 @@ TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
   const BentStartRun b = run_bent_start(2);
   ASSERT_LT(b.true_pan0_deg, -0.3);  // the case: pan well away from rest at frame 0
   // At this size (a quarter of the demo's pixels) the settled pan is ~0.1 deg off (measured
-  // 1.006% and 0.104 deg, 0.806% and 0.085 deg since the settling refits roll and tilt); at
+  // 1.006% and 0.104 deg, 0.81% and 0.085 deg since the settling refits roll and tilt); at
   // 640x360 100 frames it is 0.01 deg off (docs/decisions.md, "Initial pan").
   EXPECT_LE(b.max_pan_err_deg, 0.15);
   EXPECT_LE(b.ate_pct, 1.5);
@@ -248,7 +248,8 @@ TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
 // deg off at this size (0.05 at 640x360). The pan settling refits roll and tilt at each
 // candidate pan (docs/decisions.md, "Initial pan"). Measured at 320x180, 40 frames: max pan
 // error after frame 10 0.036 -> 0.008 deg, ATE 1.10% -> 0.63% of path (recall@3% 0.60 -> 0.70)
-// with the refit; the bounds lie between.
+// with the refit (0.006 deg, 0.64% since the settling frame updates the settled keyframe); the
+// bounds lie between.
 TEST(Odometry, PanSettlingRefitsTheCalibrationsRollAndTilt) {
   const BentStartRun b = run_bent_start(7);
   ASSERT_LT(b.true_pan0_deg, -0.45);  // the case

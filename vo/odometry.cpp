@@ -109,7 +109,8 @@ struct Odometry::Impl {
   void emit(const FrameBundle& bundle, std::chrono::steady_clock::time_point t_start,
             OdometryResult& r);
   // The first keyframe's pan from temporal consistency (see initial_pan_range_deg); updates m.
-  void settle_initial_pan(Motion& m, OdometryResult& r);
+  // True when it settled, and the keyframe's depth is then static stereo at the settled pan.
+  bool settle_initial_pan(Motion& m, OdometryResult& r);
 
   static std::string pairs_spec(const OdometryOptions& o, int n) {
     if (o.pairs != "auto") return o.pairs;
@@ -707,14 +708,14 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
   return m;
 }
 
-void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
+bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   pan_settled = true;
   keyframes_since_pan = 0;
   const auto names = model->param_names();
   const auto it = std::find(names.begin(), names.end(), "pan");
   if (it == names.end() || options.initial_pan_range_deg <= 0 ||
       mapper.pairs().static_pairs.empty())
-    return;
+    return false;
   const int ip = int(it - names.begin());
   // The first keyframe's frame again (its images are kept for the observer); only this step
   // needs it, so it lives here.
@@ -866,6 +867,7 @@ void Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   r.residual_rms = tr.residual_rms;
   r.valid_share = tr.valid_share;
   r.counters["initial_pan_deg"] = best * 180.0 / M_PI;
+  return true;
 }
 
 Odometry::Impl::MapStep Odometry::Impl::decide_keyframe(const Motion& m,
@@ -926,9 +928,15 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
     if (new_kf && options.pan_resettle_keyframes > 0 &&
         ++keyframes_since_pan > options.pan_resettle_keyframes)
       pan_settled = false;
-    if (new_kf && !pan_settled && !oracle) settle_initial_pan(m, r);
+    const bool settled = new_kf && !pan_settled && !oracle && settle_initial_pan(m, r);
     const auto cfr = cam_from_rig(m.theta);
     if (new_kf) {
+      // The settling left the keyframe with static stereo alone (its updates were at the old
+      // pan); this frame, tracked at the settled pan, updates it once before it goes.
+      if (settled && !oracle_depth) {
+        mapper.update(frame, m.rigf_from_rigk, cfr);
+        add_mapper_counters(r);
+      }
       emit_keyframe();
       if (oracle_depth) {
         mapper.set_keyframe(frame, cfr);
