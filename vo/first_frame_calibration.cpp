@@ -154,14 +154,4 @@ Eigen::VectorXd fit_static_params(const std::vector<StereoMatch>& matches, const
   return th.allFinite() ? th : theta0;
 }
 
-Eigen::VectorXd calibrate_static_params(StaticPairMatcher& matcher, const GpuFrame& frame,
-                                        const RigModel& model,
-                                        const std::vector<CameraPair>& pairs,
-                                        const Eigen::VectorXd& theta0) {
-  if (model.num_params() == 0) return theta0;
-  std::vector<double> fx;
-  for (int c = 0; c < frame.num_cameras(); ++c) fx.push_back(frame.intrinsics(c)[0].fx);
-  return fit_static_params(matcher.match(frame, model, pairs, theta0), model, fx, theta0);
-}
-
 }  // namespace flexvo

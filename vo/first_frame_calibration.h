@@ -30,14 +30,10 @@ struct StereoMatch {
 // around the rest epipolar line, then fit theta to the matches' epipolar distance
 // (Gauss-Newton, Huber, weak prior towards theta0; pan kept at theta0, static stereo cannot
 // see it). No parameters, or fewer than 30 matches: theta0.
-class StaticPairMatcher;
-Eigen::VectorXd calibrate_static_params(StaticPairMatcher& matcher, const GpuFrame& frame,
-                                        const RigModel& model,
-                                        const std::vector<CameraPair>& pairs,
-                                        const Eigen::VectorXd& theta0);
-
-// Its two halves. The matcher (shaders/stereo_match.comp, one invocation per cell; CPU
-// reference tests/reference/stereo_match_reference.h): per 16 px cell of camera i the most
+//
+// In two halves (the odometry keeps the matches: its pan settling fits again to them,
+// docs/decisions.md "Initial pan"). The matcher (shaders/stereo_match.comp, one invocation per
+// cell; CPU reference tests/reference/stereo_match_reference.h): per 16 px cell of camera i the most
 // textured pixel, its 7x7 patch searched by ZNCC in camera j in a band of +-12 px around the
 // epipolar line of theta0 and from -2 to max(8, width / 3) px along it; kept when distinct
 // (best >= 0.9, the runner-up 0.02 below), sub-pixel by parabolas. Matches in pair, then cell
