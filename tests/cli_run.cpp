@@ -358,9 +358,10 @@ TEST(CliRun, ImagesBeyondTheDeviceLimitsAreRefused) {
   };
   const bool groups = groups_of("1757813", "2048") || groups_of("7031250", "512");
   const bool buffer =
-      text.find("error: " + big.string() + ": cameras: 7200000000 pixels in 2 camera(s) need a "
-                "storage buffer of 288000000000 bytes for the depth observations, beyond the "
-                "device's maxStorageBufferRange of ") != std::string::npos;
+      text.find("error: " + big.string() + ": cameras: 7200000000 pixels in 2 camera(s) with the "
+                "mapping pairs all+S need a storage buffer of 288000000000 bytes for the depth "
+                "observations (14400000000 records), beyond the device's maxStorageBufferRange "
+                "of ") != std::string::npos;
   EXPECT_TRUE(groups || buffer) << text;
   EXPECT_FALSE(std::filesystem::exists(out));
 }

@@ -15,6 +15,7 @@
 #include "runtime/error.h"
 #include "support/synth_support.h"
 #include "support/test_support.h"
+#include "vo/device_limits.h"
 #include "vo/eval/eval.h"
 #include "vo/io/dataset.h"
 #include "vo/odometry.h"
@@ -199,6 +200,41 @@ TEST(Odometry, RefusesImagesBeyondTheDeviceLimits) {
       test::error_of([&] { Odometry odo(test::context(), big, OdometryOptions{}); });
   EXPECT_EQ(message.rfind("rig: cameras", 0), 0u) << message;
   EXPECT_NE(message.find("beyond the device's max"), std::string::npos) << message;
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
+}
+
+// The depth observations are sized by the mapping pairs, as the mapper allocates them (one
+// record per keyframe-camera pixel of each pair of the larger set), not by every camera paired
+// with every camera: two 2560x1000 cameras need 204.8 MB with all+S (4 dynamic pairs) but
+// 102.4 MB with L2L+S (2 static pairs), which fits lavapipe's 128 MiB storage-buffer range
+// (the full-size ladybug6 with intra+S likewise: 118 MB against 141.6 MB before).
+TEST(Odometry, DepthObservationsAreSizedByTheMappingPairs) {
+  auto ds = open_dataset(render_kitti_like(2));
+  Rig wide = ds->rig();
+  for (auto& cam : wide.cameras) {
+    cam.width = 2560;
+    cam.height = 1000;
+    cam.cx = 1279.5;
+    cam.cy = 499.5;
+  }
+  const uint64_t limit = test::context().info().max_storage_buffer_range;
+  OdometryOptions o = l2l_s();
+  EXPECT_EQ(depth_observation_records(wide, odometry_mapping_pairs(o, 2)), 2u * 2560000u);
+  ASSERT_GE(limit, 102400000u);  // every Vulkan device: at least 128 MiB
+  EXPECT_NO_THROW(check_rig_fits_device(test::context(), wide, o.tracker,
+                                        odometry_mapping_pairs(o, 2), "rig"));
+  { Odometry odo(test::context(), wide, o); }  // the mapper allocates what the check counted
+  o.pairs = "all+S";
+  const std::string message = test::error_of([&] {
+    check_rig_fits_device(test::context(), wide, o.tracker, odometry_mapping_pairs(o, 2), "rig");
+  });
+  if (limit < 204800000u)
+    EXPECT_EQ(message, "rig: cameras: 5120000 pixels in 2 camera(s) with the mapping pairs all+S "
+                       "need a storage buffer of 204800000 bytes for the depth observations "
+                       "(10240000 records), beyond the device's maxStorageBufferRange of " +
+                           std::to_string(limit) + " bytes");
+  else
+    EXPECT_EQ(message, "(no error)");
   EXPECT_EQ(test::context().validation_message_count(), 0u);
 }
 

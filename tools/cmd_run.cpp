@@ -244,7 +244,8 @@ void run(const RunOptions& o) {
 #endif
 
   vk::Context ctx(vk::ContextOptions::from_env());
-  check_rig_fits_device(ctx, rig, options.tracker, source);
+  check_rig_fits_device(ctx, rig, options.tracker,
+                        odometry_mapping_pairs(options, rig.num_cameras()), source);
   if (!o.quiet) {
     std::cerr << "flexvo run: " << dataset_format_name(dataset->format())
               << (live                ? " "

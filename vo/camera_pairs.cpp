@@ -1,6 +1,7 @@
 // Pair presets and explicit pair lists.
 #include "vo/camera_pairs.h"
 
+#include <algorithm>
 #include <sstream>
 
 #include "runtime/error.h"
@@ -36,6 +37,17 @@ int parse_camera(const std::string& text, int n, const std::string& field,
 }
 
 }  // namespace
+
+uint64_t depth_observation_records(const Rig& rig, const PairConfig& pairs) {
+  uint64_t records = 0;
+  for (const auto* set : {&pairs.dynamic_pairs, &pairs.static_pairs}) {
+    uint64_t n = 0;
+    for (const auto& p : *set)
+      n += uint64_t(rig.cameras.at(p.key_cam).width) * uint64_t(rig.cameras.at(p.key_cam).height);
+    records = std::max(records, n);
+  }
+  return records;
+}
 
 PairConfig parse_pairs(const std::string& spec, int n, const std::string& field) {
   PairConfig cfg;

@@ -7,9 +7,12 @@
 // Explicit lists: "0-0,0-1,1-1" (keyframe camera - frame camera), optionally "+S".
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "rigs/rig.h"
 
 namespace flexvo {
 
@@ -28,6 +31,11 @@ struct PairConfig {
 // Parses a preset name or explicit list for a rig of `num_cameras`. Throws flexvo::Error
 // naming `field` (e.g. "tracking_pairs") for unknown presets or cameras that do not exist.
 PairConfig parse_pairs(const std::string& spec, int num_cameras, const std::string& field);
+
+// The depth observation records the mapper holds for `pairs` (its largest buffer): one per
+// keyframe-camera pixel of each pair, for the larger of the dynamic and the static set (a
+// search covers one set at a time).
+uint64_t depth_observation_records(const Rig& rig, const PairConfig& pairs);
 
 // "0-0,0-1" form.
 std::string format_pairs(const std::vector<CameraPair>& pairs);

@@ -12,7 +12,7 @@
 namespace flexvo {
 
 void check_rig_fits_device(const vk::Context& ctx, const Rig& rig, const TrackerOptions& tracker,
-                           const std::string& source) {
+                           const PairConfig& mapping_pairs, const std::string& source) {
   VkPhysicalDeviceProperties props{};
   vkGetPhysicalDeviceProperties(ctx.physical_device(), &props);
   const VkPhysicalDeviceLimits& limits = props.limits;
@@ -40,13 +40,15 @@ void check_rig_fits_device(const vk::Context& ctx, const Rig& rig, const Tracker
                   std::to_string(limits.maxComputeWorkGroupCount[0]));
     total_px += px;
   }
-  const uint64_t bytes = total_px * uint64_t(rig.num_cameras()) * sizeof(gpu::DepthObs);
+  const uint64_t records = depth_observation_records(rig, mapping_pairs);
+  const uint64_t bytes = records * sizeof(gpu::DepthObs);
   if (bytes > limits.maxStorageBufferRange)
     throw Error(source + ": cameras: " + std::to_string(total_px) + " pixels in " +
-                std::to_string(rig.num_cameras()) + " camera(s) need a storage buffer of " +
-                std::to_string(bytes) + " bytes for the depth observations, beyond the device's "
-                "maxStorageBufferRange of " + std::to_string(limits.maxStorageBufferRange) +
-                " bytes");
+                std::to_string(rig.num_cameras()) + " camera(s) with the mapping pairs " +
+                mapping_pairs.description + " need a storage buffer of " + std::to_string(bytes) +
+                " bytes for the depth observations (" + std::to_string(records) +
+                " records), beyond the device's maxStorageBufferRange of " +
+                std::to_string(limits.maxStorageBufferRange) + " bytes");
 }
 
 }  // namespace flexvo

@@ -7,6 +7,7 @@
 
 #include "rigs/rig.h"
 #include "runtime/context.h"
+#include "vo/camera_pairs.h"
 #include "vo/track_options.h"
 
 namespace flexvo {
@@ -16,9 +17,9 @@ namespace flexvo {
 //   or [1] (the per-pixel kernels),
 // - a camera's pixels need more workgroups than maxComputeWorkGroupCount[0] for the tracker's
 //   point kernel (tracker.workgroup_size x tracker.points_per_invocation points a group),
-// - the depth observations of the rig (every camera's pixels once per camera it may be paired
-//   with, one DepthObs each: the mapper's largest buffer) exceed maxStorageBufferRange.
+// - the depth observations of the mapping pairs (depth_observation_records, one DepthObs each:
+//   the mapper's largest buffer) exceed maxStorageBufferRange.
 void check_rig_fits_device(const vk::Context& ctx, const Rig& rig, const TrackerOptions& tracker,
-                           const std::string& source);
+                           const PairConfig& mapping_pairs, const std::string& source);
 
 }  // namespace flexvo

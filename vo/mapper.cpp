@@ -93,19 +93,15 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
     px1 += l1.width * l1.height;
   }
   const size_t intensity_px = size_t(total_px_) + px1;
-  // Observation capacity: the larger of the two pair sets, one record per key-camera pixel.
-  size_t obs_capacity = 1;
   for (const auto* set : {&pairs_.dynamic_pairs, &pairs_.static_pairs}) {
-    size_t n = 0;
     std::vector<int> per_cam(rig_.num_cameras(), 0);
-    for (const auto& p : *set) {
-      n += cams_[p.key_cam].width * cams_[p.key_cam].height;
+    for (const auto& p : *set)
       if (++per_cam[p.key_cam] > kMaxPairsPerCamera)
         throw Error("mapper pairs: camera " + std::to_string(p.key_cam) + " is in more than " +
                     std::to_string(kMaxPairsPerCamera) + " pairs");
-    }
-    obs_capacity = std::max(obs_capacity, n);
   }
+  // Observation capacity: the larger of the two pair sets, one record per key-camera pixel.
+  const size_t obs_capacity = std::max<size_t>(1, depth_observation_records(rig_, pairs_));
   const size_t max_pairs =
       std::max<size_t>(1, std::max(pairs_.dynamic_pairs.size(), pairs_.static_pairs.size()));
 

@@ -24,6 +24,12 @@
 namespace flexvo {
 namespace {
 
+// options.pairs with "auto" resolved for a rig of n cameras.
+std::string pairs_spec_of(const OdometryOptions& o, int n) {
+  if (o.pairs != "auto") return o.pairs;
+  return n > 1 ? "all+S" : "L2L";
+}
+
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -112,10 +118,7 @@ struct Odometry::Impl {
   // True when it settled, and the keyframe's depth is then static stereo at the settled pan.
   bool settle_initial_pan(Motion& m, OdometryResult& r);
 
-  static std::string pairs_spec(const OdometryOptions& o, int n) {
-    if (o.pairs != "auto") return o.pairs;
-    return n > 1 ? "all+S" : "L2L";
-  }
+  static std::string pairs_spec(const OdometryOptions& o, int n) { return pairs_spec_of(o, n); }
   // Pyramid levels whose coarsest image is still >= 10 px in its smaller dimension for every
   // camera (docs/decisions.md, "Pyramid levels").
   static int usable_levels(const Rig& rig, int max_levels) {
@@ -433,11 +436,7 @@ Odometry::Odometry(vk::Context& ctx, const Rig& rig, const OdometryOptions& opti
   RigModelOptions mo;
   mo.pan_lambda = options.pan_lambda;
   // Pair lists are checked against the rig here, so a bad one fails before any frame.
-  const auto spec = Impl::pairs_spec(options, rig.num_cameras());
-  parse_pairs(options.tracking_pairs.empty() ? spec : options.tracking_pairs, rig.num_cameras(),
-              "tracking_pairs");
-  parse_pairs(options.mapping_pairs.empty() ? spec : options.mapping_pairs, rig.num_cameras(),
-              "mapping_pairs");
+  const PairConfig mapping = odometry_mapping_pairs(options, rig.num_cameras());
   // Distorted cameras are undistorted to pinhole once per frame (maps computed here, once);
   // the pipeline only ever sees pinhole cameras. Stereo pairs are not rectified (docs/DESIGN.md).
   Rig pinhole = rig;
@@ -457,13 +456,21 @@ Odometry::Odometry(vk::Context& ctx, const Rig& rig, const OdometryOptions& opti
     for (auto& cam : pinhole.cameras) cam = scaled_pinhole(cam, options.image_scale);
   // Images beyond the device's limits fail here, before any allocation, for every embedding
   // program (flexvo run checks the given rig earlier, naming the dataset).
-  check_rig_fits_device(ctx, pinhole, options.tracker, "rig");
+  check_rig_fits_device(ctx, pinhole, options.tracker, mapping, "rig");
   auto model = make_rig_model(resolve_rig_model(options.rig_model, rig.num_cameras()), pinhole, mo);
   impl_ = std::make_unique<Impl>(ctx, std::move(pinhole), options, std::move(model),
                                  std::move(undistorters), std::move(input_sizes), observer);
 }
 
 Odometry::~Odometry() = default;
+
+PairConfig odometry_mapping_pairs(const OdometryOptions& options, int num_cameras) {
+  const std::string spec = pairs_spec_of(options, num_cameras);
+  parse_pairs(options.tracking_pairs.empty() ? spec : options.tracking_pairs, num_cameras,
+              "tracking_pairs");
+  return parse_pairs(options.mapping_pairs.empty() ? spec : options.mapping_pairs, num_cameras,
+                     "mapping_pairs");
+}
 
 const RigModel& Odometry::rig_model() const { return *impl_->model; }
 const Rig& Odometry::pinhole_rig() const { return impl_->rig; }

@@ -23,6 +23,7 @@
 #include "rigs/rig.h"
 #include "rigs/rig_model.h"
 #include "runtime/context.h"
+#include "vo/camera_pairs.h"
 #include "vo/frame.h"
 #include "vo/mapper.h"
 #include "vo/rig_prior.h"
@@ -149,6 +150,12 @@ struct OdometryOptions {
 
 enum class OdometryStatus { kInitialising, kOk, kWeak, kLost, kReinitialised };
 const char* odometry_status_name(OdometryStatus status);
+
+// The pairs the odometry maps with for a rig of `num_cameras`: options.mapping_pairs, or else
+// options.pairs ("auto": all+S for two or more cameras, L2L for one). Checks the tracking
+// pairs too, first, as the Odometry does: throws flexvo::Error naming "tracking_pairs" or
+// "mapping_pairs" for a bad list. What check_rig_fits_device needs before an Odometry.
+PairConfig odometry_mapping_pairs(const OdometryOptions& options, int num_cameras);
 
 struct StageTimes {
   std::map<std::string, double> ms;  // wall ms per stage: upload, calibrate, track, map, keyframe

@@ -163,7 +163,7 @@ class PyOdometry {
     o.validate(config ? config->string() : "options");
     rig_.validate("rig");
     vk::Context& ctx = context();
-    check_rig_fits_device(ctx, rig_, o.tracker, "rig");
+    check_rig_fits_device(ctx, rig_, o.tracker, odometry_mapping_pairs(o, rig_.num_cameras()), "rig");
     odometry_ = std::make_unique<Odometry>(ctx, rig_, o, &observer_);
   }
 
