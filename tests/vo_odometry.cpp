@@ -207,7 +207,8 @@ TEST(Odometry, RefusesImagesBeyondTheDeviceLimits) {
 // record per keyframe-camera pixel of each pair of the larger set), not by every camera paired
 // with every camera: two 2560x1000 cameras need 204.8 MB with all+S (4 dynamic pairs) but
 // 102.4 MB with L2L+S (2 static pairs), which fits lavapipe's 128 MiB storage-buffer range
-// (the full-size ladybug6 with intra+S likewise: 118 MB against 141.6 MB before).
+// (the full-size ladybug6 with intra+S likewise: 118 MB against 141.6 MB before). The depth
+// states, one per pixel of every camera, are checked on their own.
 TEST(Odometry, DepthObservationsAreSizedByTheMappingPairs) {
   auto ds = open_dataset(render_kitti_like(2));
   Rig wide = ds->rig();
@@ -235,6 +236,22 @@ TEST(Odometry, DepthObservationsAreSizedByTheMappingPairs) {
                            std::to_string(limit) + " bytes");
   else
     EXPECT_EQ(message, "(no error)");
+  // Few pairs no longer bound the per-pixel state of every camera: 2560x2000 with L2L needs
+  // 102.4 MB of observations (camera 0's pixels) but 163.84 MB of depth states (both cameras').
+  for (auto& cam : wide.cameras) {
+    cam.height = 2000;
+    cam.cy = 999.5;
+  }
+  o.pairs = "L2L";
+  const std::string state_message = test::error_of([&] {
+    check_rig_fits_device(test::context(), wide, o.tracker, odometry_mapping_pairs(o, 2), "rig");
+  });
+  if (limit < 163840000u)
+    EXPECT_EQ(state_message, "rig: cameras: 10240000 pixels in 2 camera(s) need a storage buffer "
+                             "of 163840000 bytes for the depth states, beyond the device's "
+                             "maxStorageBufferRange of " + std::to_string(limit) + " bytes");
+  else
+    EXPECT_EQ(state_message, "(no error)");
   EXPECT_EQ(test::context().validation_message_count(), 0u);
 }
 

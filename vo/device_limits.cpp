@@ -40,6 +40,14 @@ void check_rig_fits_device(const vk::Context& ctx, const Rig& rig, const Tracker
                   std::to_string(limits.maxComputeWorkGroupCount[0]));
     total_px += px;
   }
+  // The mapper's per-pixel state of every camera, and its observations (the largest buffers).
+  const uint64_t state_bytes = total_px * sizeof(gpu::DepthState);
+  if (state_bytes > limits.maxStorageBufferRange)
+    throw Error(source + ": cameras: " + std::to_string(total_px) + " pixels in " +
+                std::to_string(rig.num_cameras()) + " camera(s) need a storage buffer of " +
+                std::to_string(state_bytes) + " bytes for the depth states, beyond the device's "
+                "maxStorageBufferRange of " + std::to_string(limits.maxStorageBufferRange) +
+                " bytes");
   const uint64_t records = depth_observation_records(rig, mapping_pairs);
   const uint64_t bytes = records * sizeof(gpu::DepthObs);
   if (bytes > limits.maxStorageBufferRange)

@@ -17,8 +17,9 @@ namespace flexvo {
 //   or [1] (the per-pixel kernels),
 // - a camera's pixels need more workgroups than maxComputeWorkGroupCount[0] for the tracker's
 //   point kernel (tracker.workgroup_size x tracker.points_per_invocation points a group),
-// - the depth observations of the mapping pairs (depth_observation_records, one DepthObs each:
-//   the mapper's largest buffer) exceed maxStorageBufferRange.
+// - the depth states (one DepthState per pixel of every camera) or the depth observations of
+//   the mapping pairs (depth_observation_records, one DepthObs each), the mapper's largest
+//   buffers, exceed maxStorageBufferRange.
 void check_rig_fits_device(const vk::Context& ctx, const Rig& rig, const TrackerOptions& tracker,
                            const PairConfig& mapping_pairs, const std::string& source);
 
