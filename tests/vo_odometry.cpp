@@ -225,33 +225,28 @@ TEST(Odometry, DepthObservationsAreSizedByTheMappingPairs) {
   EXPECT_NO_THROW(check_rig_fits_device(test::context(), wide, o.tracker,
                                         odometry_mapping_pairs(o, 2), "rig"));
   { Odometry odo(test::context(), wide, o); }  // the mapper allocates what the check counted
-  o.pairs = "all+S";
-  const std::string message = test::error_of([&] {
-    check_rig_fits_device(test::context(), wide, o.tracker, odometry_mapping_pairs(o, 2), "rig");
-  });
-  if (limit < 204800000u)
-    EXPECT_EQ(message, "rig: cameras: 5120000 pixels in 2 camera(s) with the mapping pairs all+S "
-                       "need a storage buffer of 204800000 bytes for the depth observations "
-                       "(10240000 records), beyond the device's maxStorageBufferRange of " +
-                           std::to_string(limit) + " bytes");
-  else
-    EXPECT_EQ(message, "(no error)");
+  // The check's message with `pairs`: `refusal` and the device's range where that is below
+  // `bytes`, none where it is not.
+  auto expect = [&](const std::string& pairs, uint64_t bytes, const std::string& refusal) {
+    o.pairs = pairs;
+    const std::string message = test::error_of([&] {
+      check_rig_fits_device(test::context(), wide, o.tracker, odometry_mapping_pairs(o, 2), "rig");
+    });
+    EXPECT_EQ(message, limit < bytes ? refusal + std::to_string(limit) + " bytes" : "(no error)");
+  };
+  expect("all+S", 204800000u,
+         "rig: cameras: 5120000 pixels in 2 camera(s) with the mapping pairs all+S need a storage "
+         "buffer of 204800000 bytes for the depth observations (10240000 records), beyond the "
+         "device's maxStorageBufferRange of ");
   // Few pairs no longer bound the per-pixel state of every camera: 2560x2000 with L2L needs
   // 102.4 MB of observations (camera 0's pixels) but 163.84 MB of depth states (both cameras').
   for (auto& cam : wide.cameras) {
     cam.height = 2000;
     cam.cy = 999.5;
   }
-  o.pairs = "L2L";
-  const std::string state_message = test::error_of([&] {
-    check_rig_fits_device(test::context(), wide, o.tracker, odometry_mapping_pairs(o, 2), "rig");
-  });
-  if (limit < 163840000u)
-    EXPECT_EQ(state_message, "rig: cameras: 10240000 pixels in 2 camera(s) need a storage buffer "
-                             "of 163840000 bytes for the depth states, beyond the device's "
-                             "maxStorageBufferRange of " + std::to_string(limit) + " bytes");
-  else
-    EXPECT_EQ(state_message, "(no error)");
+  expect("L2L", 163840000u,
+         "rig: cameras: 10240000 pixels in 2 camera(s) need a storage buffer of 163840000 bytes "
+         "for the depth states, beyond the device's maxStorageBufferRange of ");
   EXPECT_EQ(test::context().validation_message_count(), 0u);
 }
 
