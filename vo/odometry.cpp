@@ -118,7 +118,6 @@ struct Odometry::Impl {
   // True when it settled, and the keyframe's depth is then static stereo at the settled pan.
   bool settle_initial_pan(Motion& m, OdometryResult& r);
 
-  static std::string pairs_spec(const OdometryOptions& o, int n) { return pairs_spec_of(o, n); }
   // Pyramid levels whose coarsest image is still >= 10 px in its smaller dimension for every
   // camera (docs/decisions.md, "Pyramid levels").
   static int usable_levels(const Rig& rig, int max_levels) {
@@ -130,14 +129,14 @@ struct Odometry::Impl {
   static TrackerOptions tracker_options(const OdometryOptions& o, const Rig& r) {
     const int n = r.num_cameras();
     TrackerOptions t = o.tracker;
-    std::string spec = o.tracking_pairs.empty() ? pairs_spec(o, n) : o.tracking_pairs;
+    std::string spec = o.tracking_pairs.empty() ? pairs_spec_of(o, n) : o.tracking_pairs;
     t.tracking_pairs = spec;
     t.levels = std::min(t.levels, usable_levels(r, o.pyramid_levels));
     return t;
   }
   static MapperOptions mapper_options(const OdometryOptions& o, int n) {
     MapperOptions m = o.mapper;
-    m.pairs = o.mapping_pairs.empty() ? pairs_spec(o, n) : o.mapping_pairs;
+    m.pairs = o.mapping_pairs.empty() ? pairs_spec_of(o, n) : o.mapping_pairs;
     return m;
   }
 
@@ -147,6 +146,13 @@ struct Odometry::Impl {
     for (const auto& [name, value] : mapper.counters()) r.counters[name] += value;
     for (const auto& st : mapper.stage_times())
       if (std::isfinite(st.gpu_ms)) r.times.ms["map." + st.name] += st.gpu_ms;
+  }
+
+  // Every camera's focal length in pixels at full resolution (what fit_static_params weighs by).
+  std::vector<double> focal_lengths() const {
+    std::vector<double> fx;
+    for (int c = 0; c < frame.num_cameras(); ++c) fx.push_back(frame.intrinsics(c)[0].fx);
+    return fx;
   }
 
   // Pyramid levels the tracker descends (0 .. tracker_levels() - 1).
@@ -298,10 +304,8 @@ struct Odometry::Impl {
     // buffers would otherwise stay resident for the whole run.
     StaticPairMatcher matcher(ctx);
     calib_matches = matcher.match(frame, *model, mapper.pairs().static_pairs, rest);
-    calib_fx.clear();
-    for (int c = 0; c < frame.num_cameras(); ++c) calib_fx.push_back(frame.intrinsics(c)[0].fx);
     calib_keyframe_id = keyframe_id + 1;  // the keyframe made from this frame next
-    const Eigen::VectorXd theta = fit_static_params(calib_matches, *model, calib_fx, rest);
+    const Eigen::VectorXd theta = fit_static_params(calib_matches, *model, focal_lengths(), rest);
     r.counters["submissions"] += 1;
     r.times.ms["calibrate"] += ms_since(t0);
     return theta;
@@ -391,10 +395,9 @@ struct Odometry::Impl {
   Mapper mapper;
   std::mt19937 rng;
   RigPriorFilter prior;
-  // The first-frame calibration's matches and focal lengths, and the keyframe made from that
-  // frame: its pan settling fits the other rig parameters again at each candidate pan.
+  // The first-frame calibration's matches and the keyframe made from that frame: its pan
+  // settling fits the other rig parameters again at each candidate pan.
   std::vector<StereoMatch> calib_matches;
-  std::vector<double> calib_fx;
   int calib_keyframe_id = -1;
   bool pan_settled = false;  // settle_initial_pan ran (or does not apply)
   int keyframes_since_pan = 0;  // keyframes made since settle_initial_pan last ran
@@ -747,7 +750,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     if (!refit) return th;
     Eigen::VectorXd start = model->rest_params();
     start[ip] = th[ip];
-    return fit_static_params(calib_matches, *model, calib_fx, start);
+    return fit_static_params(calib_matches, *model, focal_lengths(), start);
   };
   auto static_stereo = [&](const Eigen::VectorXd& th) {
     mapper.initialise(key, cam_from_rig(th));
