@@ -250,28 +250,35 @@ TEST(Odometry, DepthObservationsAreSizedByTheMappingPairs) {
   EXPECT_EQ(test::context().validation_message_count(), 0u);
 }
 
-// paper-720p `seed` at 320x180, 40 frames, all+S with the defaults: the ATE in % of path, the
-// largest pan error from frame 10 on (deg), the true pan at frame 0 (deg) and the results.
+// paper-720p `seed` (320x180, 40 frames unless given), all+S with the defaults: the ATE in % of
+// path, the largest error of pan and of any rig parameter from frame `from` on (deg), the true
+// rig parameters at frame 0 (deg) and the results.
 struct BentStartRun {
-  double ate_pct = 0, max_pan_err_deg = 0, true_pan0_deg = 0;
+  double ate_pct = 0, max_pan_err_deg = 0, max_param_err_deg = 0, true_pan0_deg = 0;
+  Eigen::VectorXd true_params0_deg;
   std::vector<OdometryResult> results;
 };
-BentStartRun run_bent_start(uint32_t seed) {
-  auto ds = open_dataset(render_paper720p(seed, 40, 320, 180));
+BentStartRun run_bent_start(uint32_t seed, int frames = 40, int w = 320, int h = 180,
+                            size_t from = 10) {
+  auto ds = open_dataset(render_paper720p(seed, frames, w, h));
   OdometryOptions o;
   o.pairs = "all+S";
   auto run = run_all(*ds, o);
   const auto ev = evaluate_trajectory(run.poses);
   BentStartRun b;
-  b.true_pan0_deg = ds->gt_rig_params(0)[1] * 180 / M_PI;
-  for (size_t i = 10; i < ds->size(); ++i)
-    b.max_pan_err_deg = std::max(
-        b.max_pan_err_deg,
-        std::abs(run.results[i].rig_params[1] - ds->gt_rig_params(i)[1]) * 180 / M_PI);
+  b.true_params0_deg = ds->gt_rig_params(0) * 180 / M_PI;
+  b.true_pan0_deg = b.true_params0_deg[1];
+  for (size_t i = from; i < ds->size(); ++i) {
+    const Eigen::VectorXd err =
+        (run.results[i].rig_params - ds->gt_rig_params(i)).cwiseAbs() * 180 / M_PI;
+    b.max_pan_err_deg = std::max(b.max_pan_err_deg, err[1]);
+    b.max_param_err_deg = std::max(b.max_param_err_deg, err.maxCoeff());
+  }
   b.ate_pct = 100 * ev.ate_m.rmse / ev.path_length_m;
   b.results = std::move(run.results);
-  test::diagf("[ odometry ] paper-720p seed %u 320x180 40 frames: ATE %.3f%% of path, max pan "
-              "error %.4f deg\n", seed, b.ate_pct, b.max_pan_err_deg);
+  test::diagf("[ odometry ] paper-720p seed %u %dx%d %d frames: ATE %.3f%% of path, max pan "
+              "error %.4f deg, max rig parameter error %.4f deg (from frame %zu)\n",
+              seed, w, h, frames, b.ate_pct, b.max_pan_err_deg, b.max_param_err_deg, from);
   return b;
 }
 
@@ -303,6 +310,22 @@ TEST(Odometry, PanSettlingRefitsTheCalibrationsRollAndTilt) {
   ASSERT_LT(b.true_pan0_deg, -0.45);  // the case
   EXPECT_LE(b.max_pan_err_deg, 0.02);
   EXPECT_LE(b.ate_pct, 0.85);
+  for (const auto& r : b.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
+}
+
+// Issue 12: a rig bent in every parameter at the first frame, whose settling frame is tracked
+// into a basin of the first keyframe's depth at the wrong pan. paper-720p seed 11 (true roll,
+// pan, tilt 0.52, 0.57, 0.53 deg at frame 0; at 640x360, where it happens) tracked its settling
+// frame (frame 2) 3 m from a predicted step of 0.34 m, and the candidates started from there
+// settled pan at +0.96 deg. A start that far from the constant-velocity prediction is replaced by
+// the prediction (docs/decisions.md, "Initial pan"). Measured over 12 frames: before, ATE 8.58%
+// of path and the largest rig parameter error from frame 2 on 0.366 deg; after, 1.27% and
+// 0.032 deg (over 100 frames: 18.2% with a runaway at frame 3, after 0.60%).
+TEST(Odometry, PanSettlingStartsFromThePredictionWhenTheFrameJumped) {
+  const BentStartRun b = run_bent_start(11, 12, 640, 360, 2);
+  ASSERT_GT(b.true_params0_deg.minCoeff(), 0.5);  // the case: every parameter bent at frame 0
+  EXPECT_LE(b.max_param_err_deg, 0.1);
+  EXPECT_LE(b.ate_pct, 3.0);
   for (const auto& r : b.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 

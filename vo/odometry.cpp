@@ -427,6 +427,20 @@ struct Odometry::Impl {
     if (recent_rms.size() > 9) recent_rms.pop_front();
   }
   double mean_idepth = 1.0;
+  // A tracked motion (rig of the frame from rig of the keyframe) whose position lies farther
+  // than kMaxStepChange of the mean scene depth from the constant-velocity prediction's: no
+  // vehicle changes its step by a tenth of the scene depth between two frames (a car at 10 Hz
+  // in a street of 14 m mean depth: 1.4 m), while a direct tracker pulled by distorted depth
+  // does (paper-720p seed 11: 3 m; docs/decisions.md, "Initial pan"). Never without a velocity.
+  static constexpr double kMaxStepChange = 0.1;
+  bool far_from_prediction(const Eigen::Isometry3d& rigf_from_rigk) const {
+    if (!velocity_known) return false;
+    const Eigen::Isometry3d prediction =
+        constant_velocity_guess(world_prev2, world_prev, world_from_kf);
+    const Eigen::Vector3d d =
+        rigf_from_rigk.inverse().translation() - prediction.inverse().translation();
+    return !(d.norm() * mean_idepth <= kMaxStepChange);
+  }
   int64_t last_timestamp = 0;
   int keyframe_id = -1;
   int keyframe_count = 0;
@@ -733,8 +747,21 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   key.upload_and_record(stream, pending.images);
   stream.submit_and_wait();
   const Eigen::VectorXd theta_kf0 = theta_kf;
-  // theta of the current frame relative to the keyframe's is kept while the keyframe's pan moves.
-  const Eigen::VectorXd dtheta = m.theta - theta_kf0;
+  // Where each candidate's tracking starts: the frame's motion, and its theta relative to the
+  // keyframe's (kept while the keyframe's pan moves). That result was tracked against depth at
+  // the wrong pan and can be a basin of that depth's distortion: paper-720p seed 11 (bent at
+  // frame 0 by 0.57 deg of pan, 0.52 of roll, 0.53 of tilt) tracked its settling frame 3 m from
+  // a predicted step of 0.34 m (0.4 of the mean scene depth) with 1.9 deg of roll, and the
+  // candidates started from there (some then 250-760 m away at a residual RMS of 0.9: the scene
+  // collapsed onto a few pixels) settled pan 0.4 deg off. A result far from the constant-velocity
+  // prediction (far_from_prediction) is not a start: the prediction, with the previous frame's
+  // theta, is; and such a candidate scores as lost (docs/decisions.md, "Initial pan").
+  const bool from_prediction = far_from_prediction(m.rigf_from_rigk);
+  const Eigen::Isometry3d start_pose =
+      from_prediction ? constant_velocity_guess(world_prev2, world_prev, world_from_kf)
+                      : m.rigf_from_rigk;
+  // theta of the frame relative to the keyframe's is kept while the keyframe's pan moves.
+  const Eigen::VectorXd dtheta = (from_prediction ? theta_prev : m.theta) - theta_kf0;
   // A candidate pan with the other parameters the keyframe's static pairs give at that pan.
   // The calibration holds pan at rest (static stereo cannot see it), and what it fits for the
   // others depends on that pan: a pan error tilts the epipolar lines by about pan * x * y / f
@@ -764,15 +791,17 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
                         const RigPrior* frame_prior = nullptr, int end_level = -1) {
     tracker.set_keyframe(key, depth.idepth, th);
     TrackResult tr =
-        tracker.track(frame, m.rigf_from_rigk, th + dtheta, frame_prior, -1, end_level);
+        tracker.track(frame, start_pose, th + dtheta, frame_prior, -1, end_level);
     r.counters["initial_pan_candidates"] += 1;
     r.counters["track_points_evaluated"] += tr.points_evaluated;
     r.counters["submissions"] += tr.submissions;
     r.counters["dispatches"] += tr.dispatches;
     return tr;
   };
-  auto score = [](const TrackResult& tr) {
-    return tr.status == TrackStatus::kLost ? INFINITY : tr.residual_rms;
+  auto score = [&](const TrackResult& tr) {
+    return tr.status == TrackStatus::kLost || far_from_prediction(tr.rigf_from_rigk)
+               ? INFINITY
+               : tr.residual_rms;
   };
   // Static stereo once at the current pan; a pan change only rotates each camera about its
   // centre, so the matched pixel pairs stay and the coarse candidates re-triangulate them
@@ -877,6 +906,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   r.residual_rms = tr.residual_rms;
   r.valid_share = tr.valid_share;
   r.counters["initial_pan_deg"] = best * 180.0 / M_PI;
+  r.counters["initial_pan_from_prediction"] = from_prediction ? 1 : 0;
   return true;
 }
 
