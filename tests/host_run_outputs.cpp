@@ -228,6 +228,59 @@ TEST(RunOutputs, EveryFileValidAfterEveryFrame) {
   EXPECT_FALSE(fs::exists(dir / "summary.json.tmp"));
 }
 
+// Provisional frames (OdometryResult::provisional): their trajectory and rig_params lines wait
+// for the result that lists them in `revised`, and go out in time order with the revised values
+// (frames.jsonl gets every frame's line at once); a run that ends first writes them as reported.
+TEST(RunOutputs, ProvisionalFramesAreWrittenAsRevised) {
+  const fs::path dir = test::temp_dir("run_outputs_provisional") / "run";
+  RunWriter w(dir);
+  configure(w, two_cameras());
+  w.start();
+  auto provisional = [](int i) {
+    OdometryResult r = frame_result(i);
+    r.provisional = true;
+    return r;
+  };
+  w.add_frame(0, frame_result(0));
+  w.add_frame(1, provisional(1));
+  w.add_frame(2, provisional(2));
+  EXPECT_EQ(read_tum_trajectory(dir / "trajectory_tum.txt").size(), 1u);
+  EXPECT_EQ(read_param_table(dir / "rig_params.csv").rows.size(), 1u);
+  EXPECT_EQ(lines_of(dir / "frames.jsonl").size(), 3u);
+  EXPECT_EQ(nlohmann::json::parse(lines_of(dir / "frames.jsonl")[1])["provisional"], true);
+  // Frame 3 revises frame 1 and confirms frame 2.
+  OdometryResult r3 = frame_result(3);
+  RevisedEstimate a;
+  a.timestamp_ns = frame_result(1).timestamp_ns;
+  a.world_from_rig.translation() = Eigen::Vector3d(0, 0, 0.75);
+  a.rig_params = Eigen::Vector2d(0.03, -0.02);
+  a.rig_params_sigma = Eigen::Vector2d(0.001, 0.002);
+  a.changed = true;
+  RevisedEstimate b;
+  b.timestamp_ns = frame_result(2).timestamp_ns;
+  b.world_from_rig = frame_result(2).world_from_rig;
+  b.rig_params = frame_result(2).rig_params;
+  b.rig_params_sigma = frame_result(2).rig_params_sigma;
+  r3.revised = {a, b};
+  w.add_frame(3, r3);
+  auto tum = read_tum_trajectory(dir / "trajectory_tum.txt");
+  ASSERT_EQ(tum.size(), 4u);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(tum[i].timestamp_ns, frame_result(i).timestamp_ns);
+  EXPECT_NEAR(tum[1].pose.translation().z(), 0.75, 1e-9);
+  EXPECT_NEAR(tum[2].pose.translation().z(), 1.0, 1e-9);
+  EXPECT_NEAR(read_param_table(dir / "rig_params.csv").rows[1][0], 0.03 * 180 / M_PI, 1e-6);
+  EXPECT_EQ(nlohmann::json::parse(lines_of(dir / "frames.jsonl")[3])["revised_frames"], 1);
+  // A provisional frame the run ends before: written as reported by finish().
+  w.add_frame(4, provisional(4));
+  EXPECT_EQ(read_kitti_poses(dir / "trajectory_kitti.txt").size(), 4u);
+  w.finish("finished");
+  tum = read_tum_trajectory(dir / "trajectory_tum.txt");
+  ASSERT_EQ(tum.size(), 5u);
+  EXPECT_NEAR(tum[4].pose.translation().z(), 2.0, 1e-9);
+  EXPECT_EQ(read_kitti_poses(dir / "trajectory_kitti.txt").size(), 5u);
+  EXPECT_EQ(read_param_table(dir / "rig_params.csv").rows.size(), 5u);
+}
+
 TEST(RunOutputs, NoSigmaColumnsWithoutPosterior) {
   const fs::path dir = test::temp_dir("run_outputs_nosigma");
   RunWriter w(dir);

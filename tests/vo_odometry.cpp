@@ -30,7 +30,8 @@ std::filesystem::path render_kitti_like(int frames) {
 
 struct RunResult {
   std::vector<OdometryResult> results;
-  AssociatedPoses poses;
+  AssociatedPoses poses;  // est: each frame's pose with the later revisions applied (as flexvo run writes)
+  std::vector<Eigen::Isometry3d> reported;  // each frame's pose as its own result gave it
 };
 
 // Stereo options with the pairs L2L+S; rig model as given ("auto": stereo3 for two cameras).
@@ -47,8 +48,13 @@ RunResult run_all(const Dataset& ds, const OdometryOptions& options, size_t max_
   const size_t n = std::min(ds.size(), max_frames);
   for (size_t i = 0; i < n; ++i) {
     out.results.push_back(odo.track(ds.frame(i)));
+    const OdometryResult& r = out.results.back();
+    for (const auto& rv : r.revised)
+      for (size_t j = 0; j < i; ++j)
+        if (out.poses.timestamps_ns[j] == rv.timestamp_ns) out.poses.est[j] = rv.world_from_rig;
     out.poses.gt.push_back(ds.gt_world_from_rig(0).inverse() * ds.gt_world_from_rig(i));
-    out.poses.est.push_back(out.results.back().world_from_rig);
+    out.poses.est.push_back(r.world_from_rig);
+    out.reported.push_back(r.world_from_rig);
     out.poses.timestamps_ns.push_back(ds.timestamp_ns(i));
   }
   out.poses.gt_count = out.poses.est_count = n;
@@ -291,8 +297,9 @@ TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
   const BentStartRun b = run_bent_start(2);
   ASSERT_LT(b.true_pan0_deg, -0.3);  // the case: pan well away from rest at frame 0
   // At this size (a quarter of the demo's pixels) the settled pan is ~0.1 deg off (measured
-  // 1.006% and 0.104 deg, 0.81% and 0.085 deg since the settling refits roll and tilt); at
-  // 640x360 100 frames it is 0.01 deg off (docs/decisions.md, "Initial pan").
+  // 1.006% and 0.104 deg, 0.81% and 0.085 deg since the settling refits roll and tilt, 0.91%
+  // with the frames before the settling revised against that pan); at 640x360 100 frames it is
+  // 0.01 deg off (docs/decisions.md, "Initial pan"; there the revisions give 0.057% -> 0.010%).
   EXPECT_LE(b.max_pan_err_deg, 0.15);
   EXPECT_LE(b.ate_pct, 1.5);
   for (const auto& r : b.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
@@ -303,8 +310,8 @@ TEST(Odometry, FlexedAtTheFirstFramePanIncluded) {
 // deg off at this size (0.05 at 640x360). The pan settling refits roll and tilt at each
 // candidate pan (docs/decisions.md, "Initial pan"). Measured at 320x180, 40 frames: max pan
 // error after frame 10 0.036 -> 0.008 deg, ATE 1.10% -> 0.63% of path (recall@3% 0.60 -> 0.70)
-// with the refit (0.006 deg, 0.64% since the settling frame updates the settled keyframe); the
-// bounds lie between.
+// with the refit (0.006 deg, 0.64% since the settling frame updates the settled keyframe,
+// 0.040% with the frames before the settling revised); the bounds lie between.
 TEST(Odometry, PanSettlingRefitsTheCalibrationsRollAndTilt) {
   const BentStartRun b = run_bent_start(7);
   ASSERT_LT(b.true_pan0_deg, -0.45);  // the case
@@ -320,13 +327,60 @@ TEST(Odometry, PanSettlingRefitsTheCalibrationsRollAndTilt) {
 // settled pan at +0.96 deg. A start that far from the constant-velocity prediction is replaced by
 // the prediction (docs/decisions.md, "Initial pan"). Measured over 12 frames: before, ATE 8.58%
 // of path and the largest rig parameter error from frame 2 on 0.366 deg; after, 1.27% and
-// 0.032 deg (over 100 frames: 18.2% with a runaway at frame 3, after 0.60%).
+// 0.032 deg (over 100 frames: 18.2% with a runaway at frame 3, after 0.60%); 0.59% with frame 1
+// revised at the settling (TheSettlingRevisesTheFramesTrackedBeforeIt).
 TEST(Odometry, PanSettlingStartsFromThePredictionWhenTheFrameJumped) {
   const BentStartRun b = run_bent_start(11, 12, 640, 360, 2);
   ASSERT_GT(b.true_params0_deg.minCoeff(), 0.5);  // the case: every parameter bent at frame 0
   EXPECT_LE(b.max_param_err_deg, 0.1);
   EXPECT_LE(b.ate_pct, 3.0);
   for (const auto& r : b.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
+}
+
+// Issue 12: the frames tracked before the first keyframe's pan settles carry the old pan's depth
+// scale (paper-720p seed 13, pan 0.60 deg at frame 0: 640x360, 100 frames, position errors of
+// 0.105, 0.220, 0.345 m at frames 1-3 against 0.007 m from the settling frame on; ATE 0.239% of
+// path, 0.073% with the revisions). They are provisional and the settling tracks them again:
+// each appears once, in order, in the settling frame's `revised`, and every frame after it is
+// final. Measured at 320x180, 16 frames (settled at frame 4): the provisional frames' RMS
+// position error against the truth 0.214 m as tracked, 0.006 m revised; the bound lies far
+// between.
+TEST(Odometry, TheSettlingRevisesTheFramesTrackedBeforeIt) {
+  auto ds = open_dataset(render_paper720p(13, 16, 320, 180));
+  OdometryOptions o;
+  o.pairs = "all+S";
+  const auto run = run_all(*ds, o);
+  size_t settled = 0;
+  for (size_t i = 1; i < run.results.size() && !settled; ++i)
+    if (run.results[i].counters.count("initial_pan_deg")) settled = i;
+  ASSERT_GE(settled, 2u) << "the settling comes after at least one provisional frame";
+  EXPECT_TRUE(run.results[0].revised.empty());
+  EXPECT_FALSE(run.results[0].provisional);  // the keyframe itself
+  for (size_t i = 1; i < settled; ++i) {
+    EXPECT_TRUE(run.results[i].provisional) << "frame " << i;
+    EXPECT_TRUE(run.results[i].revised.empty()) << "frame " << i;
+  }
+  const auto& revised = run.results[settled].revised;
+  ASSERT_EQ(revised.size(), settled - 1);
+  double before = 0, after = 0;
+  for (size_t i = 1; i < settled; ++i) {
+    EXPECT_EQ(revised[i - 1].timestamp_ns, ds->timestamp_ns(i));
+    EXPECT_TRUE(revised[i - 1].changed) << "frame " << i;
+    const Eigen::Vector3d gt = run.poses.gt[i].translation();
+    before += (run.reported[i].translation() - gt).squaredNorm();
+    after += (run.poses.est[i].translation() - gt).squaredNorm();
+  }
+  before = std::sqrt(before / double(settled - 1));
+  after = std::sqrt(after / double(settled - 1));
+  test::diagf("[ odometry ] seed 13 320x180: settled at frame %zu, provisional frames' RMS "
+              "position error %.4f m as tracked, %.4f m revised\n", settled, before, after);
+  EXPECT_LE(after, 0.5 * before);
+  for (size_t i = settled; i < run.results.size(); ++i) {
+    EXPECT_FALSE(run.results[i].provisional) << "frame " << i;
+    if (i > settled) {
+      EXPECT_TRUE(run.results[i].revised.empty()) << "frame " << i;
+    }
+  }
 }
 
 // Issue 14 (soak): a rig parameter that runs away (beyond rig_prior.max_sigmas of rest) loses

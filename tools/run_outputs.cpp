@@ -356,35 +356,63 @@ void RunWriter::write_param_header(const OdometryResult& first) {
   param_header_ = true;
 }
 
+void RunWriter::write_pose(const RevisedEstimate& e) {
+  const Eigen::Isometry3d T = world_from_start_ * e.world_from_rig;
+  tum_.write(tum_pose_line({e.timestamp_ns, T}));
+  tum_.flush();
+  kitti_.write(kitti_pose_line(T));
+  kitti_.flush();
+
+  std::string row = format_seconds(e.timestamp_ns);
+  char buf[64];
+  for (Eigen::Index i = 0; i < e.rig_params.size(); ++i) {
+    std::snprintf(buf, sizeof(buf), ",%.9g", e.rig_params[i] * kRadToDeg);
+    row += buf;
+  }
+  if (with_sigma_) {
+    const bool have = e.rig_params_sigma.size() == static_cast<Eigen::Index>(param_names_.size());
+    for (size_t i = 0; i < param_names_.size(); ++i) {
+      if (have) {
+        std::snprintf(buf, sizeof(buf), ",%.6g", e.rig_params_sigma[i] * kRadToDeg);
+        row += buf;
+      } else {
+        row += ",";  // this frame has no posterior (e.g. a re-initialisation)
+      }
+    }
+  }
+  params_.write(row + "\n");
+  params_.flush();
+}
+
+void RunWriter::write_held() {
+  for (const auto& h : held_) write_pose(h.estimate);
+  held_.clear();
+}
+
 void RunWriter::add_frame(int index, const OdometryResult& r) {
   rethrow_pending();
   try {
-    const Eigen::Isometry3d T = world_from_start_ * r.world_from_rig;
-    tum_.write(tum_pose_line({r.timestamp_ns, T}));
-    tum_.flush();
-    kitti_.write(kitti_pose_line(T));
-    kitti_.flush();
-
     if (!param_header_) write_param_header(r);
-    std::string row = format_seconds(r.timestamp_ns);
-    char buf[64];
-    for (Eigen::Index i = 0; i < r.rig_params.size(); ++i) {
-      std::snprintf(buf, sizeof(buf), ",%.9g", r.rig_params[i] * kRadToDeg);
-      row += buf;
+    // Provisional frames' lines wait for the frame that revises or confirms them; every line
+    // goes out in time order.
+    for (const auto& rv : r.revised)
+      for (auto& h : held_)
+        if (h.estimate.timestamp_ns == rv.timestamp_ns) h = {rv, true};
+    while (!held_.empty() && held_.front().final) {
+      write_pose(held_.front().estimate);
+      held_.pop_front();
     }
-    if (with_sigma_) {
-      const bool have = r.rig_params_sigma.size() == static_cast<Eigen::Index>(param_names_.size());
-      for (size_t i = 0; i < param_names_.size(); ++i) {
-        if (have) {
-          std::snprintf(buf, sizeof(buf), ",%.6g", r.rig_params_sigma[i] * kRadToDeg);
-          row += buf;
-        } else {
-          row += ",";  // this frame has no posterior (e.g. a re-initialisation)
-        }
-      }
+    RevisedEstimate own;
+    own.timestamp_ns = r.timestamp_ns;
+    own.world_from_rig = r.world_from_rig;
+    own.rig_params = r.rig_params;
+    own.rig_params_sigma = r.rig_params_sigma;
+    if (r.provisional) {
+      held_.push_back({own, false});
+    } else {
+      write_held();  // (none: the odometry lists every provisional frame before such a result)
+      write_pose(own);
     }
-    params_.write(row + "\n");
-    params_.flush();
 
     nlohmann::json j;
     j["frame"] = index;
@@ -395,6 +423,12 @@ void RunWriter::add_frame(int index, const OdometryResult& r) {
     j["iterations"] = r.iterations;
     j["residual_rms"] = r.residual_rms;
     j["valid_share"] = r.valid_share;
+    if (r.provisional) j["provisional"] = true;
+    if (!r.revised.empty()) {
+      int changed = 0;
+      for (const auto& rv : r.revised) changed += rv.changed;
+      j["revised_frames"] = changed;
+    }
     j["ms"] = r.times.ms;
     j["ms"]["total"] = r.total_ms;
     j["rss_mib"] = resident_mib();
@@ -555,6 +589,7 @@ void RunWriter::finish(const std::string& stopped) {
   rethrow_pending();
   try {
     if (!param_header_) write_param_header(OdometryResult{});
+    write_held();  // the run ended before the frames that would have revised them
     for (OutputFile* f : {&tum_, &kitti_, &params_, &frames_jsonl_, &cloud_}) f->close();
     write_summary(stopped == "finished", &stopped);
   } catch (...) {
@@ -569,6 +604,10 @@ void RunWriter::abandon(const std::string& message) noexcept {
   // The keyframes finished before the error are written (or their failure is dropped).
   stop_writing();
   finished_ = true;
+  try {
+    write_held();
+  } catch (...) {
+  }
   try {
     const std::string stopped = "error: " + message;
     write_summary(false, &stopped);

@@ -2,7 +2,9 @@
 // depth maps (PFM + colour preview), cloud.ply, run_rig.yaml, summary.json; the progress display; and the
 // --frames parser.
 //
-// Crash safety: every per-frame file gets its line as the frame finishes (flushed), keyframe
+// Crash safety: every per-frame file gets its line as the frame finishes (flushed; a provisional
+// frame's trajectory and rig_params lines as the later frame that revises or confirms it
+// finishes, at most OdometryResult::kMaxProvisionalFrames frames later), keyframe
 // maps and cloud points as each keyframe's writing on the writer's thread finishes (during the
 // frames after it), and summary.json is replaced atomically (temporary file, fsync, rename)
 // with "complete": false from the start. So after a kill -9 the folder holds valid files for
@@ -181,6 +183,15 @@ class RunWriter : public OdometryObserver {
 
   OutputFile tum_, kitti_, params_, frames_jsonl_, cloud_;
   bool param_header_ = false, with_sigma_ = false;
+  // Provisional frames' poses (OdometryResult::provisional) not written yet, oldest first;
+  // final once a later result has listed them in its `revised`.
+  struct HeldPose {
+    RevisedEstimate estimate;
+    bool final = false;
+  };
+  std::deque<HeldPose> held_;
+  void write_pose(const RevisedEstimate& e);
+  void write_held();
   long cloud_count_offset_ = 0;
   int cloud_step_ = 1;
   size_t cloud_points_ = 0;

@@ -400,6 +400,27 @@ struct Odometry::Impl {
   std::vector<StereoMatch> calib_matches;
   int calib_keyframe_id = -1;
   bool pan_settled = false;  // settle_initial_pan ran (or does not apply)
+  // The frames tracked against the map's first keyframe while its pan is unsettled
+  // (OdometryResult::provisional), oldest first: what the settling tracks again.
+  struct ProvisionalFrame {
+    std::vector<cv::Mat> images;  // as uploaded (prepared), cloned
+    RevisedEstimate reported;     // as the frame's result gave it
+    Eigen::Isometry3d rigf_from_rigk = Eigen::Isometry3d::Identity();
+  };
+  std::deque<ProvisionalFrame> provisional_frames;
+  // Lists every provisional frame in r.revised as it was reported.
+  void confirm_provisional(OdometryResult& r) {
+    for (auto& p : provisional_frames) r.revised.push_back(p.reported);
+    provisional_frames.clear();
+  }
+  // The pan settling will run at this map's next keyframe (settle_initial_pan's conditions).
+  bool settling_ahead(const FrameOracle* oracle) const {
+    if (pan_settled || oracle || options.initial_pan_range_deg <= 0 ||
+        mapper.pairs().static_pairs.empty())
+      return false;
+    const auto names = model->param_names();
+    return std::find(names.begin(), names.end(), "pan") != names.end();
+  }
   int keyframes_since_pan = 0;  // keyframes made since settle_initial_pan last ran
   double bytes_read = 0;  // device-to-host bytes of keyframe maps since the last frame's report
 
@@ -894,6 +915,42 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     settled_prior.mean = th + dtheta;
     use_prior = &settled_prior;
   }
+  // The frames tracked against this keyframe at its old pan (provisional) are tracked again
+  // against the settled depth, each from its own motion and theta moved with the keyframe's pan,
+  // with a prior as this frame's: their poses carried the old pan's depth scale (paper-720p seed
+  // 13, pan 0.60 deg off at frame 0: steps of 0.27-0.30 m for 0.17, 0.35 m off by frame 3, then
+  // 0.007 m from the settling frame on). Before this frame's own tracking, whose set_keyframe
+  // resets the brightness, so the run after them is the same bit for bit; a re-tracking that is
+  // lost or lands far from the frame's first result keeps that result.
+  if (!provisional_frames.empty()) {
+    GpuFrame other(ctx, ops, rig, frame.num_levels());
+    tracker.set_keyframe(key, depth.idepth, th);
+    for (auto& p : provisional_frames) {
+      other.upload_and_record(stream, p.images);
+      stream.submit_and_wait();
+      const Eigen::VectorXd start = th + (p.reported.rig_params - theta_kf0);
+      RigPrior kept_prior;
+      if (use_prior) {
+        kept_prior = *use_prior;
+        kept_prior.mean = start;
+      }
+      const TrackResult t =
+          tracker.track(other, p.rigf_from_rigk, start, use_prior ? &kept_prior : nullptr);
+      r.counters["initial_pan_retracked"] += 1;
+      r.counters["track_points_evaluated"] += t.points_evaluated;
+      r.counters["submissions"] += t.submissions + 1;
+      r.counters["dispatches"] += t.dispatches;
+      const Eigen::Vector3d moved =
+          t.rigf_from_rigk.inverse().translation() - p.rigf_from_rigk.inverse().translation();
+      if (t.status == TrackStatus::kLost || !finite_pose(t.rigf_from_rigk) ||
+          !t.theta.allFinite() || !(moved.norm() * mean_idepth <= kMaxStepChange))
+        continue;
+      p.reported.world_from_rig = normalized(world_from_kf * t.rigf_from_rigk.inverse());
+      p.reported.rig_params = t.theta;
+      p.reported.changed = true;
+    }
+  }
+  confirm_provisional(r);
   const TrackResult tr = track_with(th, depth, use_prior);
   theta_kf = th;
   pending.rig_params = th;
@@ -942,6 +999,7 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
   const auto t0 = std::chrono::steady_clock::now();
   const bool oracle_depth = oracle_fields(oracle).depth;
   if (step == MapStep::kReinitialise) {
+    confirm_provisional(r);  // the map they belong to ends here
     emit_keyframe();
     // The new map starts as the first one did. After a runaway the previous frame's rig
     // parameters are the diverged ones (the pan of a long run drifts through the depth/pan
@@ -969,6 +1027,7 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
         ++keyframes_since_pan > options.pan_resettle_keyframes)
       pan_settled = false;
     const bool settled = new_kf && !pan_settled && !oracle && settle_initial_pan(m, r);
+    if (new_kf) confirm_provisional(r);  // (the settling lists them itself)
     const auto cfr = cam_from_rig(m.theta);
     if (new_kf) {
       // The settling left the keyframe with static stereo alone (its updates were at the old
@@ -992,6 +1051,22 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
       mapper.update(frame, m.rigf_from_rigk, cfr);
     }
     add_mapper_counters(r);
+  }
+  if (!r.is_keyframe && settling_ahead(oracle)) {
+    // Tracked against an unsettled first keyframe: the settling tracks it again.
+    ProvisionalFrame p;
+    for (const auto& im : images) p.images.push_back(im.clone());
+    p.reported.timestamp_ns = bundle.timestamp_ns;
+    p.reported.world_from_rig = m.world_from_rig;
+    p.reported.rig_params = m.theta;
+    p.reported.rig_params_sigma = r.rig_params_sigma;
+    p.rigf_from_rigk = m.rigf_from_rigk;
+    provisional_frames.push_back(std::move(p));
+    r.provisional = true;
+    if (int(provisional_frames.size()) > OdometryResult::kMaxProvisionalFrames) {
+      r.revised.push_back(provisional_frames.front().reported);
+      provisional_frames.pop_front();
+    }
   }
   r.times.ms["map"] = ms_since(t0);
   // After a re-initialisation the velocity that led to the loss is not trusted: the next frame

@@ -161,6 +161,15 @@ struct StageTimes {
   std::map<std::string, double> ms;  // wall ms per stage: upload, calibrate, track, map, keyframe
 };
 
+// An earlier frame's estimate, revised (or confirmed unchanged) by a later frame.
+struct RevisedEstimate {
+  int64_t timestamp_ns = 0;
+  Eigen::Isometry3d world_from_rig = Eigen::Isometry3d::Identity();
+  Eigen::VectorXd rig_params;        // radians
+  Eigen::VectorXd rig_params_sigma;  // as the frame's own result had it
+  bool changed = false;              // false: confirmed as the frame reported it
+};
+
 struct OdometryResult {
   OdometryStatus status = OdometryStatus::kInitialising;
   int64_t timestamp_ns = 0;
@@ -177,6 +186,18 @@ struct OdometryResult {
   double valid_share = 0;
   StageTimes times;
   double total_ms = 0;
+  // Provisional: this frame was tracked against a map whose first keyframe's pan is not settled
+  // yet (initial_pan_range_deg), so a later frame revises its pose and rig parameters: at most
+  // kMaxProvisionalFrames later, each provisional frame appears once in a later result's
+  // `revised`, in time order, re-tracked against the settled keyframe (changed) or as it was
+  // (where the map ends first, or the re-tracking fails). A stream that ends before that leaves
+  // the frame's own result standing.
+  // A result that is not provisional comes only after every earlier provisional frame has been
+  // so listed (by it or before it). Trajectory writers hold a provisional frame's line until
+  // then (flexvo run does); a live display may draw it at once and move it.
+  static constexpr int kMaxProvisionalFrames = 8;
+  bool provisional = false;
+  std::vector<RevisedEstimate> revised;
   // Device-independent work of this frame (points evaluated, LM iterations per level, pixels
   // searched and samples per searched pixel per pair kind, dispatches, submissions, bytes
   // uploaded and read back): the cost from which a device's time can be predicted.

@@ -66,6 +66,16 @@ def python_run(synth):
     return dataset, odometry, results, keyframes
 
 
+def final_poses(results):
+    """Each result's pose with the later results' revisions applied (what `flexvo run` writes)."""
+    poses = {r.timestamp_ns: r.pose for r in results}
+    for r in results:
+        for v in r.revised:
+            assert v.timestamp_ns in poses and v.timestamp_ns < r.timestamp_ns
+            poses[v.timestamp_ns] = v.pose
+    return [poses[r.timestamp_ns] for r in results]
+
+
 def test_load_rig_matches_the_dataset_rig(synth):
     seq, _ = synth
     rig = flexvo.load_rig(seq / "rig.yaml")
@@ -86,9 +96,9 @@ def test_same_poses_as_flexvo_run(synth, python_run):
     # `flexvo run` writes world_from_start * world_from_rig, the start being the first
     # ground-truth pose; translations with 9 decimals, quaternions with 12.
     world_from_start = dataset.gt_pose(0)
-    for row, r in zip(tum, results):
+    for row, r, pose in zip(tum, results, final_poses(results)):
         assert row[0] == pytest.approx(r.timestamp, abs=1e-9)
-        T = world_from_start @ r.pose
+        T = world_from_start @ pose
         np.testing.assert_allclose(T[:3, 3], row[1:4], rtol=0, atol=1e-9)
         np.testing.assert_allclose(T[:3, :3], quaternion_matrix(*row[4:8]), rtol=0, atol=1e-9)
     # The run moved (the preset drives forwards), so the comparison is not of identities.
@@ -106,6 +116,12 @@ def test_result_fields(python_run):
     assert np.all(np.isfinite(r.rig_params_sigma)) and np.all(r.rig_params_sigma > 0)
     assert r.residual_rms > 0
     assert results[0].is_keyframe and results[0].status == "initialising"
+    # Every provisional frame is listed once, later, in time order (the odometry's contract).
+    listed = [v.timestamp_ns for x in results for v in x.revised]
+    held = [x.timestamp_ns for x in results if x.provisional]
+    assert listed == held[:len(listed)] and len(held) - len(listed) <= 8
+    for v in (v for x in results for v in x.revised):
+        assert v.pose.shape == (4, 4) and v.rig_params.shape == r.rig_params.shape
 
 
 def test_keyframe_callback_gets_depth(python_run):
@@ -221,8 +237,8 @@ def test_kitti06_sample_drift():
     frames = range(5)
     odometry = flexvo.Odometry(dataset.rig)
     world_from_start = dataset.gt_pose(0)
-    est = [world_from_start @ odometry.track(dataset.timestamp(i), dataset.frame(i)).pose
-           for i in frames]
+    results = [odometry.track(dataset.timestamp(i), dataset.frame(i)) for i in frames]
+    est = [world_from_start @ pose for pose in final_poses(results)]
     gt = [dataset.gt_pose(i) for i in frames]
     ev = flexvo.evaluate(gt, est, [dataset.timestamp(i) for i in frames])
     assert ev["frames"] == 5

@@ -385,6 +385,19 @@ PYBIND11_MODULE(flexvo, m) {
         py::arg("paths"), py::arg("format") = "auto",
         "Loads a calibration given as several files (EuRoC: one sensor.yaml per camera).");
 
+  py::class_<RevisedEstimate>(m, "Revised")
+      .def_readonly("timestamp_ns", &RevisedEstimate::timestamp_ns)
+      .def_property_readonly("timestamp",
+                             [](const RevisedEstimate& e) { return seconds(e.timestamp_ns); })
+      .def_property_readonly("pose",
+                             [](const RevisedEstimate& e) { return pose_array(e.world_from_rig); })
+      .def_property_readonly("rig_params",
+                             [](const RevisedEstimate& e) { return vector_array(e.rig_params); })
+      .def_readonly("changed", &RevisedEstimate::changed)
+      .def("__repr__", [](const RevisedEstimate& e) {
+        return std::string("<flexvo.Revised ") + (e.changed ? "changed" : "confirmed") + ">";
+      });
+
   py::class_<OdometryResult>(m, "Result")
       .def_property_readonly("status",
                              [](const OdometryResult& r) { return odometry_status_name(r.status); })
@@ -412,6 +425,8 @@ PYBIND11_MODULE(flexvo, m) {
       .def_readonly("total_ms", &OdometryResult::total_ms)
       .def_property_readonly("times_ms", [](const OdometryResult& r) { return r.times.ms; })
       .def_readonly("counters", &OdometryResult::counters)
+      .def_readonly("provisional", &OdometryResult::provisional)
+      .def_readonly("revised", &OdometryResult::revised)
       .def("__repr__", [](const OdometryResult& r) {
         return std::string("<flexvo.Result ") + odometry_status_name(r.status) +
                (r.is_keyframe ? " keyframe" : "") + ">";
