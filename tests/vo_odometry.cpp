@@ -341,8 +341,8 @@ TEST(Odometry, PanSettlingStartsFromThePredictionWhenTheFrameJumped) {
 // scale (paper-720p seed 13, pan 0.60 deg at frame 0: 640x360, 100 frames, position errors of
 // 0.105, 0.220, 0.345 m at frames 1-3 against 0.007 m from the settling frame on; ATE 0.239% of
 // path, 0.073% with the revisions). They are provisional and the settling tracks them again:
-// each appears once, in order, in the settling frame's `revised`, and every frame after it is
-// final. Measured at 320x180, 16 frames (settled at frame 4): the provisional frames' RMS
+// each appears once, in order, in the settling frame's `revised` (the keyframe's own frame first,
+// with the settled pan), and every frame after it is final. Measured at 320x180, 16 frames (settled at frame 4): the provisional frames' RMS
 // position error against the truth 0.214 m as tracked, 0.006 m revised; the bound lies far
 // between.
 TEST(Odometry, TheSettlingRevisesTheFramesTrackedBeforeIt) {
@@ -354,18 +354,23 @@ TEST(Odometry, TheSettlingRevisesTheFramesTrackedBeforeIt) {
   for (size_t i = 1; i < run.results.size() && !settled; ++i)
     if (run.results[i].counters.count("initial_pan_deg")) settled = i;
   ASSERT_GE(settled, 2u) << "the settling comes after at least one provisional frame";
-  EXPECT_TRUE(run.results[0].revised.empty());
-  EXPECT_FALSE(run.results[0].provisional);  // the keyframe itself
-  for (size_t i = 1; i < settled; ++i) {
+  for (size_t i = 0; i < settled; ++i) {
     EXPECT_TRUE(run.results[i].provisional) << "frame " << i;
     EXPECT_TRUE(run.results[i].revised.empty()) << "frame " << i;
   }
   const auto& revised = run.results[settled].revised;
-  ASSERT_EQ(revised.size(), settled - 1);
+  ASSERT_EQ(revised.size(), settled);
+  // The keyframe's own frame: the map's origin stays, its rig parameters become the settled
+  // keyframe's (pan from the settling, 0.60 deg true; the calibration reported it at rest).
+  EXPECT_EQ(revised[0].timestamp_ns, ds->timestamp_ns(0));
+  EXPECT_TRUE(revised[0].world_from_rig.isApprox(run.results[0].world_from_rig, 0));
+  EXPECT_EQ(run.results[0].rig_params[1], 0.0);
+  const double pan0_err = std::abs(revised[0].rig_params[1] - ds->gt_rig_params(0)[1]) * 180 / M_PI;
+  EXPECT_LE(pan0_err, 0.1);
   double before = 0, after = 0;
   for (size_t i = 1; i < settled; ++i) {
-    EXPECT_EQ(revised[i - 1].timestamp_ns, ds->timestamp_ns(i));
-    EXPECT_TRUE(revised[i - 1].changed) << "frame " << i;
+    EXPECT_EQ(revised[i].timestamp_ns, ds->timestamp_ns(i));
+    EXPECT_TRUE(revised[i].changed) << "frame " << i;
     const Eigen::Vector3d gt = run.poses.gt[i].translation();
     before += (run.reported[i].translation() - gt).squaredNorm();
     after += (run.poses.est[i].translation() - gt).squaredNorm();
@@ -373,7 +378,8 @@ TEST(Odometry, TheSettlingRevisesTheFramesTrackedBeforeIt) {
   before = std::sqrt(before / double(settled - 1));
   after = std::sqrt(after / double(settled - 1));
   test::diagf("[ odometry ] seed 13 320x180: settled at frame %zu, provisional frames' RMS "
-              "position error %.4f m as tracked, %.4f m revised\n", settled, before, after);
+              "position error %.4f m as tracked, %.4f m revised; frame 0's pan %.4f deg off "
+              "revised\n", settled, before, after, pan0_err);
   EXPECT_LE(after, 0.5 * before);
   for (size_t i = settled; i < run.results.size(); ++i) {
     EXPECT_FALSE(run.results[i].provisional) << "frame " << i;

@@ -403,10 +403,34 @@ struct Odometry::Impl {
   // The frames tracked against the map's first keyframe while its pan is unsettled
   // (OdometryResult::provisional), oldest first: what the settling tracks again.
   struct ProvisionalFrame {
+    // The map's first keyframe's own frame: its pose is the map's origin and stays, its rig
+    // parameters are the keyframe's, which the settling sets (no images, no re-tracking).
+    bool keyframe = false;
     std::vector<cv::Mat> images;  // as uploaded (prepared), cloned
     RevisedEstimate reported;     // as the frame's result gave it
     Eigen::Isometry3d rigf_from_rigk = Eigen::Isometry3d::Identity();
   };
+  // Keeps this frame for the settling when one is ahead (r.provisional).
+  void keep_provisional(const std::vector<cv::Mat>& images, const Eigen::Isometry3d& world_from_rig,
+                        const Eigen::Isometry3d& rigf_from_rigk, const Eigen::VectorXd& theta,
+                        const FrameOracle* oracle, OdometryResult& r) {
+    if (!settling_ahead(oracle)) return;
+    ProvisionalFrame p;
+    p.keyframe = r.is_keyframe;
+    if (!p.keyframe)
+      for (const auto& im : images) p.images.push_back(im.clone());
+    p.reported.timestamp_ns = r.timestamp_ns;
+    p.reported.world_from_rig = world_from_rig;
+    p.reported.rig_params = theta;
+    p.reported.rig_params_sigma = r.rig_params_sigma;
+    p.rigf_from_rigk = rigf_from_rigk;
+    provisional_frames.push_back(std::move(p));
+    r.provisional = true;
+    if (int(provisional_frames.size()) > OdometryResult::kMaxProvisionalFrames) {
+      r.revised.push_back(provisional_frames.front().reported);
+      provisional_frames.pop_front();
+    }
+  }
   std::deque<ProvisionalFrame> provisional_frames;
   // Lists every provisional frame in r.revised as it was reported.
   void confirm_provisional(OdometryResult& r) {
@@ -608,6 +632,7 @@ void Odometry::Impl::initialise(const FrameBundle& bundle, const std::vector<cv:
   r.rig_params_sigma = prior.covariance().diagonal().cwiseSqrt();
   r.is_keyframe = true;
   r.valid_share = 1.0;
+  keep_provisional(images, world_from_rig, Eigen::Isometry3d::Identity(), theta, oracle, r);
 }
 
 Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle,
@@ -926,6 +951,11 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     GpuFrame other(ctx, ops, rig, frame.num_levels());
     tracker.set_keyframe(key, depth.idepth, th);
     for (auto& p : provisional_frames) {
+      if (p.keyframe) {
+        p.reported.rig_params = th;
+        p.reported.changed = true;
+        continue;
+      }
       other.upload_and_record(stream, p.images);
       stream.submit_and_wait();
       const Eigen::VectorXd start = th + (p.reported.rig_params - theta_kf0);
@@ -1052,22 +1082,9 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
     }
     add_mapper_counters(r);
   }
-  if (!r.is_keyframe && settling_ahead(oracle)) {
-    // Tracked against an unsettled first keyframe: the settling tracks it again.
-    ProvisionalFrame p;
-    for (const auto& im : images) p.images.push_back(im.clone());
-    p.reported.timestamp_ns = bundle.timestamp_ns;
-    p.reported.world_from_rig = m.world_from_rig;
-    p.reported.rig_params = m.theta;
-    p.reported.rig_params_sigma = r.rig_params_sigma;
-    p.rigf_from_rigk = m.rigf_from_rigk;
-    provisional_frames.push_back(std::move(p));
-    r.provisional = true;
-    if (int(provisional_frames.size()) > OdometryResult::kMaxProvisionalFrames) {
-      r.revised.push_back(provisional_frames.front().reported);
-      provisional_frames.pop_front();
-    }
-  }
+  // Tracked against an unsettled first keyframe (or that keyframe after a re-initialisation):
+  // the settling revises it.
+  keep_provisional(images, m.world_from_rig, m.rigf_from_rigk, m.theta, oracle, r);
   r.times.ms["map"] = ms_since(t0);
   // After a re-initialisation the velocity that led to the loss is not trusted: the next frame
   // starts without one (zero motion plus the hypotheses).
