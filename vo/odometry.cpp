@@ -908,8 +908,14 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   }
   int lo = -1, hi = 1;  // the fine points walked
   b = int(std::min_element(fe.begin(), fe.end()) - fe.begin());
-  // A minimum at an end of the fine grid: extend the grid that way (to +-6 points at most).
-  for (int extra = 0; extra < 5 && (b == 0 || b + 1 == int(fe.size())) && std::isfinite(fe[b]); ++extra) {
+  // A minimum at an end of the fine grid: extend the grid that way, as far as the search range.
+  // (It was 5 points at most: held-out paper-720p seed 20, true pan +0.59 deg at frame 0, got a
+  // coarse minimum at 0 where every other coarse candidate's motion was implausible, and its
+  // fine walk was still descending when the bound stopped it at +0.30 deg.)
+  const double range = options.initial_pan_range_deg * M_PI / 180.0 + 1e-9;
+  auto in_range = [&](int i) { return std::abs(fine_offset(i)) <= range; };
+  while ((b == 0 || b + 1 == int(fe.size())) && std::isfinite(fe[b]) &&
+         in_range(b == 0 ? lo - 1 : hi + 1)) {
     if (b == 0) {
       fo.insert(fo.begin(), fine_offset(--lo));
       fe.insert(fe.begin(), searched(fo.front()));
