@@ -337,6 +337,27 @@ TEST(Odometry, PanSettlingStartsFromThePredictionWhenTheFrameJumped) {
   for (const auto& r : b.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 
+// Issue 12: held-out paper-720p seed 20 (true pan +0.59 deg at frame 0) settles at its second
+// frame with every coarse candidate but the current pan's scored as implausible, so its fine walk
+// starts at 0 and has to go most of the range; bounded at 5 points it stopped at +0.30 deg (the
+// 100-frame run then ended at ATE 7.4% of path, recall@3% 0.03). The walk goes on as far as
+// initial_pan_range_deg: measured +0.554 deg (1.49%, 0.85). The sequence as rendered for 100
+// frames (a shorter render is another street), its first 4 frames run.
+TEST(Odometry, PanSettlingWalksAsFarAsTheRange) {
+  auto ds = open_dataset(render_paper720p(20, 100, 640, 360));
+  OdometryOptions o;
+  o.pairs = "all+S";
+  const auto run = run_all(*ds, o, 4);
+  const double true_pan0 = ds->gt_rig_params(0)[1] * 180 / M_PI;
+  ASSERT_GT(true_pan0, 0.55);  // the case
+  double settled = NAN;
+  for (const auto& r : run.results)
+    if (r.counters.count("initial_pan_deg")) settled = r.counters.at("initial_pan_deg");
+  test::diagf("[ odometry ] seed 20 640x360: settled pan %.4f deg, true %.4f\n", settled, true_pan0);
+  ASSERT_TRUE(std::isfinite(settled)) << "the settling ran";
+  EXPECT_NEAR(settled, true_pan0, 0.1);
+}
+
 // Issue 12: the frames tracked before the first keyframe's pan settles carry the old pan's depth
 // scale (paper-720p seed 13, pan 0.60 deg at frame 0: 640x360, 100 frames, position errors of
 // 0.105, 0.220, 0.345 m at frames 1-3 against 0.007 m from the settling frame on; ATE 0.239% of
