@@ -478,13 +478,18 @@ struct Odometry::Impl {
   // in a street of 14 m mean depth: 1.4 m), while a direct tracker pulled by distorted depth
   // does (paper-720p seed 11: 3 m; docs/decisions.md, "Initial pan"). Never without a velocity.
   static constexpr double kMaxStepChange = 0.1;
-  bool far_from_prediction(const Eigen::Isometry3d& rigf_from_rigk) const {
-    if (!velocity_known) return false;
-    const Eigen::Isometry3d prediction =
-        constant_velocity_guess(world_prev2, world_prev, world_from_kf);
-    const Eigen::Vector3d d =
-        rigf_from_rigk.inverse().translation() - prediction.inverse().translation();
+  // The constant-velocity prediction of this frame's motion from the keyframe.
+  Eigen::Isometry3d prediction() const {
+    return constant_velocity_guess(world_prev2, world_prev, world_from_kf);
+  }
+  // Two motions (frame from keyframe) whose positions lie farther apart than kMaxStepChange of
+  // the mean scene depth (or are not finite).
+  bool far_apart(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) const {
+    const Eigen::Vector3d d = a.inverse().translation() - b.inverse().translation();
     return !(d.norm() * mean_idepth <= kMaxStepChange);
+  }
+  bool far_from_prediction(const Eigen::Isometry3d& rigf_from_rigk) const {
+    return velocity_known && far_apart(rigf_from_rigk, prediction());
   }
   int64_t last_timestamp = 0;
   int keyframe_id = -1;
@@ -653,7 +658,7 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
   } else {
     const RigPrior frame_prior = prior.predict(dt);
     const RigPrior* use_prior = prior.enabled() ? &frame_prior : nullptr;
-    const Eigen::Isometry3d guess = constant_velocity_guess(world_prev2, world_prev, world_from_kf);
+    const Eigen::Isometry3d guess = prediction();
     const std::vector<Eigen::Vector2d> brightness_before = tracker.brightness();
     TrackResult tr = tracker.track(frame, guess, theta_prev, use_prior);
     int tracks = 1;
@@ -804,8 +809,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // theta, is; and such a candidate scores as lost (docs/decisions.md, "Initial pan").
   const bool from_prediction = far_from_prediction(m.rigf_from_rigk);
   const Eigen::Isometry3d start_pose =
-      from_prediction ? constant_velocity_guess(world_prev2, world_prev, world_from_kf)
-                      : m.rigf_from_rigk;
+      from_prediction ? prediction() : m.rigf_from_rigk;
   // theta of the frame relative to the keyframe's is kept while the keyframe's pan moves.
   const Eigen::VectorXd dtheta = (from_prediction ? theta_prev : m.theta) - theta_kf0;
   // A candidate pan with the other parameters the keyframe's static pairs give at that pan.
@@ -976,10 +980,8 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       r.counters["track_points_evaluated"] += t.points_evaluated;
       r.counters["submissions"] += t.submissions + 1;
       r.counters["dispatches"] += t.dispatches;
-      const Eigen::Vector3d moved =
-          t.rigf_from_rigk.inverse().translation() - p.rigf_from_rigk.inverse().translation();
       if (t.status == TrackStatus::kLost || !finite_pose(t.rigf_from_rigk) ||
-          !t.theta.allFinite() || !(moved.norm() * mean_idepth <= kMaxStepChange))
+          !t.theta.allFinite() || far_apart(t.rigf_from_rigk, p.rigf_from_rigk))
         continue;
       p.reported.world_from_rig = normalized(world_from_kf * t.rigf_from_rigk.inverse());
       p.reported.rig_params = t.theta;
