@@ -83,6 +83,20 @@ void LiveView::keyframe_written(const KeyframeEvent& e, size_t from, size_t to) 
 void LiveView::frame(int index, const OdometryResult& r) {
   ++frames_;
   if (!server_) return;
+  // As the writer holds a provisional frame's trajectory line (the page's snapshot of the folder
+  // and the events must agree), its event waits for the result that revises or confirms it and
+  // then carries the revised pose and rig parameters; events go out in frame order.
+  for (const auto& rv : r.revised)
+    for (auto& h : held_)
+      if (h.timestamp_ns == rv.timestamp_ns) {
+        h.event["p"] = pose_json(world_from_start_ * rv.world_from_rig);
+        h.event["params"] = degrees(rv.rig_params);
+        h.final = true;
+      }
+  while (!held_.empty() && held_.front().final) {
+    server_->publish("frame", held_.front().event.dump());
+    held_.pop_front();
+  }
   json f = {{"frame", index},
             {"t", double(r.timestamp_ns) * 1e-9},
             {"status", odometry_status_name(r.status)},
@@ -96,11 +110,22 @@ void LiveView::frame(int index, const OdometryResult& r) {
             {"sigma", r.rig_params_sigma.size() == r.rig_params.size() && r.rig_params.size() > 0
                           ? json(degrees(r.rig_params_sigma))
                           : json(nullptr)}};
+  if (r.provisional) {
+    held_.push_back({r.timestamp_ns, std::move(f), false});
+    return;
+  }
+  publish_held();  // (none: every provisional frame is listed before such a result)
   server_->publish("frame", f.dump());
+}
+
+void LiveView::publish_held() {
+  for (const auto& h : held_) server_->publish("frame", h.event.dump());
+  held_.clear();
 }
 
 void LiveView::end(const std::string& stopped) {
   if (!server_) return;
+  publish_held();  // as the writer's finish writes them: as reported
   server_->publish("end", json{{"stopped", stopped}, {"frames", frames_},
                                {"points", cloud_points_()}, {"dropped", server_->dropped()}}
                               .dump());

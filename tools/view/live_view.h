@@ -4,9 +4,11 @@
 // fetches a keyframe's points and previews itself (the server's threads read the files).
 #pragma once
 
+#include <deque>
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "rigs/rig.h"
 #include "rigs/rig_model.h"
@@ -50,6 +52,14 @@ class LiveView : public OdometryObserver {
   const RigModel* model_ = nullptr;
   Eigen::Isometry3d world_from_start_ = Eigen::Isometry3d::Identity();
   size_t frames_ = 0;
+  // Provisional frames' events (OdometryResult::provisional) not published yet, oldest first.
+  struct HeldFrame {
+    int64_t timestamp_ns = 0;
+    nlohmann::json event;
+    bool final = false;
+  };
+  std::deque<HeldFrame> held_;
+  void publish_held();
   std::unique_ptr<ViewServer> server_;
 };
 
