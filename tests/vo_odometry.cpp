@@ -337,6 +337,35 @@ TEST(Odometry, PanSettlingStartsFromThePredictionWhenTheFrameJumped) {
   for (const auto& r : b.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 
+// Issue 12: held-out paper-720p seed 15 (true pan +0.56 deg, tilt +0.59 deg at frame 0). Frame 2,
+// tracked against the first keyframe before its pan settles, from a constant-velocity guess that
+// frame 1's scale error made 50% too long, ran to a step of 1.2 mean scene depths: diverged, so
+// lost, and the map re-initialised at the same wrong pan, five times in 12 frames. A diverged
+// result now counts as lost before the further starts are tried (the finer-level retry and the
+// hypotheses), so a frame re-initialises only if none of them holds. Measured at 640x360, 12
+// frames: before, ATE 23.1% of path, 5 re-initialisations, the pan settled at -1.05 deg; after,
+// 0.21%, none, settled at +0.577 deg (over 100 frames: 2.54% and 6 re-initialisations before,
+// 0.29% and none after).
+TEST(Odometry, ADivergedFrameTriesFurtherStartsBeforeItReinitialises) {
+  // Rig parameter errors from frame 4 on: the settling frame (measured) and the frames after it
+  // (the frames before report the calibration's pan until the settling revises them).
+  const BentStartRun b = run_bent_start(15, 12, 640, 360, 4);
+  ASSERT_GT(b.true_pan0_deg, 0.5);  // the case
+  double settled = NAN;
+  size_t settled_at = 0;
+  for (size_t i = 0; i < b.results.size(); ++i) {
+    EXPECT_NE(b.results[i].status, OdometryStatus::kReinitialised) << "frame " << i;
+    if (b.results[i].counters.count("initial_pan_deg")) {
+      settled = b.results[i].counters.at("initial_pan_deg");
+      settled_at = i;
+    }
+  }
+  EXPECT_LE(settled_at, 4u);
+  EXPECT_NEAR(settled, b.true_pan0_deg, 0.1);
+  EXPECT_LE(b.ate_pct, 1.0);
+  EXPECT_LE(b.max_param_err_deg, 0.1);
+}
+
 // Issue 12: held-out paper-720p seed 20 (true pan +0.59 deg at frame 0) settles at its second
 // frame with every coarse candidate but the current pan's scored as implausible, so its fine walk
 // starts at 0 and has to go most of the range; bounded at 5 points it stopped at +0.30 deg (the

@@ -491,6 +491,24 @@ struct Odometry::Impl {
   bool far_from_prediction(const Eigen::Isometry3d& rigf_from_rigk) const {
     return velocity_known && far_apart(rigf_from_rigk, prediction());
   }
+  // A rig parameter beyond 20 deg, or beyond rig_prior.max_sigmas of its prior from rest.
+  bool runaway_params(const Eigen::VectorXd& theta) const {
+    return (theta.size() && !(theta.cwiseAbs().maxCoeff() <= 20 * M_PI / 180)) ||
+           prior.max_sigmas_from_rest(theta) > options.rig_prior.max_sigmas;
+  }
+  // The rig's step from the previous frame in units of the keyframe's mean scene depth (the
+  // step is taken from the previous frame, not from the keyframe, so the bound on it does not
+  // depend on how far the keyframe lies behind).
+  double step_from_previous(const Eigen::Isometry3d& rigf_from_rigk) const {
+    return (world_prev.inverse() * world_from_kf * rigf_from_rigk.inverse()).translation().norm() *
+           mean_idepth;
+  }
+  // A diverged solution: not finite, a step from the previous frame longer than the mean scene
+  // depth, or a runaway rig parameter. It is lost whatever its residual says.
+  bool diverged(const TrackResult& t) const {
+    return !finite_pose(t.rigf_from_rigk) || !t.theta.allFinite() ||
+           !(step_from_previous(t.rigf_from_rigk) <= 1.0) || runaway_params(t.theta);
+  }
   int64_t last_timestamp = 0;
   int keyframe_id = -1;
   int keyframe_count = 0;
@@ -660,7 +678,16 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
     const RigPrior* use_prior = prior.enabled() ? &frame_prior : nullptr;
     const Eigen::Isometry3d guess = prediction();
     const std::vector<Eigen::Vector2d> brightness_before = tracker.brightness();
-    TrackResult tr = tracker.track(frame, guess, theta_prev, use_prior);
+    // A diverged result counts as lost from the start, so that the further starts below are
+    // tried before the frame re-initialises the map (paper-720p seed 15: frame 2, tracked
+    // against a first keyframe whose pan is 0.56 deg off, ran to a step of 1.2 mean scene
+    // depths from the constant-velocity guess; docs/decisions.md, "Wrong basins").
+    auto track = [&](const Eigen::Isometry3d& start, int first_level) {
+      TrackResult t = tracker.track(frame, start, theta_prev, use_prior, first_level);
+      if (diverged(t)) t.status = TrackStatus::kLost;
+      return t;
+    };
+    TrackResult tr = track(guess, -1);
     int tracks = 1;
     double points = tr.points_evaluated, submissions = tr.submissions, dispatches = tr.dispatches;
     auto account = [&](const TrackResult& t) {
@@ -677,7 +704,7 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
       // same basin end within rounding of each other (KITTI 06 frame 1: 9.762 both), and
       // keeping the first then leaves a sequence that needs no second start as it was
       // (docs/decisions.md, "Wrong basins").
-      TrackResult alt = tracker.track(frame, guess, theta_prev, use_prior, tracker_levels() - 2);
+      TrackResult alt = track(guess, tracker_levels() - 2);
       account(alt);
       if (clearly_better(alt, tr)) tr = std::move(alt);
     }
@@ -704,7 +731,7 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
     if (doubtful(tr) && options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1) {
       // The guess is usually close (constant velocity); what goes wrong is the coarsest
       // levels pulling it into another basin. The same guess again from a finer level:
-      TrackResult alt = tracker.track(frame, guess, theta_prev, use_prior, options.retry_level);
+      TrackResult alt = track(guess, options.retry_level);
       account(alt);
       keep(alt);
     }
@@ -720,7 +747,7 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
       submissions += scoring.submissions;
       dispatches += scoring.dispatches;
       for (const auto& start : starts) {
-        TrackResult alt = tracker.track(frame, start, theta_prev, use_prior);
+        TrackResult alt = track(start, -1);
         account(alt);
         keep(alt);
         if (!doubtful(tr)) break;
@@ -745,16 +772,9 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
     for (size_t l = 0; l < tr.iterations_per_level.size(); ++l)
       r.counters["lm_iterations_level" + std::to_string(l)] = tr.iterations_per_level[l];
     m.lost = tr.status == TrackStatus::kLost || !finite_pose(tr.rigf_from_rigk) || !m.theta.allFinite();
-    // A diverged solution: the rig moved farther in one frame than the keyframe's mean scene
-    // depth (scale-free step > 1), or a rig parameter ran away from rest (beyond
-    // rig_prior.max_sigmas of its prior, or 20 deg). The step is taken from the previous frame,
-    // not from the keyframe, so the bound does not depend on how far the keyframe lies behind.
-    const double jump =
-        (world_prev.inverse() * world_from_kf * tr.rigf_from_rigk.inverse()).translation().norm() *
-        mean_idepth;
-    m.runaway = (m.theta.size() && !(m.theta.cwiseAbs().maxCoeff() <= 20 * M_PI / 180)) ||
-                prior.max_sigmas_from_rest(m.theta) > options.rig_prior.max_sigmas;
-    m.lost = m.lost || !(jump <= 1.0) || m.runaway;
+    // A diverged solution (diverged()) is lost; a runaway rig parameter restarts from rest.
+    m.runaway = runaway_params(m.theta);
+    m.lost = m.lost || !(step_from_previous(tr.rigf_from_rigk) <= 1.0) || m.runaway;
     m.suspect = suspect(tr);
     m.stale = stale(tr);
     r.status = tr.status == TrackStatus::kWeak || m.suspect ? OdometryStatus::kWeak
