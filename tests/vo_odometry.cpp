@@ -372,6 +372,11 @@ TEST(Odometry, ADivergedFrameTriesFurtherStartsBeforeItReinitialises) {
 // 100-frame run then ended at ATE 7.4% of path, recall@3% 0.03). The walk goes on as far as
 // initial_pan_range_deg: measured +0.554 deg (1.49%, 0.85). The sequence as rendered for 100
 // frames (a shorter render is another street), its first 4 frames run.
+// Then the settling frame's own result, tracked against the settled depth from the coarsest
+// level, landed 1.8 m from the predicted 0.34 m step (residual 11.0, the best candidate's 3.9):
+// that keyframe's error stayed in every later pose (ATE 1.49%, drift 14%). A doubtful result is
+// tracked again from the retry level (docs/decisions.md, "Initial pan"): measured 0.007 m from
+// the truth at frame 2 (100 frames: ATE 0.60%, drift 2.0%).
 TEST(Odometry, PanSettlingWalksAsFarAsTheRange) {
   auto ds = open_dataset(render_paper720p(20, 100, 640, 360));
   OdometryOptions o;
@@ -380,11 +385,19 @@ TEST(Odometry, PanSettlingWalksAsFarAsTheRange) {
   const double true_pan0 = ds->gt_rig_params(0)[1] * 180 / M_PI;
   ASSERT_GT(true_pan0, 0.55);  // the case
   double settled = NAN;
-  for (const auto& r : run.results)
-    if (r.counters.count("initial_pan_deg")) settled = r.counters.at("initial_pan_deg");
-  test::diagf("[ odometry ] seed 20 640x360: settled pan %.4f deg, true %.4f\n", settled, true_pan0);
+  size_t settled_at = 0;
+  for (size_t i = 0; i < run.results.size(); ++i)
+    if (run.results[i].counters.count("initial_pan_deg")) {
+      settled = run.results[i].counters.at("initial_pan_deg");
+      settled_at = i;
+    }
   ASSERT_TRUE(std::isfinite(settled)) << "the settling ran";
+  const double pos_err =
+      (run.poses.est[settled_at].translation() - run.poses.gt[settled_at].translation()).norm();
+  test::diagf("[ odometry ] seed 20 640x360: settled pan %.4f deg, true %.4f; settling frame %zu "
+              "%.3f m from the truth\n", settled, true_pan0, settled_at, pos_err);
   EXPECT_NEAR(settled, true_pan0, 0.1);
+  EXPECT_LE(pos_err, 0.05);
 }
 
 // Issue 12: the frames tracked before the first keyframe's pan settles carry the old pan's depth

@@ -1009,7 +1009,26 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     }
   }
   confirm_provisional(r);
-  const TrackResult tr = track_with(th, depth, use_prior);
+  TrackResult tr = track_with(th, depth, use_prior);
+  // From the coarsest level that tracking can fall into another basin of the settled depth where
+  // the candidates, tracked without the prior, did not: held-out paper-720p seed 20 settled pan
+  // at +0.554 deg (true +0.590), and its settling frame then tracked 1.8 m from the predicted
+  // 0.34 m step at residual 11.0 (the best candidate's 3.9), a keyframe whose error stayed in
+  // every later pose (ATE 1.49% of path, drift 14%). A result that is not ok, lies far from the
+  // prediction, or whose residual is suspect against the best candidate's is tracked again from
+  // the same start at retry_level, and the better kept (seed 20: 0.345 m, residual 3.95).
+  auto doubtful = [&](const TrackResult& t) {
+    return t.status != TrackStatus::kOk || far_from_prediction(t.rigf_from_rigk) ||
+           !(t.residual_rms <= options.suspect_rms_ratio * fe[b]);
+  };
+  if (doubtful(tr) && options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1) {
+    TrackResult alt = tracker.track(frame, start_pose, th + dtheta, use_prior, options.retry_level);
+    r.counters["track_hypotheses"] += 1;
+    r.counters["track_points_evaluated"] += alt.points_evaluated;
+    r.counters["submissions"] += alt.submissions;
+    r.counters["dispatches"] += alt.dispatches;
+    if (better(alt, tr)) tr = std::move(alt);
+  }
   theta_kf = th;
   pending.rig_params = th;
   pending.cam_from_rig = cam_from_rig(th);
