@@ -322,6 +322,7 @@ struct Odometry::Impl {
       random_initialise();
     } else {
       mapper.initialise(frame, cfr);
+      keep_first_static = settling_ahead(oracle);
     }
   }
 
@@ -365,6 +366,14 @@ struct Odometry::Impl {
                       const Eigen::Isometry3d& world_from_rig,
                       const Eigen::VectorXd& theta, int id) {
     const DepthMaps depth = mapper_depth();
+    // A map's first keyframe is static stereo alone; its pan settling scores the current pan
+    // with that depth again, so it is kept (shared, not copied) until the settling.
+    first_static = {};
+    if (first_of_map && keep_first_static) {
+      first_static = depth;
+      first_static_id = id;
+    }
+    keep_first_static = false;
     tracker.set_keyframe(frame, depth.idepth, theta, depth.var);
     mean_idepth = mean_inverse_depth(depth.idepth);
     world_from_kf = world_from_rig;
@@ -400,6 +409,12 @@ struct Odometry::Impl {
   std::vector<StereoMatch> calib_matches;
   int calib_keyframe_id = -1;
   bool pan_settled = false;  // settle_initial_pan ran (or does not apply)
+  // The static stereo of the map's first keyframe (id first_static_id), kept by start_keyframe
+  // when make_first_keyframe ran it and a pan settling is ahead (keep_first_static): the
+  // settling's candidate at the keyframe's own pan is that depth, searched again before.
+  DepthMaps first_static;
+  int first_static_id = -1;
+  bool keep_first_static = false;
   // The frames tracked against the map's first keyframe while its pan is unsettled
   // (OdometryResult::provisional), oldest first: what the settling tracks again.
   struct ProvisionalFrame {
@@ -876,7 +891,12 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // Static stereo once at the current pan; a pan change only rotates each camera about its
   // centre, so the matched pixel pairs stay and the coarse candidates re-triangulate them
   // (exact for the match, on the host, far cheaper than a search per candidate).
-  const DepthMaps depth0 = static_stereo(theta_kf0);
+  // (The same search at the same rig parameters on the same images gives the same depth bit for
+  // bit: the keyframe's first static stereo is used instead where it was kept.)
+  const bool kept_first = first_static_id == pending.id && !first_static.idepth.empty();
+  const DepthMaps depth0 = kept_first ? first_static : static_stereo(theta_kf0);
+  first_static = {};
+  first_static_id = -1;
   // The candidate at the current pan is depth0 itself, searched and tracked once for both grids.
   double score0 = NAN;
   auto at_current_pan = [&]() {
