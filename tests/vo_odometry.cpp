@@ -16,6 +16,7 @@
 #include "support/synth_support.h"
 #include "support/test_support.h"
 #include "vo/device_limits.h"
+#include "vo/eval/depth_eval.h"
 #include "vo/eval/eval.h"
 #include "vo/io/dataset.h"
 #include "vo/odometry.h"
@@ -398,6 +399,44 @@ TEST(Odometry, PanSettlingWalksAsFarAsTheRange) {
               "%.3f m from the truth\n", settled, true_pan0, settled_at, pos_err);
   EXPECT_NEAR(settled, true_pan0, 0.1);
   EXPECT_LE(pos_err, 0.05);
+}
+
+// Issue 12 (item 4): the settling replaces the first keyframe's depth with static stereo at the
+// settled pan, and the frames tracked before it had updated the depth it replaced. Each of them,
+// tracked again against the settled depth, now updates it with its revised pose, before the
+// settling frame's own update. The demo's sequence (paper-720p seed 1, 640x360; its first frames
+// are the same in a 12-frame render), settled at frame 6 after 5 provisional frames: the first
+// keyframe's recall@3% 0.728 / 0.726 (cameras 0 / 1) with the settling frame's update alone,
+// 0.842 / 0.853 with theirs (the 100-frame demo: the whole run's recall 0.858 -> 0.865).
+TEST(Odometry, TheSettlingUpdatesTheKeyframeWithTheRevisedFrames) {
+  auto ds = open_dataset(test::render_synth("odometry_paper720p_seed1_depth",
+                                            test::synth_options("paper-720p", 12, 640, 360, 1)));
+  ASSERT_TRUE(ds->has_gt_depth());
+  struct Keep : OdometryObserver {
+    std::vector<KeyframeEvent> keyframes;
+    void on_keyframe(const KeyframeEvent& e) override { keyframes.push_back(e); }
+  } keep;
+  OdometryOptions o;
+  o.pairs = "all+S";
+  Odometry odo(test::context(), ds->rig(), o, &keep);
+  size_t settled = 0;
+  for (size_t i = 0; i < 8; ++i) {
+    const OdometryResult r = odo.track(ds->frame(i));
+    if (r.counters.count("initial_pan_deg")) settled = i;
+  }
+  odo.finish();
+  ASSERT_GE(settled, 3u) << "the settling comes after provisional frames";
+  ASSERT_FALSE(keep.keyframes.empty());
+  const KeyframeEvent& k0 = keep.keyframes.front();
+  ASSERT_EQ(k0.frame_index, 0);
+  for (int c = 0; c < 2; ++c) {
+    const DepthEval e =
+        evaluate_depth(k0.inverse_depth[c], ds->gt_inverse_depth(0, c), k0.images[c]);
+    test::diagf("[ odometry ] seed 1 640x360: first keyframe camera %d recall@3%% %.3f (settled "
+                "at frame %zu)\n", c, e.recall[2], settled);
+    EXPECT_GE(e.recall[2], 0.80) << "camera " << c;
+  }
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
 }
 
 // Issue 12: the frames tracked before the first keyframe's pan settles carry the old pan's depth

@@ -1026,6 +1026,14 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       p.reported.world_from_rig = normalized(world_from_kf * t.rigf_from_rigk.inverse());
       p.reported.rig_params = t.theta;
       p.reported.changed = true;
+      // Its update of the keyframe was made at the old pan, into the depth the settling
+      // replaced: it updates the settled depth again, as tracked now, as it would have (a frame
+      // that is not ok would not have updated it). Oldest first, as they came; the settling
+      // frame's own update follows in update_map.
+      if (t.status == TrackStatus::kOk) {
+        mapper.update(other, t.rigf_from_rigk, cam_from_rig(t.theta));
+        add_mapper_counters(r);
+      }
     }
   }
   confirm_provisional(r);
@@ -1127,8 +1135,9 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
     if (new_kf) confirm_provisional(r);  // (the settling lists them itself)
     const auto cfr = cam_from_rig(m.theta);
     if (new_kf) {
-      // The settling left the keyframe with static stereo alone (its updates were at the old
-      // pan); this frame, tracked at the settled pan, updates it once before it goes.
+      // The settling left the keyframe with static stereo at the settled pan and the updates of
+      // the frames it tracked again (their first updates were at the old pan); this frame,
+      // tracked at the settled pan, updates it once more before it goes.
       if (settled && !oracle_depth) {
         mapper.update(frame, m.rigf_from_rigk, cfr);
         add_mapper_counters(r);
