@@ -368,11 +368,7 @@ struct Odometry::Impl {
     const DepthMaps depth = mapper_depth();
     // A map's first keyframe is static stereo alone; its pan settling scores the current pan
     // with that depth again, so it is kept (shared, not copied) until the settling.
-    first_static = {};
-    if (first_of_map && keep_first_static) {
-      first_static = depth;
-      first_static_id = id;
-    }
+    first_static = first_of_map && keep_first_static ? depth : DepthMaps{};
     keep_first_static = false;
     tracker.set_keyframe(frame, depth.idepth, theta, depth.var);
     mean_idepth = mean_inverse_depth(depth.idepth);
@@ -409,11 +405,10 @@ struct Odometry::Impl {
   std::vector<StereoMatch> calib_matches;
   int calib_keyframe_id = -1;
   bool pan_settled = false;  // settle_initial_pan ran (or does not apply)
-  // The static stereo of the map's first keyframe (id first_static_id), kept by start_keyframe
-  // when make_first_keyframe ran it and a pan settling is ahead (keep_first_static): the
-  // settling's candidate at the keyframe's own pan is that depth, searched again before.
+  // The static stereo of the current keyframe when it is its map's first, kept by start_keyframe
+  // (and dropped by the next one) when make_first_keyframe ran it and a pan settling is ahead
+  // (keep_first_static): the settling's candidate at the keyframe's own pan is that depth.
   DepthMaps first_static;
-  int first_static_id = -1;
   bool keep_first_static = false;
   // The frames tracked against the map's first keyframe while its pan is unsettled
   // (OdometryResult::provisional), oldest first: what the settling tracks again.
@@ -786,10 +781,10 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
     r.counters["dispatches"] += dispatches;
     for (size_t l = 0; l < tr.iterations_per_level.size(); ++l)
       r.counters["lm_iterations_level" + std::to_string(l)] = tr.iterations_per_level[l];
-    m.lost = tr.status == TrackStatus::kLost || !finite_pose(tr.rigf_from_rigk) || !m.theta.allFinite();
-    // A diverged solution (diverged()) is lost; a runaway rig parameter restarts from rest.
+    // Every result tried went through track(), so a diverged one is kLost already; the oracle's
+    // theta, where given, is checked as well. A runaway rig parameter restarts from rest.
     m.runaway = runaway_params(m.theta);
-    m.lost = m.lost || !(step_from_previous(tr.rigf_from_rigk) <= 1.0) || m.runaway;
+    m.lost = tr.status == TrackStatus::kLost || !m.theta.allFinite() || m.runaway;
     m.suspect = suspect(tr);
     m.stale = stale(tr);
     r.status = tr.status == TrackStatus::kWeak || m.suspect ? OdometryStatus::kWeak
@@ -872,15 +867,18 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // Tracked without the depth-variance weighting: the candidates are compared by their
   // photometric error, and each candidate's own variances would weigh each differently (with
   // them, paper-720p seed 10 settled its pan 0.05 deg off instead of 0.01).
+  auto account = [&](const TrackResult& t, double extra_submissions = 0) {
+    r.counters["track_points_evaluated"] += t.points_evaluated;
+    r.counters["submissions"] += t.submissions + extra_submissions;
+    r.counters["dispatches"] += t.dispatches;
+  };
   auto track_with = [&](const Eigen::VectorXd& th, const DepthMaps& depth,
                         const RigPrior* frame_prior = nullptr, int end_level = -1) {
     tracker.set_keyframe(key, depth.idepth, th);
     TrackResult tr =
         tracker.track(frame, start_pose, th + dtheta, frame_prior, -1, end_level);
     r.counters["initial_pan_candidates"] += 1;
-    r.counters["track_points_evaluated"] += tr.points_evaluated;
-    r.counters["submissions"] += tr.submissions;
-    r.counters["dispatches"] += tr.dispatches;
+    account(tr);
     return tr;
   };
   auto score = [&](const TrackResult& tr) {
@@ -893,10 +891,8 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // (exact for the match, on the host, far cheaper than a search per candidate).
   // (The same search at the same rig parameters on the same images gives the same depth bit for
   // bit: the keyframe's first static stereo is used instead where it was kept.)
-  const bool kept_first = first_static_id == pending.id && !first_static.idepth.empty();
-  const DepthMaps depth0 = kept_first ? first_static : static_stereo(theta_kf0);
+  const DepthMaps depth0 = !first_static.idepth.empty() ? first_static : static_stereo(theta_kf0);
   first_static = {};
-  first_static_id = -1;
   // The candidate at the current pan is depth0 itself, searched and tracked once for both grids.
   double score0 = NAN;
   auto at_current_pan = [&]() {
@@ -1017,9 +1013,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       const TrackResult t =
           tracker.track(other, p.rigf_from_rigk, start, use_prior ? &kept_prior : nullptr);
       r.counters["initial_pan_retracked"] += 1;
-      r.counters["track_points_evaluated"] += t.points_evaluated;
-      r.counters["submissions"] += t.submissions + 1;
-      r.counters["dispatches"] += t.dispatches;
+      account(t, 1);  // and the upload's submission
       if (t.status == TrackStatus::kLost || !finite_pose(t.rigf_from_rigk) ||
           !t.theta.allFinite() || far_apart(t.rigf_from_rigk, p.rigf_from_rigk))
         continue;
@@ -1052,9 +1046,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   if (doubtful(tr) && options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1) {
     TrackResult alt = tracker.track(frame, start_pose, th + dtheta, use_prior, options.retry_level);
     r.counters["track_hypotheses"] += 1;
-    r.counters["track_points_evaluated"] += alt.points_evaluated;
-    r.counters["submissions"] += alt.submissions;
-    r.counters["dispatches"] += alt.dispatches;
+    account(alt);
     if (better(alt, tr)) tr = std::move(alt);
   }
   theta_kf = th;
