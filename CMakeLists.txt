@@ -39,7 +39,7 @@ endif()
 
 find_package(Vulkan REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
 # Video files (`flexvo run --video`, vo/io/dataset_video.cpp) need OpenCV's videoio module; where
 # it is missing flexvo builds without video input and says so when --video is given. Only flexvo_io
 # links it, so OpenCV_LIBS (what every other target links) stays as it was.

@@ -620,6 +620,31 @@ TEST(Odometry, RealKittiAtTwiceTheSpeedFromTheStart) {
   EXPECT_LT(worst, 0.15);
 }
 
+// Real KITTI 03 every third frame from its start (2.8 m per frame, the first frame of a map has
+// no velocity): from either start level the zero-motion guess was lost at frame 3 and the map
+// re-initialised there (the whole run: ATE 0.498 m, drift 4.3%). The start from corners matched
+// to the first keyframe (docs/decisions.md, "Feature start") tracks it to the true step.
+TEST(Odometry, RealKittiAtThreeTimesTheSpeedFromTheStart) {
+  FLEXVO_REQUIRE_DATA(dir, "kitti03_f0-98");
+  auto ds = open_dataset(dir);
+  const OdometryOptions o = l2l_s();
+  Odometry odo(test::context(), ds->rig(), o);
+  Eigen::Isometry3d prev_est = Eigen::Isometry3d::Identity();
+  double worst = 0;
+  for (size_t i = 0; i <= 9; i += 3) {
+    const OdometryResult r = odo.track(ds->frame(i));
+    if (i > 0) {
+      EXPECT_EQ(r.status, OdometryStatus::kOk) << "frame " << i;
+      const Eigen::Isometry3d g = ds->gt_world_from_rig(i - 3).inverse() * ds->gt_world_from_rig(i);
+      const Eigen::Isometry3d e = prev_est.inverse() * r.world_from_rig;
+      worst = std::max(worst, (g.inverse() * e).translation().norm());
+    }
+    prev_est = r.world_from_rig;
+  }
+  test::diagf("[ odometry ] KITTI 03 frames 0-9 every 3rd: worst step error %.3f m\n", worst);
+  EXPECT_LT(worst, 0.15);
+}
+
 // Issue 7 target: real EuRoC V1_01 (raw radial-tangential images, undistorted inside), the
 // drone stands still: the estimate moves less than 1 cm and 0.2 degrees over the 40 frames.
 TEST(Odometry, EurocStaticStaysStill) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <deque>
 #include <limits>
+#include <optional>
 #include <random>
 
 #include <opencv2/imgproc.hpp>
@@ -17,6 +18,7 @@
 #include "runtime/image_ops.h"
 #include "runtime/stream.h"
 #include "vo/device_limits.h"
+#include "vo/feature_start.h"
 #include "vo/first_frame_calibration.h"
 #include "vo/frame.h"
 #include "vo/keyframe_points.h"
@@ -108,7 +110,8 @@ struct Odometry::Impl {
   std::vector<cv::Mat> prepare_frame(const FrameBundle& bundle, OdometryResult& r);
   void initialise(const FrameBundle& bundle, const std::vector<cv::Mat>& images,
                   const FrameOracle* oracle, OdometryResult& r);
-  Motion estimate_motion(const FrameBundle& bundle, const FrameOracle* oracle, OdometryResult& r);
+  Motion estimate_motion(const FrameBundle& bundle, const std::vector<cv::Mat>& images,
+                         const FrameOracle* oracle, OdometryResult& r);
   MapStep decide_keyframe(const Motion& m, const OdometryResult& r) const;
   void update_map(const FrameBundle& bundle, const std::vector<cv::Mat>& images, MapStep step,
                   const Motion& m, const FrameOracle* oracle, OdometryResult& r);
@@ -371,6 +374,7 @@ struct Odometry::Impl {
     first_static = first_of_map && keep_first_static ? depth : DepthMaps{};
     keep_first_static = false;
     tracker.set_keyframe(frame, depth.idepth, theta, depth.var);
+    set_feature_keyframe(depth.idepth[0]);
     mean_idepth = mean_inverse_depth(depth.idepth);
     world_from_kf = world_from_rig;
     theta_kf = theta;
@@ -409,6 +413,25 @@ struct Odometry::Impl {
   // (and dropped by the next one) when make_first_keyframe ran it and a pan settling is ahead
   // (keep_first_static): the settling's candidate at the keyframe's own pan is that depth.
   DepthMaps first_static;
+  // The feature start (vo/feature_start.h) against the keyframe's camera 0: its depth as the
+  // tracker has it, and its corners, found when a frame first needs them.
+  cv::Mat feature_idepth;
+  std::optional<FeatureKeyframe> feature_kf;
+  void set_feature_keyframe(const cv::Mat& idepth0) {
+    feature_idepth = idepth0;
+    feature_kf.reset();
+  }
+  // The frame's motion from the feature start, or nothing (off, no match, no depth).
+  std::optional<Eigen::Isometry3d> feature_guess(const cv::Mat& image0) {
+    if (!options.feature_start || feature_idepth.empty() || pending.images.empty()) return {};
+    if (!feature_kf)
+      feature_kf.emplace(pending.images[0], feature_idepth, rig.cameras[0], FeatureStartOptions{});
+    const FeatureStart f = feature_kf->locate(image0);
+    if (!f.ok) return {};
+    // rigf_from_rigk = cam_from_rig(0, theta_f)^-1 * camf_from_camk * cam_from_rig(0, theta_k)
+    return normalized(model->cam_from_rig(0, theta_prev).inverse() * f.camf_from_camk *
+                      model->cam_from_rig(0, theta_kf));
+  }
   bool keep_first_static = false;
   // The frames tracked against the map's first keyframe while its pan is unsettled
   // (OdometryResult::provisional), oldest first: what the settling tracks again.
@@ -588,7 +611,7 @@ OdometryResult Odometry::track(const FrameBundle& bundle, const FrameOracle* ora
   if (!s.initialised) {
     s.initialise(bundle, images, oracle, r);
   } else {
-    const Impl::Motion m = s.estimate_motion(bundle, oracle, r);
+    const Impl::Motion m = s.estimate_motion(bundle, images, oracle, r);
     const Impl::MapStep step = s.decide_keyframe(m, r);
     s.update_map(bundle, images, step, m, oracle, r);
   }
@@ -669,6 +692,7 @@ void Odometry::Impl::initialise(const FrameBundle& bundle, const std::vector<cv:
 }
 
 Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle,
+                                                       const std::vector<cv::Mat>& images,
                                                        const FrameOracle* oracle,
                                                        OdometryResult& r) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -718,6 +742,24 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
       account(alt);
       if (clearly_better(alt, tr)) tr = std::move(alt);
     }
+    // A start from matched corners (vo/feature_start.h): wherever the rig moved, from the
+    // retry level. Tried for a frame without velocity, and for one that every direct start
+    // below leaves doubtful; it replaces the result it is tried against only when clearly
+    // better (docs/decisions.md, "Feature start").
+    std::optional<Eigen::Isometry3d> feature;
+    bool feature_tried = false;
+    auto feature_track = [&]() -> std::optional<TrackResult> {
+      if (feature_tried) return {};
+      feature_tried = true;
+      feature = feature_guess(images[0]);
+      r.counters["track_feature_start"] = feature ? 1 : 0;
+      if (!feature) return {};
+      TrackResult alt = track(*feature, options.retry_level);
+      account(alt);
+      return alt;
+    };
+    if (!velocity_known)
+      if (auto alt = feature_track(); alt && clearly_better(*alt, tr)) tr = std::move(*alt);
     const double ref_rms = reference_rms();
     // The residual above `ratio` times the recent frames' median (never without them).
     auto above = [&](double ratio, const TrackResult& t) {
@@ -763,6 +805,8 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
         if (!doubtful(tr)) break;
       }
     }
+    if (doubtful(tr))
+      if (auto alt = feature_track()) keep(*alt);
     // The next frame starts from the kept result's brightness, not from the last one tried.
     if (tracks > 1) {
       const bool kept = tr.status != TrackStatus::kLost &&
@@ -1053,6 +1097,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   pending.rig_params = th;
   pending.cam_from_rig = cam_from_rig(th);
   mean_idepth = mean_inverse_depth(depth.idepth);
+  set_feature_keyframe(depth.idepth[0]);
   m.rigf_from_rigk = tr.rigf_from_rigk;
   m.theta = tr.theta;
   m.world_from_rig = normalized(world_from_kf * m.rigf_from_rigk.inverse());

@@ -98,6 +98,11 @@ struct OdometryOptions {
   // basins") measures the retry they belong to, not them.
   int max_hypotheses = 3;
   double hypothesis_angle_deg = 2.0;
+  // A frame without velocity (the first of a map), and one that every start above leaves weak,
+  // lost or suspect, is also tracked from the pose of ORB corners matched to the keyframe's
+  // camera 0 and lifted with its depth (RANSAC PnP; vo/feature_start.h): a start that does not
+  // depend on how far the rig moved. docs/decisions.md, "Feature start".
+  bool feature_start = true;
   // A result that converged with residual_rms above suspect_rms_ratio times the median of the
   // last 9 tracked frames' is treated as a possible wrong basin (the fixed tracker.ok_rms
   // cannot tell: real sensors sit at 10-15, synthetic images at 5-8): the hypotheses above are

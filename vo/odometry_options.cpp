@@ -88,6 +88,7 @@ std::vector<Field> fields(OdometryOptions& o) {
        [](const OdometryOptions& x) { return positive(x.rig_prior.max_sigmas); }},
       {"max_hypotheses", &o.max_hypotheses,
        [](const OdometryOptions& x) { return x.max_hypotheses >= 0 && x.max_hypotheses <= 16 ? "" : "expected an integer in [0, 16]"; }},
+      {"feature_start", &o.feature_start, nullptr},
       {"hypothesis_angle_deg", &o.hypothesis_angle_deg,
        [](const OdometryOptions& x) { return positive(x.hypothesis_angle_deg); }},
       {"suspect_rms_ratio", &o.suspect_rms_ratio,
