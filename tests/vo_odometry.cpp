@@ -620,6 +620,37 @@ TEST(Odometry, RealKittiAtTwiceTheSpeedFromTheStart) {
   EXPECT_LT(worst, 0.15);
 }
 
+// street-drive rendered at 5 Hz (1.8-2.1 m per frame, a flexing stereo rig, all+S, defaults).
+// Frame 3 converged to a wrong basin and was reported ok (at 640x360 a 1.02 m step where the
+// truth is 1.96 m, at residual 12.4 against 5.7 and 4.5 on frames 1 and 2; here, at 320x180,
+// 0.66 m): the suspect test wanted three earlier residuals. It now has a reference from two
+// (the larger of them), and the retry finds the true step (docs/decisions.md, "Wrong basins";
+// the 640x360 100-frame run: ATE 0.386% -> 0.222% of path). A render of fewer frames has other
+// images (and tracks frame 3 right either way), so all 100 are rendered (5 s) and 6 run.
+TEST(Odometry, StreetAtFiveHertzCatchesAWrongBasinAtTheThirdFrame) {
+  synth::SynthOptions so = test::synth_options("street-drive", 100, 320, 180, 1);
+  so.fps = 5;
+  so.write_depth = false;
+  auto ds = open_dataset(test::render_synth("odometry_street_5hz", so));
+  OdometryOptions o;
+  o.pairs = "all+S";
+  Odometry odo(test::context(), ds->rig(), o);
+  Eigen::Isometry3d prev_est = Eigen::Isometry3d::Identity();
+  double worst = 0;
+  for (size_t i = 0; i < 6; ++i) {
+    const OdometryResult r = odo.track(ds->frame(i));
+    if (i > 0) {
+      EXPECT_EQ(r.status, OdometryStatus::kOk) << "frame " << i;
+      const Eigen::Isometry3d g = ds->gt_world_from_rig(i - 1).inverse() * ds->gt_world_from_rig(i);
+      const Eigen::Isometry3d e = prev_est.inverse() * r.world_from_rig;
+      worst = std::max(worst, (g.inverse() * e).translation().norm());
+    }
+    prev_est = r.world_from_rig;
+  }
+  test::diagf("[ odometry ] street-drive at 5 Hz, frames 0-5: worst step error %.3f m\n", worst);
+  EXPECT_LT(worst, 0.1);
+}
+
 // Real KITTI 03 every third frame from its start (2.8 m per frame, the first frame of a map has
 // no velocity): from either start level the zero-motion guess was lost at frame 3 and the map
 // re-initialised there (the whole run: ATE 0.498 m, drift 4.3%). The start from corners matched

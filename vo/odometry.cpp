@@ -492,10 +492,12 @@ struct Odometry::Impl {
   int frames_since_kf = 0;
   bool first_of_map = true;  // the keyframe tracked against is its map's first (keyframe.first_distance)
   // residual_rms of the last tracked frames (not lost), newest last: the reference of
-  // suspect_rms_ratio.
+  // suspect_rms_ratio, from two of them on (of two, the larger), so that a map's third frame can
+  // be suspect (street-drive at 5 Hz: frame 3 at 2.2 times frame 2's residual had converged to
+  // half its step; docs/decisions.md, "Wrong basins").
   std::deque<double> recent_rms;
   double reference_rms() const {
-    if (recent_rms.size() < 3) return std::numeric_limits<double>::quiet_NaN();
+    if (recent_rms.size() < 2) return std::numeric_limits<double>::quiet_NaN();
     std::vector<double> v(recent_rms.begin(), recent_rms.end());
     std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
     return v[v.size() / 2];
