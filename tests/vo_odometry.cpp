@@ -594,6 +594,26 @@ TEST(Odometry, RealKittiInATurnKeepsTheRigAtRest) {
   EXPECT_LE(ate, 2.0);
 }
 
+// Tracks frames first, first + stride, ... up to last of ds with o, expects every frame after
+// the first ok, and returns the worst error of a step's position against the truth's step.
+double worst_step_error(const Dataset& ds, const OdometryOptions& o, size_t first, size_t last,
+                        size_t stride) {
+  Odometry odo(test::context(), ds.rig(), o);
+  Eigen::Isometry3d prev_est = Eigen::Isometry3d::Identity();
+  double worst = 0;
+  for (size_t i = first; i <= last; i += stride) {
+    const OdometryResult r = odo.track(ds.frame(i));
+    if (i > first) {
+      EXPECT_EQ(r.status, OdometryStatus::kOk) << "frame " << i;
+      const Eigen::Isometry3d g = ds.gt_world_from_rig(i - stride).inverse() * ds.gt_world_from_rig(i);
+      const Eigen::Isometry3d e = prev_est.inverse() * r.world_from_rig;
+      worst = std::max(worst, (g.inverse() * e).translation().norm());
+    }
+    prev_est = r.world_from_rig;
+  }
+  return worst;
+}
+
 // Issue 12: real KITTI 03 every second frame from its start (1.9 m per frame from a zero-motion
 // guess, the first frame of a map has no velocity). From the coarsest level (38x11 px) the
 // first frame converged backwards, to a 10 m step reported `ok`, and the next frame was lost;
@@ -602,20 +622,7 @@ TEST(Odometry, RealKittiInATurnKeepsTheRigAtRest) {
 TEST(Odometry, RealKittiAtTwiceTheSpeedFromTheStart) {
   FLEXVO_REQUIRE_DATA(dir, "kitti03_f0-98");
   auto ds = open_dataset(dir);
-  const OdometryOptions o = l2l_s();
-  Odometry odo(test::context(), ds->rig(), o);
-  Eigen::Isometry3d prev_est = Eigen::Isometry3d::Identity();
-  double worst = 0;
-  for (size_t i = 0; i <= 6; i += 2) {
-    const OdometryResult r = odo.track(ds->frame(i));
-    if (i > 0) {
-      EXPECT_EQ(r.status, OdometryStatus::kOk) << "frame " << i;
-      const Eigen::Isometry3d g = ds->gt_world_from_rig(i - 2).inverse() * ds->gt_world_from_rig(i);
-      const Eigen::Isometry3d e = prev_est.inverse() * r.world_from_rig;
-      worst = std::max(worst, (g.inverse() * e).translation().norm());
-    }
-    prev_est = r.world_from_rig;
-  }
+  const double worst = worst_step_error(*ds, l2l_s(), 0, 6, 2);
   test::diagf("[ odometry ] KITTI 03 frames 0-6 every 2nd: worst step error %.3f m\n", worst);
   EXPECT_LT(worst, 0.15);
 }
@@ -634,19 +641,7 @@ TEST(Odometry, StreetAtFiveHertzCatchesAWrongBasinAtTheThirdFrame) {
   auto ds = open_dataset(test::render_synth("odometry_street_5hz", so));
   OdometryOptions o;
   o.pairs = "all+S";
-  Odometry odo(test::context(), ds->rig(), o);
-  Eigen::Isometry3d prev_est = Eigen::Isometry3d::Identity();
-  double worst = 0;
-  for (size_t i = 0; i < 6; ++i) {
-    const OdometryResult r = odo.track(ds->frame(i));
-    if (i > 0) {
-      EXPECT_EQ(r.status, OdometryStatus::kOk) << "frame " << i;
-      const Eigen::Isometry3d g = ds->gt_world_from_rig(i - 1).inverse() * ds->gt_world_from_rig(i);
-      const Eigen::Isometry3d e = prev_est.inverse() * r.world_from_rig;
-      worst = std::max(worst, (g.inverse() * e).translation().norm());
-    }
-    prev_est = r.world_from_rig;
-  }
+  const double worst = worst_step_error(*ds, o, 0, 5, 1);
   test::diagf("[ odometry ] street-drive at 5 Hz, frames 0-5: worst step error %.3f m\n", worst);
   EXPECT_LT(worst, 0.1);
 }
@@ -658,22 +653,21 @@ TEST(Odometry, StreetAtFiveHertzCatchesAWrongBasinAtTheThirdFrame) {
 TEST(Odometry, RealKittiAtThreeTimesTheSpeedFromTheStart) {
   FLEXVO_REQUIRE_DATA(dir, "kitti03_f0-98");
   auto ds = open_dataset(dir);
-  const OdometryOptions o = l2l_s();
-  Odometry odo(test::context(), ds->rig(), o);
-  Eigen::Isometry3d prev_est = Eigen::Isometry3d::Identity();
-  double worst = 0;
-  for (size_t i = 0; i <= 9; i += 3) {
-    const OdometryResult r = odo.track(ds->frame(i));
-    if (i > 0) {
-      EXPECT_EQ(r.status, OdometryStatus::kOk) << "frame " << i;
-      const Eigen::Isometry3d g = ds->gt_world_from_rig(i - 3).inverse() * ds->gt_world_from_rig(i);
-      const Eigen::Isometry3d e = prev_est.inverse() * r.world_from_rig;
-      worst = std::max(worst, (g.inverse() * e).translation().norm());
-    }
-    prev_est = r.world_from_rig;
-  }
+  const double worst = worst_step_error(*ds, l2l_s(), 0, 9, 3);
   test::diagf("[ odometry ] KITTI 03 frames 0-9 every 3rd: worst step error %.3f m\n", worst);
   EXPECT_LT(worst, 0.15);
+}
+
+// Real KITTI 06 every fourth frame from its start (4.9 m per frame): the feature start's first
+// frame had 225 matches and 43 inliers (19%); a gate of a fifth of the matches refused it and the
+// map re-initialised at frames 4 and 8 (the whole run: ATE 2.68 m). A tenth lets the start be
+// tracked (the whole run 0.122 m, none re-initialised; docs/decisions.md, "Feature start").
+TEST(Odometry, RealKitti06AtFourTimesTheSpeedFromTheStart) {
+  FLEXVO_REQUIRE_DATA(dir, "kitti06_f0-50");
+  auto ds = open_dataset(dir);
+  const double worst = worst_step_error(*ds, l2l_s(), 0, 12, 4);
+  test::diagf("[ odometry ] KITTI 06 frames 0-12 every 4th: worst step error %.3f m\n", worst);
+  EXPECT_LT(worst, 0.2);
 }
 
 // Issue 7 target: real EuRoC V1_01 (raw radial-tangential images, undistorted inside), the

@@ -19,7 +19,7 @@ struct FeatureStartOptions {
   int max_features = 1000;       // ORB corners per image
   double max_error_px = 2.0;     // RANSAC inlier bound on the reprojection error
   int min_inliers = 30;          // fewer: no start
-  double min_inlier_share = 0.2; // of the matches with depth; fewer: no start
+  double min_inlier_share = 0.1; // of the matches with depth; fewer: no start
 };
 
 struct FeatureStart {
