@@ -614,17 +614,24 @@ double worst_step_error(const Dataset& ds, const OdometryOptions& o, size_t firs
   return worst;
 }
 
+// Real KITTI `name` every `stride`-th frame from its start to `last`, L2L+S with the defaults:
+// every frame ok and no step's position further than `bound` m from the truth's.
+void expect_fast_start(const std::string& name, size_t last, size_t stride, double bound) {
+  FLEXVO_REQUIRE_DATA(dir, name);
+  auto ds = open_dataset(dir);
+  const double worst = worst_step_error(*ds, l2l_s(), 0, last, stride);
+  test::diagf("[ odometry ] %s frames 0-%zu every %zu: worst step error %.3f m\n", name.c_str(),
+              last, stride, worst);
+  EXPECT_LT(worst, bound);
+}
+
 // Issue 12: real KITTI 03 every second frame from its start (1.9 m per frame from a zero-motion
 // guess, the first frame of a map has no velocity). From the coarsest level (38x11 px) the
 // first frame converged backwards, to a 10 m step reported `ok`, and the next frame was lost;
 // from the next finer level as well, the better of the two is the true 1.9 m (docs/decisions.md,
 // "Wrong basins").
 TEST(Odometry, RealKittiAtTwiceTheSpeedFromTheStart) {
-  FLEXVO_REQUIRE_DATA(dir, "kitti03_f0-98");
-  auto ds = open_dataset(dir);
-  const double worst = worst_step_error(*ds, l2l_s(), 0, 6, 2);
-  test::diagf("[ odometry ] KITTI 03 frames 0-6 every 2nd: worst step error %.3f m\n", worst);
-  EXPECT_LT(worst, 0.15);
+  expect_fast_start("kitti03_f0-98", 6, 2, 0.15);
 }
 
 // street-drive rendered at 5 Hz (1.8-2.1 m per frame, a flexing stereo rig, all+S, defaults).
@@ -651,11 +658,7 @@ TEST(Odometry, StreetAtFiveHertzCatchesAWrongBasinAtTheThirdFrame) {
 // re-initialised there (the whole run: ATE 0.498 m, drift 4.3%). The start from corners matched
 // to the first keyframe (docs/decisions.md, "Feature start") tracks it to the true step.
 TEST(Odometry, RealKittiAtThreeTimesTheSpeedFromTheStart) {
-  FLEXVO_REQUIRE_DATA(dir, "kitti03_f0-98");
-  auto ds = open_dataset(dir);
-  const double worst = worst_step_error(*ds, l2l_s(), 0, 9, 3);
-  test::diagf("[ odometry ] KITTI 03 frames 0-9 every 3rd: worst step error %.3f m\n", worst);
-  EXPECT_LT(worst, 0.15);
+  expect_fast_start("kitti03_f0-98", 9, 3, 0.15);
 }
 
 // Real KITTI 06 every fourth frame from its start (4.9 m per frame): the feature start's first
@@ -663,11 +666,7 @@ TEST(Odometry, RealKittiAtThreeTimesTheSpeedFromTheStart) {
 // map re-initialised at frames 4 and 8 (the whole run: ATE 2.68 m). A tenth lets the start be
 // tracked (the whole run 0.122 m, none re-initialised; docs/decisions.md, "Feature start").
 TEST(Odometry, RealKitti06AtFourTimesTheSpeedFromTheStart) {
-  FLEXVO_REQUIRE_DATA(dir, "kitti06_f0-50");
-  auto ds = open_dataset(dir);
-  const double worst = worst_step_error(*ds, l2l_s(), 0, 12, 4);
-  test::diagf("[ odometry ] KITTI 06 frames 0-12 every 4th: worst step error %.3f m\n", worst);
-  EXPECT_LT(worst, 0.2);
+  expect_fast_start("kitti06_f0-50", 12, 4, 0.2);
 }
 
 // Issue 7 target: real EuRoC V1_01 (raw radial-tangential images, undistorted inside), the
