@@ -745,15 +745,15 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
       if (clearly_better(alt, tr)) tr = std::move(alt);
     }
     // A start from matched corners (vo/feature_start.h): wherever the rig moved, from the
-    // retry level. Tried for a frame without velocity, and for one that every direct start
-    // below leaves doubtful; it replaces the result it is tried against only when clearly
-    // better (docs/decisions.md, "Feature start").
-    std::optional<Eigen::Isometry3d> feature;
+    // retry level, once per frame at most. Tried for a frame without velocity, whose direct
+    // result it replaces only when clearly better, and for one that every direct start below
+    // leaves doubtful, where it competes as the hypotheses do (docs/decisions.md, "Feature
+    // start").
     bool feature_tried = false;
     auto feature_track = [&]() -> std::optional<TrackResult> {
       if (feature_tried) return {};
       feature_tried = true;
-      feature = feature_guess(images[0]);
+      const std::optional<Eigen::Isometry3d> feature = feature_guess(images[0]);
       r.counters["track_feature_start"] = feature ? 1 : 0;
       if (!feature) return {};
       TrackResult alt = track(*feature, options.retry_level);
