@@ -29,7 +29,7 @@ float local_inverse_depth(const cv::Mat& idepth, int u, int v) {
 
 FeatureKeyframe::FeatureKeyframe(const cv::Mat& image, const cv::Mat& inverse_depth,
                                  const CameraCalibration& cam, const FeatureStartOptions& options)
-    : options_(options), cam_(cam) {
+    : options_(options), camera_(cam.fx, cam.fy, cam.cx, cam.cy) {
   if (image.empty() || image.type() != CV_8UC1 || inverse_depth.type() != CV_32F ||
       inverse_depth.size() != image.size())
     return;
@@ -41,8 +41,8 @@ FeatureKeyframe::FeatureKeyframe(const cv::Mat& image, const cv::Mat& inverse_de
     const cv::Point2f p = corners[i].pt;
     const float d = local_inverse_depth(inverse_depth, int(std::lround(p.x)), int(std::lround(p.y)));
     if (!std::isfinite(d)) continue;
-    const double x = (p.x - cam.cx) / cam.fx, y = (p.y - cam.cy) / cam.fy;
-    points_.emplace_back(float(x / d), float(y / d), float(1.0 / d));
+    const Eigen::Vector3d ray = camera_.unproject(Eigen::Vector2d(p.x, p.y));
+    points_.emplace_back(float(ray.x() / d), float(ray.y() / d), float(1.0 / d));
     descriptors_.push_back(desc.row(int(i)));
   }
 }
@@ -64,7 +64,8 @@ FeatureStart FeatureKeyframe::locate(const cv::Mat& frame_image) const {
   for (const auto& m : matches) {
     const cv::Point2f p = corners[size_t(m.trainIdx)].pt;
     object.push_back(points_[size_t(m.queryIdx)]);
-    image.emplace_back(float((p.x - cam_.cx) / cam_.fx), float((p.y - cam_.cy) / cam_.fy));
+    const Eigen::Vector3d ray = camera_.unproject(Eigen::Vector2d(p.x, p.y));
+    image.emplace_back(float(ray.x()), float(ray.y()));
   }
   out.matches = int(object.size());
   if (out.matches < options_.min_inliers) return out;
@@ -72,7 +73,7 @@ FeatureStart FeatureKeyframe::locate(const cv::Mat& frame_image) const {
   std::vector<int> inliers;
   const cv::Mat K = cv::Mat::eye(3, 3, CV_64F);
   const bool solved = cv::solvePnPRansac(object, image, K, cv::noArray(), rvec, tvec, false, 300,
-                                         float(options_.max_error_px / cam_.fx), 0.999, inliers,
+                                         float(options_.max_error_px / camera_.fx()), 0.999, inliers,
                                          cv::SOLVEPNP_EPNP);
   out.inliers = int(inliers.size());
   if (!solved || out.inliers < options_.min_inliers ||

@@ -11,6 +11,7 @@
 
 #include <vector>
 
+#include "rigs/camera.h"
 #include "rigs/rig.h"
 
 namespace flexvo {
@@ -42,7 +43,7 @@ class FeatureKeyframe {
 
  private:
   FeatureStartOptions options_;
-  CameraCalibration cam_;
+  PinholeCamera camera_{1, 1, 0, 0};  // the pipeline's (undistorted) camera
   std::vector<cv::Point3f> points_;  // keyframe camera coordinates of the corners with depth
   cv::Mat descriptors_;              // their ORB descriptors, one row each
 };
