@@ -74,10 +74,18 @@ TEST(Odometry, KittiLikeRigidStereoL2LS) {
                << "%\n";
   EXPECT_GT(ev.path_length_m, 5.0);
   EXPECT_LE(ate_percent, 0.5);
+  // With L2L only camera 0 of a frame is read until it becomes a keyframe: camera 1 is
+  // uploaded for keyframes only.
+  const double camera_bytes = double(ds->rig().cameras[0].width) * ds->rig().cameras[0].height;
+  int keyframes = 0;
   for (const auto& r : run.results) {
     EXPECT_TRUE(r.world_from_rig.matrix().allFinite());
     EXPECT_NE(r.status, OdometryStatus::kLost);
+    EXPECT_EQ(r.counters.at("bytes_uploaded"), (r.is_keyframe ? 2 : 1) * camera_bytes);
+    keyframes += r.is_keyframe;
   }
+  EXPECT_GT(keyframes, 1);
+  EXPECT_LT(keyframes, int(run.results.size()));
   EXPECT_EQ(run.results[0].status, OdometryStatus::kInitialising);
   EXPECT_TRUE(run.results[0].is_keyframe);
 }

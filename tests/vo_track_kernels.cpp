@@ -229,6 +229,60 @@ INSTANTIATE_TEST_SUITE_P(Levels, TrackKernelParity,
                                            ParityCase{true, 0, "subgroup", false, 16},
                                            ParityCase{false, 0, "shared", true, 0}));
 
+// A frame uploaded for some cameras only (what the odometry does between keyframes): the
+// others hold no image of it and say so, tracking reads the uploaded ones exactly as from a
+// frame uploaded whole, and upload_rest completes it to the same pyramids.
+TEST(GpuFrame, CamerasLeftOutHoldNoImageUntilUploaded) {
+  auto& ctx = test::context();
+  const int W = 97, Hh = 61;
+  const Rig rig = test_rig(2, W, Hh);
+  vk::ImageOps ops(ctx);
+  vk::Stream stream(ctx);
+  const std::vector<cv::Mat> key_images = {noise_image(W, Hh, 1), noise_image(W, Hh, 2)};
+  const std::vector<cv::Mat> images = {noise_image(W, Hh, 3), noise_image(W, Hh, 4)};
+  GpuFrame keyframe(ctx, ops, rig, 3), whole(ctx, ops, rig, 3), part(ctx, ops, rig, 3);
+  keyframe.upload_and_record(stream, key_images);
+  whole.upload_and_record(stream, images);
+  // part first holds another frame whole, so that a stale camera would have an image to read.
+  part.upload_and_record(stream, key_images);
+  stream.submit_and_wait();
+  const std::vector<bool> cam0 = {true, false};
+  part.upload_and_record(stream, images, &cam0);
+  stream.submit_and_wait();
+  EXPECT_TRUE(part.uploaded(0));
+  EXPECT_FALSE(part.uploaded(1));
+  EXPECT_EQ(test::error_of([&] { part.pyramid(1); }),
+            "GpuFrame: camera 1 holds no image of this frame");
+
+  const std::vector<cv::Mat> depth = {depth_field(W, Hh, 0), depth_field(W, Hh, 1)};
+  const KeyframePoints points(ctx, keyframe, depth, {}, {});
+  PairState p00, p01;
+  p00.camj_from_cami = se3_exp((Vec6() << 0.01, -0.01, 0.02, 0.01, -0.015, 0.0).finished());
+  p01 = p00;
+  p01.frame_cam = 1;
+  TrackKernels kernels(ctx, 64, 3, "shared");
+  kernels.record_frame(stream, whole);
+  const auto from_whole = kernels.evaluate(stream, points, whole, 0, {p00}, false, 6.0, nullptr);
+  kernels.record_frame(stream, part);
+  const auto from_part = kernels.evaluate(stream, points, part, 0, {p00}, false, 6.0, nullptr);
+  ASSERT_EQ(from_part.size(), 1u);
+  EXPECT_GT(unpack_pair_sums(from_part[0], false).count, 100);
+  EXPECT_EQ(from_part[0], from_whole[0]);  // the same sums bit for bit
+  EXPECT_EQ(test::error_of(
+                [&] { kernels.evaluate(stream, points, part, 0, {p01}, false, 6.0, nullptr); }),
+            "TrackKernels::evaluate: camera 1 of the frame was not uploaded");
+
+  EXPECT_TRUE(part.upload_rest(stream, images));
+  stream.submit_and_wait();
+  EXPECT_FALSE(part.upload_rest(stream, images));  // nothing left
+  for (int c = 0; c < 2; ++c) {
+    const HostPyramid a = download_pyramid(part.pyramid(c)), b = download_pyramid(whole.pyramid(c));
+    EXPECT_EQ(a.intensity, b.intensity) << "camera " << c;
+    EXPECT_EQ(a.gradient, b.gradient) << "camera " << c;
+  }
+  EXPECT_EQ(ctx.validation_message_count(), 0u);
+}
+
 // Smooth analytic images with exact gradients, so that numeric differences of the energy see
 // exactly the gradient the Jacobian uses.
 reference::TrackImage analytic_image(int width, int height, int cam) {

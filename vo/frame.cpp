@@ -63,19 +63,57 @@ GpuFrame::GpuFrame(vk::Context& ctx, const vk::ImageOps& ops, const Rig& rig, in
     pyramids_.push_back(ops.make_pyramid(cam.width, cam.height, levels));
     intrinsics_.push_back(pinhole_levels(cam, levels));
   }
+  uploaded_.assign(pyramids_.size(), false);
 }
 
-void GpuFrame::upload_and_record(vk::Stream& stream, const std::vector<cv::Mat>& images) {
+void GpuFrame::upload_and_record(vk::Stream& stream, const std::vector<cv::Mat>& images,
+                                 const std::vector<bool>* which) {
   if (images.size() != pyramids_.size())
     throw Error("frame has " + std::to_string(images.size()) + " image(s) but the rig has " +
                 std::to_string(pyramids_.size()) + " camera(s)");
+  if (which && which->size() != pyramids_.size())
+    throw Error("GpuFrame: " + std::to_string(which->size()) + " camera flag(s) for a rig of " +
+                std::to_string(pyramids_.size()) + " camera(s)");
+  // Every image is checked, the ones uploaded later too: a wrong size is this frame's error.
   for (size_t c = 0; c < images.size(); ++c) {
+    const auto& s = pyramids_[c].sizes[0];
+    check_camera_image(images[c], c, s.width, s.height);
+  }
+  uploaded_.assign(pyramids_.size(), false);
+  for (size_t c = 0; c < images.size(); ++c) {
+    if (which && !(*which)[c]) continue;
+    const cv::Mat& im = images[c];
+    ops_.upload_u8(pyramids_[c], im.ptr<uint8_t>(), static_cast<uint32_t>(im.step[0]));
+    ops_.record_build(stream, pyramids_[c]);
+    uploaded_[c] = true;
+  }
+}
+
+bool GpuFrame::upload_rest(vk::Stream& stream, const std::vector<cv::Mat>& images) {
+  if (images.size() != pyramids_.size())
+    throw Error("frame has " + std::to_string(images.size()) + " image(s) but the rig has " +
+                std::to_string(pyramids_.size()) + " camera(s)");
+  bool any = false;
+  for (size_t c = 0; c < images.size(); ++c) {
+    if (uploaded_[c]) continue;
     const cv::Mat& im = images[c];
     const auto& s = pyramids_[c].sizes[0];
     check_camera_image(im, c, s.width, s.height);
     ops_.upload_u8(pyramids_[c], im.ptr<uint8_t>(), static_cast<uint32_t>(im.step[0]));
     ops_.record_build(stream, pyramids_[c]);
+    uploaded_[c] = true;
+    any = true;
   }
+  return any;
+}
+
+const vk::GpuPyramid& GpuFrame::pyramid(int cam) const {
+  if (cam < 0 || cam >= num_cameras())
+    throw Error("GpuFrame: camera " + std::to_string(cam) + " of a rig of " +
+                std::to_string(num_cameras()) + " camera(s)");
+  if (!uploaded_[cam])
+    throw Error("GpuFrame: camera " + std::to_string(cam) + " holds no image of this frame");
+  return pyramids_[cam];
 }
 
 }  // namespace flexvo

@@ -45,18 +45,30 @@ class GpuFrame {
   GpuFrame(vk::Context& ctx, const vk::ImageOps& ops, const Rig& rig, int levels);
 
   // Uploads one 8-bit grey image per camera (CV_8UC1, sizes as in the rig) and records the
-  // pyramid builds into `stream` (the caller submits).
-  void upload_and_record(vk::Stream& stream, const std::vector<cv::Mat>& images);
+  // pyramid builds into `stream` (the caller submits). With `which` (one flag per camera) only
+  // the marked cameras are uploaded; the others hold no image of this frame until
+  // upload_rest() (pyramid() throws for them), so a frame whose other cameras may never be
+  // read costs only the cameras that are.
+  void upload_and_record(vk::Stream& stream, const std::vector<cv::Mat>& images,
+                         const std::vector<bool>* which = nullptr);
+  // Uploads the cameras the last upload_and_record left out, from the same images; returns
+  // whether it recorded anything (the caller submits).
+  bool upload_rest(vk::Stream& stream, const std::vector<cv::Mat>& images);
 
   int num_cameras() const { return static_cast<int>(pyramids_.size()); }
   int num_levels() const { return levels_; }
-  const vk::GpuPyramid& pyramid(int cam) const { return pyramids_[cam]; }
+  bool uploaded(int cam) const { return uploaded_.at(cam); }
+  // Camera `cam`'s pyramid; throws flexvo::Error unless it holds this frame's image.
+  const vk::GpuPyramid& pyramid(int cam) const;
+  // Its sizes and offsets only, uploaded or not (its buffers may hold another frame's image).
+  const vk::GpuPyramid& layout(int cam) const { return pyramids_.at(cam); }
   const std::vector<PinholeLevel>& intrinsics(int cam) const { return intrinsics_[cam]; }
 
  private:
   const vk::ImageOps& ops_;
   int levels_;
   std::vector<vk::GpuPyramid> pyramids_;
+  std::vector<bool> uploaded_;  // per camera: holds the last upload's image
   std::vector<std::vector<PinholeLevel>> intrinsics_;
 };
 

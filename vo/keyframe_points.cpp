@@ -32,24 +32,29 @@ KeyframePoints::KeyframePoints(vk::Context& ctx, const GpuFrame& keyframe,
   std::vector<float> variances;
   offsets_.assign(cams, std::vector<uint32_t>(levels, 0));
   counts_.assign(cams, std::vector<uint32_t>(levels, 0));
+  // Every map is checked against its camera's size before any image is read.
   for (int c = 0; c < cams; ++c) {
-    const HostPyramid pyr = download_pyramid(keyframe.pyramid(c));
-    cv::Mat depth = inv_depth_per_cam[c];
-    if (depth.type() != CV_32F || depth.cols != int(pyr.sizes[0].width) ||
-        depth.rows != int(pyr.sizes[0].height))
+    const auto& size0 = keyframe.layout(c).sizes[0];
+    const cv::Mat& depth = inv_depth_per_cam[c];
+    if (depth.type() != CV_32F || depth.cols != int(size0.width) || depth.rows != int(size0.height))
       throw Error("keyframe inverse depth of camera " + std::to_string(c) + ": got " +
                   std::to_string(depth.cols) + "x" + std::to_string(depth.rows) + " type " +
                   std::to_string(depth.type()) + ", expected CV_32F " +
-                  std::to_string(pyr.sizes[0].width) + "x" + std::to_string(pyr.sizes[0].height));
-    cv::Mat var;
+                  std::to_string(size0.width) + "x" + std::to_string(size0.height));
     if (!var_per_cam.empty()) {
-      var = var_per_cam[c];
+      const cv::Mat& var = var_per_cam[c];
       if (var.type() != CV_32F || var.size() != depth.size())
         throw Error("keyframe inverse-depth variance of camera " + std::to_string(c) + ": got " +
                     std::to_string(var.cols) + "x" + std::to_string(var.rows) + " type " +
                     std::to_string(var.type()) + ", expected CV_32F " +
                     std::to_string(depth.cols) + "x" + std::to_string(depth.rows));
     }
+  }
+  for (int c = 0; c < cams; ++c) {
+    cv::Mat depth = inv_depth_per_cam[c];
+    cv::Mat var;
+    if (!var_per_cam.empty()) var = var_per_cam[c];
+    const HostPyramid pyr = download_pyramid(keyframe.pyramid(c));
     for (int l = 0; l < levels; ++l) {
       if (l > 0) pool_inverse_depth(depth, var, options.max_depth_spread, &depth,
                                     var.empty() ? nullptr : &var);

@@ -246,7 +246,8 @@ void Mapper::submit() {
   }
 }
 
-void Mapper::record_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient) {
+void Mapper::record_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient,
+                           const std::vector<bool>* which) {
   if (frame.num_cameras() != static_cast<int>(cams_.size()))
     throw Error("mapper: frame has " + std::to_string(frame.num_cameras()) +
                 " camera(s), the rig " + std::to_string(cams_.size()));
@@ -257,6 +258,7 @@ void Mapper::record_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* 
   stream_.begin_stage("images");
   bool first = true;
   for (size_t c = 0; c < cams_.size(); ++c) {
+    if (which && !(*which)[c]) continue;
     const auto& pyr = frame.pyramid(static_cast<int>(c));
     // The packed buffers hold exactly the rig's sizes: a frame of other sizes would write
     // beyond its camera's range.
@@ -481,7 +483,10 @@ void Mapper::update(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_ri
   times_.clear();
   counters_.clear();
   const auto pairs = make_pairs(pairs_.dynamic_pairs, rigf_from_rigk, cam_from_rig_frame);
-  record_images(frame, frame_rows_, nullptr);
+  // Only the frame cameras of the pairs are read (and need to be uploaded).
+  std::vector<bool> read(cams_.size(), false);
+  for (const auto& pr : pairs) read[pr.cams.frame_cam] = true;
+  record_images(frame, frame_rows_, nullptr, &read);
   record_search(pairs, false);
   // Every state here passed a fusion (static stereo's or an update's) and a regularisation
   // since, which keeps what the fusion checks: only the searched pixels can change.

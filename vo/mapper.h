@@ -176,7 +176,9 @@ class Mapper {
  private:
   // The frame's levels 0 and 1 as the search's row pairs into `rows` (depth_pack_rows.comp),
   // and level 0's gradient into `gradient` (if given).
-  void record_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient);
+  // Packs the frame's cameras (those `which` marks, or all) into `rows` (and their gradients).
+  void record_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient,
+                     const std::vector<bool>* which = nullptr);
   void record_search(const std::vector<MapperPair>& pairs, bool static_stereo);
   // A kernel's two dispatches over the search's lists, sized by them: the list with prior
   // (params.list 0), then the one without (1), which may overlap the first (the lists hold

@@ -86,6 +86,12 @@ struct Odometry::Impl {
         rng(o.seed) {
     theta_prev = model->rest_params();
     theta_kf = theta_prev;
+    // The frame cameras that tracking and the updates between keyframes read; the others are
+    // uploaded only when the frame becomes a keyframe.
+    std::vector<bool> read(rig.num_cameras(), false);
+    for (const auto& pr : tracker.pairs()) read[pr.frame_cam] = true;
+    for (const auto& pr : mapper.pairs().dynamic_pairs) read[pr.frame_cam] = true;
+    if (std::find(read.begin(), read.end(), false) != read.end()) tracked_cams = read;
     prior = RigPriorFilter(model->rest_params(),
                            options.rig_prior.sigmas_rad(model->num_params(), "rig_prior.sigma_deg"),
                            options.rig_prior.time_constant_s);
@@ -399,6 +405,8 @@ struct Odometry::Impl {
   OdometryObserver* observer;
   vk::ImageOps ops;
   GpuFrame frame;
+  // The frame cameras read between keyframes when they are not all (empty: all of them).
+  std::vector<bool> tracked_cams;
   vk::Stream stream;
   Tracker tracker;
   Mapper mapper;
@@ -655,10 +663,14 @@ std::vector<cv::Mat> Odometry::Impl::prepare_frame(const FrameBundle& bundle, Od
       images[c] = scaled;
     }
   }
-  frame.upload_and_record(stream, images);
+  // A map's first frame is a keyframe: every camera. Any other frame: the cameras tracking and
+  // the updates read, the rest when it becomes a keyframe (upload_rest_of_frame).
+  const bool some = initialised && !tracked_cams.empty();
+  frame.upload_and_record(stream, images, some ? &tracked_cams : nullptr);
   stream.submit_and_wait();
   double bytes = 0;
-  for (const auto& im : images) bytes += double(im.total() * im.elemSize());
+  for (size_t c = 0; c < images.size(); ++c)
+    if (frame.uploaded(int(c))) bytes += double(images[c].total() * images[c].elemSize());
   r.counters["bytes_uploaded"] += bytes;
   r.counters["submissions"] += 1;
   r.times.ms["upload"] = ms_since(t0);
@@ -1140,6 +1152,19 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
                                 MapStep step, const Motion& m_in, const FrameOracle* oracle,
                                 OdometryResult& r) {
   Motion m = m_in;
+  if (step == MapStep::kReinitialise || step == MapStep::kNewKeyframe) {
+    // A keyframe needs every camera of its frame: the ones prepare_frame left out come now.
+    const auto tu = std::chrono::steady_clock::now();
+    std::vector<bool> before(images.size());
+    for (size_t c = 0; c < images.size(); ++c) before[c] = frame.uploaded(int(c));
+    if (frame.upload_rest(stream, images)) {
+      stream.submit_and_wait();
+      for (size_t c = 0; c < images.size(); ++c)
+        if (!before[c]) r.counters["bytes_uploaded"] += double(images[c].total() * images[c].elemSize());
+      r.counters["submissions"] += 1;
+      r.times.ms["upload"] += ms_since(tu);
+    }
+  }
   const auto t0 = std::chrono::steady_clock::now();
   const bool oracle_depth = oracle_fields(oracle).depth;
   if (step == MapStep::kReinitialise) {

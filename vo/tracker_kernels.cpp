@@ -71,10 +71,12 @@ void TrackKernels::ensure(vk::Buffer& buffer, size_t bytes) {
 
 void TrackKernels::record_frame(vk::Stream& stream, const GpuFrame& frame) {
   frame_base_.clear();
+  frame_cams_.clear();
   uint32_t total = 0;
   std::vector<uint32_t> pixels;
   for (int c = 0; c < frame.num_cameras(); ++c) {
-    const auto& pyr = frame.pyramid(c);
+    const auto& pyr = frame.layout(c);
+    frame_cams_.push_back(frame.uploaded(c));
     frame_base_.push_back(total);
     pixels.push_back(pyr.offsets.back() + pyr.sizes.back().width * pyr.sizes.back().height);
     total += pixels.back();
@@ -82,6 +84,7 @@ void TrackKernels::record_frame(vk::Stream& stream, const GpuFrame& frame) {
   ensure(frame_intensity_, size_t(total) * sizeof(float));
   ensure(frame_gradient_, size_t(total) * 2 * sizeof(float));
   for (int c = 0; c < frame.num_cameras(); ++c) {
+    if (!frame_cams_[c]) continue;  // not uploaded: no pair of this frame may read it
     stream.copy(frame.pyramid(c).intensity, frame_intensity_, size_t(pixels[c]) * sizeof(float),
                 0, size_t(frame_base_[c]) * sizeof(float));
     stream.copy(frame.pyramid(c).gradient, frame_gradient_,
@@ -104,6 +107,9 @@ std::vector<PairSums> TrackKernels::evaluate(vk::Stream& stream, const KeyframeP
   std::vector<gpu::TrackPair> records;
   uint32_t partial = 0, debug_records = 0, max_groups = 0;
   for (const auto& pr : pairs) {
+    if (!frame_cams_.at(pr.frame_cam))
+      throw Error("TrackKernels::evaluate: camera " + std::to_string(pr.frame_cam) +
+                  " of the frame was not uploaded");
     const auto& pyr = frame.pyramid(pr.frame_cam);
     gpu::TrackPair rec = make_track_pair(
         pr, frame.intrinsics(pr.frame_cam)[level], frame_base_[pr.frame_cam] + pyr.offsets[level],

@@ -75,6 +75,7 @@ class TrackKernels {
   vk::Kernel residual_pose_, residual_bright_, reduce_pose_, reduce_bright_;
   vk::Buffer frame_intensity_, frame_gradient_;
   std::vector<uint32_t> frame_base_;  // first pixel of each camera in the concatenation
+  std::vector<bool> frame_cams_;       // per camera: its pyramid was copied (uploaded)
   vk::Buffer pairs_, partials_, sums_, debug_;
 };
 
