@@ -622,14 +622,15 @@ double worst_step_error(const Dataset& ds, const OdometryOptions& o, size_t firs
   return worst;
 }
 
-// Real KITTI `name` every `stride`-th frame from its start to `last`, L2L+S with the defaults:
+// Real KITTI `name` every `stride`-th frame from `first` to `last`, L2L+S with the defaults:
 // every frame ok and no step's position further than `bound` m from the truth's.
-void expect_fast_start(const std::string& name, size_t last, size_t stride, double bound) {
+void expect_fast_start(const std::string& name, size_t first, size_t last, size_t stride,
+                       double bound) {
   FLEXVO_REQUIRE_DATA(dir, name);
   auto ds = open_dataset(dir);
-  const double worst = worst_step_error(*ds, l2l_s(), 0, last, stride);
-  test::diagf("[ odometry ] %s frames 0-%zu every %zu: worst step error %.3f m\n", name.c_str(),
-              last, stride, worst);
+  const double worst = worst_step_error(*ds, l2l_s(), first, last, stride);
+  test::diagf("[ odometry ] %s frames %zu-%zu every %zu: worst step error %.3f m\n", name.c_str(),
+              first, last, stride, worst);
   EXPECT_LT(worst, bound);
 }
 
@@ -639,7 +640,7 @@ void expect_fast_start(const std::string& name, size_t last, size_t stride, doub
 // from the next finer level as well, the better of the two is the true 1.9 m (docs/decisions.md,
 // "Wrong basins").
 TEST(Odometry, RealKittiAtTwiceTheSpeedFromTheStart) {
-  expect_fast_start("kitti03_f0-98", 6, 2, 0.15);
+  expect_fast_start("kitti03_f0-98", 0, 6, 2, 0.15);
 }
 
 // street-drive rendered at 5 Hz (1.8-2.1 m per frame, a flexing stereo rig, all+S, defaults).
@@ -666,7 +667,7 @@ TEST(Odometry, StreetAtFiveHertzCatchesAWrongBasinAtTheThirdFrame) {
 // re-initialised there (the whole run: ATE 0.498 m, drift 4.3%). The start from corners matched
 // to the first keyframe (docs/decisions.md, "Feature start") tracks it to the true step.
 TEST(Odometry, RealKittiAtThreeTimesTheSpeedFromTheStart) {
-  expect_fast_start("kitti03_f0-98", 9, 3, 0.15);
+  expect_fast_start("kitti03_f0-98", 0, 9, 3, 0.15);
 }
 
 // Real KITTI 06 every fourth frame from its start (4.9 m per frame): the feature start's first
@@ -674,7 +675,25 @@ TEST(Odometry, RealKittiAtThreeTimesTheSpeedFromTheStart) {
 // map re-initialised at frames 4 and 8 (the whole run: ATE 2.68 m). A tenth lets the start be
 // tracked (the whole run 0.122 m, none re-initialised; docs/decisions.md, "Feature start").
 TEST(Odometry, RealKitti06AtFourTimesTheSpeedFromTheStart) {
-  expect_fast_start("kitti06_f0-50", 12, 4, 0.2);
+  expect_fast_start("kitti06_f0-50", 0, 12, 4, 0.2);
+}
+
+// Real KITTI 06 every third frame from frame 15 (3.6 m per frame): of 1000 corners per image,
+// 165 cross-checked matches held 19 RANSAC inliers at 2 px, below the gate, so the first frame
+// had no feature start and converged to a 5.2 m step reported ok; the pan settling then matched
+// that scale with a pan of 0.93 deg on this rigid rig (the whole run: ATE 9.8 m, drift 103%). With
+// 2000 corners, matches that pass Lowe's ratio test both ways and a 4 px bound: 98 matches, 84
+// inliers, the true step (the whole run 0.076 m; docs/decisions.md, "Feature start").
+TEST(Odometry, RealKitti06EveryThirdFrameFromFrame15) {
+  expect_fast_start("kitti06_f0-50", 15, 27, 3, 0.2);
+}
+
+// The same every fourth frame from frame 3 (4.8 m per frame): the first frame was lost from
+// every direct start and had no usable feature start (at 4 px the cross-checked matches put it
+// 1.1 m to the side, 37 inliers of 196), so the map re-initialised there (ATE 1.27 m); with the
+// ratio test, 69 inliers of 92 and the true step (0.123 m).
+TEST(Odometry, RealKitti06EveryFourthFrameFromFrame3) {
+  expect_fast_start("kitti06_f0-50", 3, 15, 4, 0.2);
 }
 
 // Issue 7 target: real EuRoC V1_01 (raw radial-tangential images, undistorted inside), the

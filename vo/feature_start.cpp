@@ -55,10 +55,20 @@ FeatureStart FeatureKeyframe::locate(const cv::Mat& frame_image) const {
   cv::Mat desc;
   orb->detectAndCompute(frame_image, cv::noArray(), corners, desc);
   if (corners.empty()) return out;
-  // Mutual best matches (cross-checked Hamming distance).
-  cv::BFMatcher matcher(cv::NORM_HAMMING, true);
+  // Mutual best matches (Hamming distance) whose best is clearly better than the second best
+  // (Lowe's ratio test).
+  cv::BFMatcher matcher(cv::NORM_HAMMING, false);
+  std::vector<std::vector<cv::DMatch>> forward, backward;
+  matcher.knnMatch(descriptors_, desc, forward, 2);
+  matcher.knnMatch(desc, descriptors_, backward, 1);
   std::vector<cv::DMatch> matches;
-  matcher.match(descriptors_, desc, matches);
+  for (const auto& f : forward) {
+    if (f.empty()) continue;
+    if (f.size() > 1 && f[0].distance > options_.max_ratio * f[1].distance) continue;
+    const auto& b = backward[size_t(f[0].trainIdx)];
+    if (b.empty() || b[0].trainIdx != f[0].queryIdx) continue;
+    matches.push_back(f[0]);
+  }
   std::vector<cv::Point3f> object;
   std::vector<cv::Point2f> image;  // normalised coordinates
   for (const auto& m : matches) {

@@ -17,8 +17,9 @@
 namespace flexvo {
 
 struct FeatureStartOptions {
-  int max_features = 1000;       // ORB corners per image
-  double max_error_px = 2.0;     // RANSAC inlier bound on the reprojection error
+  int max_features = 2000;       // ORB corners per image
+  double max_error_px = 4.0;     // RANSAC inlier bound on the reprojection error
+  double max_ratio = 0.8;        // best match's distance to the second best's, at most
   int min_inliers = 30;          // fewer: no start
   double min_inlier_share = 0.1; // of the matches with depth; fewer: no start
 };
