@@ -664,7 +664,7 @@ std::vector<cv::Mat> Odometry::Impl::prepare_frame(const FrameBundle& bundle, Od
     }
   }
   // A map's first frame is a keyframe: every camera. Any other frame: the cameras tracking and
-  // the updates read, the rest when it becomes a keyframe (upload_rest_of_frame).
+  // the updates read, the rest when it becomes a keyframe (update_map: GpuFrame::upload_rest).
   const bool some = initialised && !tracked_cams.empty();
   frame.upload_and_record(stream, images, some ? &tracked_cams : nullptr);
   stream.submit_and_wait();
