@@ -272,9 +272,9 @@ TEST(GpuFrame, CamerasLeftOutHoldNoImageUntilUploaded) {
                 [&] { kernels.evaluate(stream, points, part, 0, {p01}, false, 6.0, nullptr); }),
             "TrackKernels::evaluate: camera 1 of the frame was not uploaded");
 
-  EXPECT_TRUE(part.upload_rest(stream, images));
+  EXPECT_EQ(part.upload_rest(stream, images), size_t(W) * Hh);  // camera 1, 8 bits a pixel
   stream.submit_and_wait();
-  EXPECT_FALSE(part.upload_rest(stream, images));  // nothing left
+  EXPECT_EQ(part.upload_rest(stream, images), 0u);  // nothing left
   for (int c = 0; c < 2; ++c) {
     const HostPyramid a = download_pyramid(part.pyramid(c)), b = download_pyramid(whole.pyramid(c));
     EXPECT_EQ(a.intensity, b.intensity) << "camera " << c;

@@ -66,8 +66,8 @@ GpuFrame::GpuFrame(vk::Context& ctx, const vk::ImageOps& ops, const Rig& rig, in
   uploaded_.assign(pyramids_.size(), false);
 }
 
-void GpuFrame::upload_and_record(vk::Stream& stream, const std::vector<cv::Mat>& images,
-                                 const std::vector<bool>* which) {
+size_t GpuFrame::upload_and_record(vk::Stream& stream, const std::vector<cv::Mat>& images,
+                                   const std::vector<bool>* which) {
   if (images.size() != pyramids_.size())
     throw Error("frame has " + std::to_string(images.size()) + " image(s) but the rig has " +
                 std::to_string(pyramids_.size()) + " camera(s)");
@@ -80,31 +80,31 @@ void GpuFrame::upload_and_record(vk::Stream& stream, const std::vector<cv::Mat>&
     check_camera_image(images[c], c, s.width, s.height);
   }
   uploaded_.assign(pyramids_.size(), false);
-  for (size_t c = 0; c < images.size(); ++c) {
-    if (which && !(*which)[c]) continue;
-    const cv::Mat& im = images[c];
-    ops_.upload_u8(pyramids_[c], im.ptr<uint8_t>(), static_cast<uint32_t>(im.step[0]));
-    ops_.record_build(stream, pyramids_[c]);
-    uploaded_[c] = true;
-  }
+  size_t bytes = 0;
+  for (size_t c = 0; c < images.size(); ++c)
+    if (!which || (*which)[c]) bytes += upload_camera(stream, c, images[c]);
+  return bytes;
 }
 
-bool GpuFrame::upload_rest(vk::Stream& stream, const std::vector<cv::Mat>& images) {
+size_t GpuFrame::upload_rest(vk::Stream& stream, const std::vector<cv::Mat>& images) {
   if (images.size() != pyramids_.size())
     throw Error("frame has " + std::to_string(images.size()) + " image(s) but the rig has " +
                 std::to_string(pyramids_.size()) + " camera(s)");
-  bool any = false;
+  size_t bytes = 0;
   for (size_t c = 0; c < images.size(); ++c) {
     if (uploaded_[c]) continue;
-    const cv::Mat& im = images[c];
     const auto& s = pyramids_[c].sizes[0];
-    check_camera_image(im, c, s.width, s.height);
-    ops_.upload_u8(pyramids_[c], im.ptr<uint8_t>(), static_cast<uint32_t>(im.step[0]));
-    ops_.record_build(stream, pyramids_[c]);
-    uploaded_[c] = true;
-    any = true;
+    check_camera_image(images[c], c, s.width, s.height);
+    bytes += upload_camera(stream, c, images[c]);
   }
-  return any;
+  return bytes;
+}
+
+size_t GpuFrame::upload_camera(vk::Stream& stream, size_t cam, const cv::Mat& image) {
+  ops_.upload_u8(pyramids_[cam], image.ptr<uint8_t>(), static_cast<uint32_t>(image.step[0]));
+  ops_.record_build(stream, pyramids_[cam]);
+  uploaded_[cam] = true;
+  return image.total() * image.elemSize();
 }
 
 const vk::GpuPyramid& GpuFrame::pyramid(int cam) const {

@@ -48,12 +48,12 @@ class GpuFrame {
   // pyramid builds into `stream` (the caller submits). With `which` (one flag per camera) only
   // the marked cameras are uploaded; the others hold no image of this frame until
   // upload_rest() (pyramid() throws for them), so a frame whose other cameras may never be
-  // read costs only the cameras that are.
-  void upload_and_record(vk::Stream& stream, const std::vector<cv::Mat>& images,
-                         const std::vector<bool>* which = nullptr);
-  // Uploads the cameras the last upload_and_record left out, from the same images; returns
-  // whether it recorded anything (the caller submits).
-  bool upload_rest(vk::Stream& stream, const std::vector<cv::Mat>& images);
+  // read costs only the cameras that are. Returns the bytes uploaded.
+  size_t upload_and_record(vk::Stream& stream, const std::vector<cv::Mat>& images,
+                           const std::vector<bool>* which = nullptr);
+  // Uploads the cameras the last upload_and_record left out, from the same images; returns the
+  // bytes uploaded, 0 if it recorded nothing (the caller submits).
+  size_t upload_rest(vk::Stream& stream, const std::vector<cv::Mat>& images);
 
   int num_cameras() const { return static_cast<int>(pyramids_.size()); }
   int num_levels() const { return levels_; }
@@ -69,6 +69,7 @@ class GpuFrame {
   int levels_;
   std::vector<vk::GpuPyramid> pyramids_;
   std::vector<bool> uploaded_;  // per camera: holds the last upload's image
+  size_t upload_camera(vk::Stream& stream, size_t cam, const cv::Mat& image);
   std::vector<std::vector<PinholeLevel>> intrinsics_;
 };
 

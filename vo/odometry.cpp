@@ -666,12 +666,9 @@ std::vector<cv::Mat> Odometry::Impl::prepare_frame(const FrameBundle& bundle, Od
   // A map's first frame is a keyframe: every camera. Any other frame: the cameras tracking and
   // the updates read, the rest when it becomes a keyframe (update_map: GpuFrame::upload_rest).
   const bool some = initialised && !tracked_cams.empty();
-  frame.upload_and_record(stream, images, some ? &tracked_cams : nullptr);
+  const size_t bytes = frame.upload_and_record(stream, images, some ? &tracked_cams : nullptr);
   stream.submit_and_wait();
-  double bytes = 0;
-  for (size_t c = 0; c < images.size(); ++c)
-    if (frame.uploaded(int(c))) bytes += double(images[c].total() * images[c].elemSize());
-  r.counters["bytes_uploaded"] += bytes;
+  r.counters["bytes_uploaded"] += double(bytes);
   r.counters["submissions"] += 1;
   r.times.ms["upload"] = ms_since(t0);
   return images;
@@ -1155,12 +1152,9 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
   if (step == MapStep::kReinitialise || step == MapStep::kNewKeyframe) {
     // A keyframe needs every camera of its frame: the ones prepare_frame left out come now.
     const auto tu = std::chrono::steady_clock::now();
-    std::vector<bool> before(images.size());
-    for (size_t c = 0; c < images.size(); ++c) before[c] = frame.uploaded(int(c));
-    if (frame.upload_rest(stream, images)) {
+    if (const size_t bytes = frame.upload_rest(stream, images)) {
       stream.submit_and_wait();
-      for (size_t c = 0; c < images.size(); ++c)
-        if (!before[c]) r.counters["bytes_uploaded"] += double(images[c].total() * images[c].elemSize());
+      r.counters["bytes_uploaded"] += double(bytes);
       r.counters["submissions"] += 1;
       r.times.ms["upload"] += ms_since(tu);
     }
