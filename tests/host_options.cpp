@@ -72,6 +72,18 @@ TEST(OptionsSet, PanResettleKeyframes) {
             "--set: pan_resettle_keyframes: expected an integer >= 0 (0: off), found -2");
 }
 
+TEST(OptionsSet, InitialPanSecondDistance) {
+  OdometryOptions o;
+  EXPECT_EQ(o.initial_pan_second_distance, 0.24);
+  o.set("initial_pan_second_distance", "0", "--set");  // 0 turns the second look off
+  EXPECT_EQ(o.initial_pan_second_distance, 0.0);
+  o.initial_pan_second_distance = -0.1;
+  EXPECT_EQ(test::error_of([&] { o.validate("--set"); }),
+            "--set: initial_pan_second_distance: expected a distance >= 0 (0: off), found -0.1");
+  EXPECT_EQ(test::error_of([&] { o.set("initial_pan_second_distance", "x", "--set"); }),
+            "--set: initial_pan_second_distance: expected a number, found 'x'");
+}
+
 TEST(OptionsSet, DepthVarianceWeighting) {
   OdometryOptions o;
   EXPECT_EQ(o.tracker.depth_variance_weighting, "cross");

@@ -409,6 +409,37 @@ TEST(Odometry, PanSettlingWalksAsFarAsTheRange) {
   EXPECT_LE(pos_err, 0.05);
 }
 
+// Issue 12: the settled pan's error stays for the whole run (the keyframe depth carries it: the
+// depth/pan ambiguity), and the first settling, from a frame about 0.12 mean scene depths from
+// the first keyframe, is 0.03-0.05 deg off on several held-out paper-720p seeds (0.2 px of
+// disparity at 640x360). The second look settles it again from a frame twice as far, tracked
+// against the first settling's depth (docs/decisions.md, "Initial pan"). Seed 19 (true pan
+// +0.51 deg at frame 0; the sequence as rendered for 100 frames, its first 14 run): measured
+// first settling 0.026 deg below the truth, second look 0.0005 deg off (100 frames: ATE 0.453%
+// -> 0.011% of path).
+TEST(Odometry, TheSecondLookSettlesPanFromTwiceTheBaseline) {
+  auto ds = open_dataset(render_paper720p(19, 100, 640, 360));
+  OdometryOptions o;
+  o.pairs = "all+S";
+  const auto run = run_all(*ds, o, 14);
+  const double true_pan0 = ds->gt_rig_params(0)[1] * 180 / M_PI;
+  ASSERT_GT(true_pan0, 0.5);  // the case
+  double first = NAN, step = NAN;
+  for (const auto& r : run.results) {
+    if (r.counters.count("initial_pan_deg")) first = r.counters.at("initial_pan_deg");
+    if (r.counters.count("initial_pan_second_deg")) step = r.counters.at("initial_pan_second_deg");
+  }
+  ASSERT_TRUE(std::isfinite(first) && std::isfinite(step)) << "both settlings ran";
+  test::diagf("[ odometry ] seed 19 640x360: first settling %.4f deg, second look %.4f deg, "
+              "true %.4f\n", first, first + step, true_pan0);
+  EXPECT_LE(std::abs(first + step - true_pan0), 0.01);
+  for (size_t i = 0; i < run.results.size(); ++i)
+    EXPECT_EQ(run.results[i].status == OdometryStatus::kInitialising ||
+                  run.results[i].status == OdometryStatus::kOk,
+              true)
+        << "frame " << i;
+}
+
 // Issue 12 (item 4): the settling replaces the first keyframe's depth with static stereo at the
 // settled pan, and the frames tracked before it had updated the depth it replaced. Each of them,
 // tracked again against the settled depth, now updates it with its revised pose, before the
@@ -450,50 +481,62 @@ TEST(Odometry, TheSettlingUpdatesTheKeyframeWithTheRevisedFrames) {
 // Issue 12: the frames tracked before the first keyframe's pan settles carry the old pan's depth
 // scale (paper-720p seed 13, pan 0.60 deg at frame 0: 640x360, 100 frames, position errors of
 // 0.105, 0.220, 0.345 m at frames 1-3 against 0.007 m from the settling frame on; ATE 0.239% of
-// path, 0.073% with the revisions). They are provisional and the settling tracks them again:
-// each appears once, in order, in the settling frame's `revised` (the keyframe's own frame first,
-// with the settled pan), and every frame after it is final. Measured at 320x180, 16 frames (settled at frame 4): the provisional frames' RMS
-// position error against the truth 0.214 m as tracked, 0.006 m revised; the bound lies far
-// between.
+// path, 0.073% with the revisions). They are provisional and the settling tracks them again; with
+// the second look (initial_pan_second_distance) the first keyframe stays after the first
+// settling, the frames tracked against it stay provisional, and the second look tracks them all
+// again. Each frame before it appears once, in order, in a later result's `revised` (the
+// keyframe's own frame first, with the settled pan; at most kMaxProvisionalFrames wait, an older
+// one is listed as it stood), and every frame from the second look on is final. Measured at
+// 320x180, 16 frames: first settling at frame 4, second look at frame 11, the provisional
+// frames' RMS position error against the truth 0.118 m as tracked (frames 5-10 tracked against
+// the first settling's depth), 0.014 m revised (one settling, frames 1-3: 0.214 and 0.006 m).
 TEST(Odometry, TheSettlingRevisesTheFramesTrackedBeforeIt) {
   auto ds = open_dataset(render_paper720p(13, 16, 320, 180));
   OdometryOptions o;
   o.pairs = "all+S";
   const auto run = run_all(*ds, o);
-  size_t settled = 0;
-  for (size_t i = 1; i < run.results.size() && !settled; ++i)
-    if (run.results[i].counters.count("initial_pan_deg")) settled = i;
-  ASSERT_GE(settled, 2u) << "the settling comes after at least one provisional frame";
-  for (size_t i = 0; i < settled; ++i) {
-    EXPECT_TRUE(run.results[i].provisional) << "frame " << i;
-    EXPECT_TRUE(run.results[i].revised.empty()) << "frame " << i;
+  size_t first = 0, second = 0;
+  for (size_t i = 1; i < run.results.size(); ++i) {
+    if (!first && run.results[i].counters.count("initial_pan_deg")) first = i;
+    if (!second && run.results[i].counters.count("initial_pan_second_deg")) second = i;
   }
-  const auto& revised = run.results[settled].revised;
-  ASSERT_EQ(revised.size(), settled);
-  // The keyframe's own frame: the map's origin stays, its rig parameters become the settled
-  // keyframe's (pan from the settling, 0.60 deg true; the calibration reported it at rest).
-  EXPECT_EQ(revised[0].timestamp_ns, ds->timestamp_ns(0));
-  EXPECT_TRUE(revised[0].world_from_rig.isApprox(run.results[0].world_from_rig, 0));
+  ASSERT_GE(first, 2u) << "the settling comes after at least one provisional frame";
+  ASSERT_GT(second, first) << "the second look comes after the first settling";
+  std::vector<int64_t> listed;
+  for (size_t i = 0; i <= second; ++i)
+    for (const auto& rv : run.results[i].revised) listed.push_back(rv.timestamp_ns);
+  ASSERT_EQ(listed.size(), second);
+  for (size_t i = 0; i < second; ++i) {
+    EXPECT_TRUE(run.results[i].provisional) << "frame " << i;
+    EXPECT_EQ(listed[i], ds->timestamp_ns(i)) << "listed in time order, each once";
+  }
+  const auto& revised = run.results[second].revised;
+  ASSERT_FALSE(revised.empty());
+  // The keyframe's own frame, where it waited for the second look: the map's origin stays, its
+  // rig parameters become the settled keyframe's (0.60 deg true; the calibration reported it at
+  // rest).
   EXPECT_EQ(run.results[0].rig_params[1], 0.0);
-  const double pan0_err = std::abs(revised[0].rig_params[1] - ds->gt_rig_params(0)[1]) * 180 / M_PI;
-  EXPECT_LE(pan0_err, 0.1);
+  if (revised[0].timestamp_ns == ds->timestamp_ns(0)) {
+    EXPECT_TRUE(revised[0].world_from_rig.isApprox(run.results[0].world_from_rig, 0));
+    const double pan0_err =
+        std::abs(revised[0].rig_params[1] - ds->gt_rig_params(0)[1]) * 180 / M_PI;
+    EXPECT_LE(pan0_err, 0.1);
+  }
   double before = 0, after = 0;
-  for (size_t i = 1; i < settled; ++i) {
-    EXPECT_EQ(revised[i].timestamp_ns, ds->timestamp_ns(i));
-    EXPECT_TRUE(revised[i].changed) << "frame " << i;
+  for (size_t i = 1; i < second; ++i) {
     const Eigen::Vector3d gt = run.poses.gt[i].translation();
     before += (run.reported[i].translation() - gt).squaredNorm();
     after += (run.poses.est[i].translation() - gt).squaredNorm();
   }
-  before = std::sqrt(before / double(settled - 1));
-  after = std::sqrt(after / double(settled - 1));
-  test::diagf("[ odometry ] seed 13 320x180: settled at frame %zu, provisional frames' RMS "
-              "position error %.4f m as tracked, %.4f m revised; frame 0's pan %.4f deg off "
-              "revised\n", settled, before, after, pan0_err);
+  before = std::sqrt(before / double(second - 1));
+  after = std::sqrt(after / double(second - 1));
+  test::diagf("[ odometry ] seed 13 320x180: settled at frame %zu, second look at frame %zu, "
+              "provisional frames' RMS position error %.4f m as tracked, %.4f m revised\n", first,
+              second, before, after);
   EXPECT_LE(after, 0.5 * before);
-  for (size_t i = settled; i < run.results.size(); ++i) {
+  for (size_t i = second; i < run.results.size(); ++i) {
     EXPECT_FALSE(run.results[i].provisional) << "frame " << i;
-    if (i > settled) {
+    if (i > second) {
       EXPECT_TRUE(run.results[i].revised.empty()) << "frame " << i;
     }
   }

@@ -126,6 +126,10 @@ struct Odometry::Impl {
   // The first keyframe's pan from temporal consistency (see initial_pan_range_deg); updates m.
   // True when it settled, and the keyframe's depth is then static stereo at the settled pan.
   bool settle_initial_pan(Motion& m, OdometryResult& r);
+  // After a first settling: the keyframe may stay for the second look (initial_pan_second_distance):
+  // no turn, low overlap or age replaces it, and the next frame is expected within
+  // keyframe.far_distance.
+  bool keep_for_second_look(const Motion& m, const OdometryResult& r) const;
 
   // Pyramid levels whose coarsest image is still >= 10 px in its smaller dimension for every
   // camera (docs/decisions.md, "Pyramid levels").
@@ -417,6 +421,20 @@ struct Odometry::Impl {
   std::vector<StereoMatch> calib_matches;
   int calib_keyframe_id = -1;
   bool pan_settled = false;  // settle_initial_pan ran (or does not apply)
+  int pan_looks = 0;          // settlings of the current map's first keyframe so far
+  // A tracking pair between two cameras: the frame's own rig parameters are seen by tracking
+  // (with camera-to-same-camera pairs alone no pair sees them, docs/decisions.md, "Rig-parameter
+  // prior"), which is where the second look pays (docs/decisions.md, "Initial pan").
+  bool tracks_across_cameras() const {
+    for (const auto& pr : tracker.pairs())
+      if (pr.key_cam != pr.frame_cam) return true;
+    return false;
+  }
+  // The first settling of a map's first keyframe is done and the second look is ahead
+  // (initial_pan_second_distance): the keyframe stays and its frames stay provisional.
+  bool second_look_ahead() const {
+    return !pan_settled && first_of_map && pan_looks == 1;
+  }
   // The static stereo of the current keyframe when it is its map's first, kept by start_keyframe
   // (and dropped by the next one) when make_first_keyframe ran it and a pan settling is ahead
   // (keep_first_static): the settling's candidate at the keyframe's own pan is that depth.
@@ -871,6 +889,12 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
 bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   pan_settled = true;
   keyframes_since_pan = 0;
+  // The second look (initial_pan_second_distance) refines the first settling's pan on the fine
+  // grid; a first settling of a map's first keyframe leaves it ahead.
+  const bool second_look = first_of_map && pan_looks == 1;
+  const bool look_again = first_of_map && pan_looks == 0 &&
+                          options.initial_pan_second_distance > 0 && tracks_across_cameras();
+  pan_looks = first_of_map ? pan_looks + 1 : 0;
   const auto names = model->param_names();
   const auto it = std::find(names.begin(), names.end(), "pan");
   if (it == names.end() || options.initial_pan_range_deg <= 0 ||
@@ -927,11 +951,17 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     r.counters["submissions"] += t.submissions + extra_submissions;
     r.counters["dispatches"] += t.dispatches;
   };
+  // A second look starts from a motion tracked against the settled depth, close to each
+  // candidate's: its candidates start at retry_level, below the coarsest levels whose wide
+  // basins pulled a close start away (paper-720p seed 7, 2 m from the keyframe: the candidate
+  // at the current pan tracked from the coarsest level to 3.6 m, residual 11.7 against 6.2).
+  const int start_level =
+      second_look && options.retry_level < frame.num_levels() - 1 ? options.retry_level : -1;
   auto track_with = [&](const Eigen::VectorXd& th, const DepthMaps& depth,
                         const RigPrior* frame_prior = nullptr, int end_level = -1) {
     tracker.set_keyframe(key, depth.idepth, th);
     TrackResult tr =
-        tracker.track(frame, start_pose, th + dtheta, frame_prior, -1, end_level);
+        tracker.track(frame, start_pose, th + dtheta, frame_prior, start_level, end_level);
     r.counters["initial_pan_candidates"] += 1;
     account(tr);
     return tr;
@@ -982,9 +1012,9 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   const int n = std::max(
       1, int(std::floor(options.initial_pan_range_deg / options.initial_pan_step_deg + 1e-9)));
   std::vector<double> offsets, energy;
-  for (int i = -n; i <= n; ++i) {
+  for (int i = second_look ? 0 : -n; i <= (second_look ? 0 : n); ++i) {
     offsets.push_back(i * step);
-    energy.push_back(coarse(i * step));
+    energy.push_back(second_look ? 0.0 : coarse(i * step));
   }
   int b = int(std::min_element(energy.begin(), energy.end()) - energy.begin());
   const double fine = step / 5;
@@ -1075,6 +1105,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       p.reported.world_from_rig = normalized(world_from_kf * t.rigf_from_rigk.inverse());
       p.reported.rig_params = t.theta;
       p.reported.changed = true;
+      p.rigf_from_rigk = t.rigf_from_rigk;
       // Its update of the keyframe was made at the old pan, into the depth the settling
       // replaced: it updates the settled depth again, as tracked now, as it would have (a frame
       // that is not ok would not have updated it). Oldest first, as they came; the settling
@@ -1085,7 +1116,10 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       }
     }
   }
-  confirm_provisional(r);
+  if (look_again)
+    pan_settled = false;  // they stay provisional for the second look
+  else
+    confirm_provisional(r);
   TrackResult tr = track_with(th, depth, use_prior);
   // From the coarsest level that tracking can fall into another basin of the settled depth where
   // the candidates, tracked without the prior, did not: held-out paper-720p seed 20 settled pan
@@ -1115,9 +1149,22 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   prior.reset(m.theta);
   r.residual_rms = tr.residual_rms;
   r.valid_share = tr.valid_share;
-  r.counters["initial_pan_deg"] = best * 180.0 / M_PI;
+  r.counters[second_look ? "initial_pan_second_deg" : "initial_pan_deg"] = best * 180.0 / M_PI;
   r.counters["initial_pan_from_prediction"] = from_prediction ? 1 : 0;
   return true;
+}
+
+bool Odometry::Impl::keep_for_second_look(const Motion& m, const OdometryResult& r) const {
+  const KeyframeOptions& ko = options.keyframe;
+  const double angle = Eigen::AngleAxisd(m.rigf_from_rigk.rotation()).angle() * 180.0 / M_PI;
+  // (m.stale is not asked: it was the residual against the old pan's depth, which the
+  // settling replaced; r's residual and valid share are the settled frame's.)
+  if (angle > ko.angle_deg || r.valid_share < ko.min_valid_share ||
+      frames_since_kf >= ko.max_frames)
+    return false;
+  // The next frame, a step as long as this one's further on, stays within far_distance.
+  const double dist = m.rigf_from_rigk.translation().norm() * mean_idepth;
+  return dist + step_from_previous(m.rigf_from_rigk) <= ko.far_distance;
 }
 
 Odometry::Impl::MapStep Odometry::Impl::decide_keyframe(const Motion& m,
@@ -1137,7 +1184,8 @@ Odometry::Impl::MapStep Odometry::Impl::decide_keyframe(const Motion& m,
   // distance at frame k + 3 at the earliest, sooner only beyond far_distance or far_angle_deg.
   const KeyframeOptions& ko = options.keyframe;
   const bool young = frames_since_kf < ko.min_frames && !(angle > ko.far_angle_deg);
-  const double max_dist = first_of_map ? ko.first_distance
+  const double max_dist = second_look_ahead() ? options.initial_pan_second_distance
+                          : first_of_map      ? ko.first_distance
                           : young      ? std::max(ko.distance, ko.far_distance)
                                        : ko.distance;
   const bool new_kf = dist > max_dist || angle > ko.angle_deg || m.stale ||
@@ -1175,6 +1223,7 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
       prior.reset(m.theta);
     }
     if (!oracle) pan_settled = false;
+    pan_looks = 0;
     keyframes_since_pan = 0;
     make_first_keyframe(m.theta, nullptr);
     add_mapper_counters(r);
@@ -1190,9 +1239,33 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
         ++keyframes_since_pan > options.pan_resettle_keyframes)
       pan_settled = false;
     const bool settled = new_kf && !pan_settled && !oracle && settle_initial_pan(m, r);
-    if (new_kf) confirm_provisional(r);  // (the settling lists them itself)
+    // After a first settling with a second look ahead the keyframe stays: this frame updates it
+    // as any other would, and its frames stay provisional.
+    // Only where the next frame comes within far_distance and no turn, low overlap or age
+    // replaces it: those, and a fast rig (real KITTI 06 every fourth frame, 4.8 m per frame:
+    // the frame after it was weak, tracked 9.6 m from the keyframe), replace it now, with the
+    // first settling's pan.
+    bool keep_keyframe = false;
+    if (settled && second_look_ahead()) {
+      keep_keyframe = keep_for_second_look(m, r);
+      if (!keep_keyframe) pan_settled = true;
+    }
+    if (new_kf && !keep_keyframe) confirm_provisional(r);  // (the settling lists them itself)
     const auto cfr = cam_from_rig(m.theta);
-    if (new_kf) {
+    if (keep_keyframe) {
+      mapper.update(frame, m.rigf_from_rigk, cfr);
+      add_mapper_counters(r);
+      // The next frames track against the settled depth with these updates and its variances,
+      // as against any keyframe (the settling's last tracking set it without them).
+      GpuFrame key(ctx, ops, rig, frame.num_levels());
+      key.upload_and_record(stream, pending.images);
+      stream.submit_and_wait();
+      r.counters["submissions"] += 1;
+      const DepthMaps depth = mapper_depth();
+      tracker.set_keyframe(key, depth.idepth, theta_kf, depth.var);
+      set_feature_keyframe(depth.idepth[0]);
+      mean_idepth = mean_inverse_depth(depth.idepth);
+    } else if (new_kf) {
       // The settling left the keyframe with static stereo at the settled pan and the updates of
       // the frames it tracked again (their first updates were at the old pan); this frame,
       // tracked at the settled pan, updates it once more before it goes.

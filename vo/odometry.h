@@ -125,6 +125,15 @@ struct OdometryOptions {
   // of the step is what settles the pan (docs/decisions.md, "Initial pan").
   double initial_pan_range_deg = 1.0;
   double initial_pan_step_deg = 0.25;
+  // A second look: after the first settling the map's first keyframe stays until this
+  // scale-free distance (keyframe.distance's measure), and the frame that replaces it settles
+  // the pan again, on the fine grid about the first result, from a start tracked against the
+  // settled depth: twice the first settling's baseline. Only with a tracking pair between two
+  // cameras (all, LR2LR; not L2L or intra), and only where no turn, low overlap or age
+  // replaces the keyframe and its next frame comes within keyframe.far_distance. 0: one settling, the
+  // keyframe replaced at keyframe.first_distance. 0.24 is twice first_distance, the one value
+  // measured (docs/decisions.md, "Initial pan").
+  double initial_pan_second_distance = 0.24;
   // The same settling again when this many keyframes have been made since the last one (0:
   // only after the first keyframe and after a re-initialisation). Propagated depth carries the
   // pan it was made with, so pan drifts over a long run (a 128x128 soak: 0.5 deg after 200

@@ -99,6 +99,8 @@ std::vector<Field> fields(OdometryOptions& o) {
        [](const OdometryOptions& x) { return x.initial_pan_range_deg >= 0 && x.initial_pan_range_deg <= 5 ? "" : "expected degrees in [0, 5]"; }},
       {"initial_pan_step_deg", &o.initial_pan_step_deg,
        [](const OdometryOptions& x) { return positive(x.initial_pan_step_deg); }},
+      {"initial_pan_second_distance", &o.initial_pan_second_distance,
+       [](const OdometryOptions& x) { return x.initial_pan_second_distance >= 0 ? "" : "expected a distance >= 0 (0: off)"; }},
       {"pan_resettle_keyframes", &o.pan_resettle_keyframes,
        [](const OdometryOptions& x) { return x.pan_resettle_keyframes >= 0 ? "" : "expected an integer >= 0 (0: off)"; }},
       {"tracker.points.block_size", &t.points.block_size, nullptr},
