@@ -386,12 +386,21 @@ TEST(Odometry, ADivergedFrameTriesFurtherStartsBeforeItReinitialises) {
 // that keyframe's error stayed in every later pose (ATE 1.49%, drift 14%). A doubtful result is
 // tracked again from the retry level (docs/decisions.md, "Initial pan"): measured 0.007 m from
 // the truth at frame 2 (100 frames: ATE 0.60%, drift 2.0%).
-TEST(Odometry, PanSettlingWalksAsFarAsTheRange) {
-  auto ds = open_dataset(render_paper720p(20, 100, 640, 360));
+// paper-720p `seed` as rendered for 100 frames at 640x360 (a shorter render is another street),
+// its first `frames` run with all+S and the defaults; the true pan at frame 0 in degrees.
+struct Paper100Run {
+  RunResult run;
+  double true_pan0_deg = 0;
+};
+Paper100Run run_paper720p_100(uint32_t seed, size_t frames) {
+  auto ds = open_dataset(render_paper720p(seed, 100, 640, 360));
   OdometryOptions o;
   o.pairs = "all+S";
-  const auto run = run_all(*ds, o, 4);
-  const double true_pan0 = ds->gt_rig_params(0)[1] * 180 / M_PI;
+  return {run_all(*ds, o, frames), ds->gt_rig_params(0)[1] * 180 / M_PI};
+}
+
+TEST(Odometry, PanSettlingWalksAsFarAsTheRange) {
+  const auto [run, true_pan0] = run_paper720p_100(20, 4);
   ASSERT_GT(true_pan0, 0.55);  // the case
   double settled = NAN;
   size_t settled_at = 0;
@@ -418,11 +427,7 @@ TEST(Odometry, PanSettlingWalksAsFarAsTheRange) {
 // first settling 0.026 deg below the truth, second look 0.0005 deg off (100 frames: ATE 0.453%
 // -> 0.011% of path).
 TEST(Odometry, TheSecondLookSettlesPanFromTwiceTheBaseline) {
-  auto ds = open_dataset(render_paper720p(19, 100, 640, 360));
-  OdometryOptions o;
-  o.pairs = "all+S";
-  const auto run = run_all(*ds, o, 14);
-  const double true_pan0 = ds->gt_rig_params(0)[1] * 180 / M_PI;
+  const auto [run, true_pan0] = run_paper720p_100(19, 14);
   ASSERT_GT(true_pan0, 0.5);  // the case
   double first = NAN, step = NAN;
   for (const auto& r : run.results) {
@@ -433,11 +438,8 @@ TEST(Odometry, TheSecondLookSettlesPanFromTwiceTheBaseline) {
   test::diagf("[ odometry ] seed 19 640x360: first settling %.4f deg, second look %.4f deg, "
               "true %.4f\n", first, first + step, true_pan0);
   EXPECT_LE(std::abs(first + step - true_pan0), 0.01);
-  for (size_t i = 0; i < run.results.size(); ++i)
-    EXPECT_EQ(run.results[i].status == OdometryStatus::kInitialising ||
-                  run.results[i].status == OdometryStatus::kOk,
-              true)
-        << "frame " << i;
+  for (size_t i = 1; i < run.results.size(); ++i)
+    EXPECT_EQ(run.results[i].status, OdometryStatus::kOk) << "frame " << i;
 }
 
 // Issue 12 (item 4): the settling replaces the first keyframe's depth with static stereo at the
