@@ -904,8 +904,9 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // The first keyframe's frame again (its images are kept for the observer); only this step
   // needs it, so it lives here.
   GpuFrame key(ctx, ops, rig, frame.num_levels());
-  key.upload_and_record(stream, pending.images);
+  r.counters["bytes_uploaded"] += double(key.upload_and_record(stream, pending.images));
   stream.submit_and_wait();
+  r.counters["submissions"] += 1;
   const Eigen::VectorXd theta_kf0 = theta_kf;
   // Where each candidate's tracking starts: the frame's motion, and its theta relative to the
   // keyframe's (kept while the keyframe's pan moves). That result was tracked against depth at
@@ -1087,7 +1088,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
         p.reported.changed = true;
         continue;
       }
-      other.upload_and_record(stream, p.images);
+      r.counters["bytes_uploaded"] += double(other.upload_and_record(stream, p.images));
       stream.submit_and_wait();
       const Eigen::VectorXd start = th + (p.reported.rig_params - theta_kf0);
       RigPrior kept_prior;
@@ -1239,12 +1240,10 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
         ++keyframes_since_pan > options.pan_resettle_keyframes)
       pan_settled = false;
     const bool settled = new_kf && !pan_settled && !oracle && settle_initial_pan(m, r);
-    // After a first settling with a second look ahead the keyframe stays: this frame updates it
-    // as any other would, and its frames stay provisional.
-    // Only where the next frame comes within far_distance and no turn, low overlap or age
-    // replaces it: those, and a fast rig (real KITTI 06 every fourth frame, 4.8 m per frame:
-    // the frame after it was weak, tracked 9.6 m from the keyframe), replace it now, with the
-    // first settling's pan.
+    // After a first settling with a second look ahead the keyframe stays where
+    // keep_for_second_look allows (real KITTI 06 every fourth frame, 4.8 m per frame, kept it and
+    // tracked the frame after 9.6 m from it, weak): this frame updates it as any other would,
+    // and its frames stay provisional. Otherwise it goes now, with the first settling's pan.
     bool keep_keyframe = false;
     if (settled && second_look_ahead()) {
       keep_keyframe = keep_for_second_look(m, r);
@@ -1258,7 +1257,7 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
       // The next frames track against the settled depth with these updates and its variances,
       // as against any keyframe (the settling's last tracking set it without them).
       GpuFrame key(ctx, ops, rig, frame.num_levels());
-      key.upload_and_record(stream, pending.images);
+      r.counters["bytes_uploaded"] += double(key.upload_and_record(stream, pending.images));
       stream.submit_and_wait();
       r.counters["submissions"] += 1;
       const DepthMaps depth = mapper_depth();

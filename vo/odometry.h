@@ -201,8 +201,9 @@ struct OdometryResult {
   StageTimes times;
   double total_ms = 0;
   // Provisional: this frame was tracked against a map whose first keyframe's pan is not settled
-  // yet (initial_pan_range_deg), or is that keyframe's own frame (whose pose, the map's origin,
-  // stays), so a later frame revises its pose and rig parameters: at most
+  // yet (initial_pan_range_deg; with a second look, initial_pan_second_distance, until that
+  // look), or is that keyframe's own frame (whose pose, the map's origin, stays), so a later
+  // frame revises its pose and rig parameters: at most
   // kMaxProvisionalFrames later, each provisional frame appears once in a later result's
   // `revised`, in time order, re-tracked against the settled keyframe (changed) or as it was
   // (where the map ends first, or the re-tracking fails). A stream that ends before that leaves
