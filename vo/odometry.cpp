@@ -130,6 +130,9 @@ struct Odometry::Impl {
   // no turn, low overlap or age replaces it, and the next frame is expected within
   // keyframe.far_distance.
   bool keep_for_second_look(const Motion& m, const OdometryResult& r) const;
+  // The keyframe rules besides distance and a stale residual: a turn beyond keyframe.angle_deg,
+  // a valid share below min_valid_share, max_frames reached.
+  bool turn_overlap_or_age(const Motion& m, const OdometryResult& r) const;
 
   // Pyramid levels whose coarsest image is still >= 10 px in its smaller dimension for every
   // camera (docs/decisions.md, "Pyramid levels").
@@ -375,17 +378,24 @@ struct Odometry::Impl {
     observer->on_keyframe(e);
   }
 
+  // The tracker, the feature start and the keyframe distance take the mapper's depth of `key`
+  // (with its variances); returned for the caller.
+  DepthMaps track_against_mapper_depth(const GpuFrame& key, const Eigen::VectorXd& theta) {
+    const DepthMaps depth = mapper_depth();
+    tracker.set_keyframe(key, depth.idepth, theta, depth.var);
+    set_feature_keyframe(depth.idepth[0]);
+    mean_idepth = mean_inverse_depth(depth.idepth);
+    return depth;
+  }
+
   void start_keyframe(const FrameBundle& bundle, const std::vector<cv::Mat>& images,
                       const Eigen::Isometry3d& world_from_rig,
                       const Eigen::VectorXd& theta, int id) {
-    const DepthMaps depth = mapper_depth();
+    const DepthMaps depth = track_against_mapper_depth(frame, theta);
     // A map's first keyframe is static stereo alone; its pan settling scores the current pan
     // with that depth again, so it is kept (shared, not copied) until the settling.
     first_static = first_of_map && keep_first_static ? depth : DepthMaps{};
     keep_first_static = false;
-    tracker.set_keyframe(frame, depth.idepth, theta, depth.var);
-    set_feature_keyframe(depth.idepth[0]);
-    mean_idepth = mean_inverse_depth(depth.idepth);
     world_from_kf = world_from_rig;
     theta_kf = theta;
     frames_since_kf = 0;
@@ -1012,10 +1022,15 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   const double step = options.initial_pan_step_deg * M_PI / 180.0;
   const int n = std::max(
       1, int(std::floor(options.initial_pan_range_deg / options.initial_pan_step_deg + 1e-9)));
-  std::vector<double> offsets, energy;
-  for (int i = second_look ? 0 : -n; i <= (second_look ? 0 : n); ++i) {
-    offsets.push_back(i * step);
-    energy.push_back(second_look ? 0.0 : coarse(i * step));
+  // A second look has no coarse grid: its fine grid is about the current pan.
+  std::vector<double> offsets{0.0}, energy{0.0};
+  if (!second_look) {
+    offsets.clear();
+    energy.clear();
+    for (int i = -n; i <= n; ++i) {
+      offsets.push_back(i * step);
+      energy.push_back(coarse(i * step));
+    }
   }
   int b = int(std::min_element(energy.begin(), energy.end()) - energy.begin());
   const double fine = step / 5;
@@ -1155,17 +1170,20 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   return true;
 }
 
-bool Odometry::Impl::keep_for_second_look(const Motion& m, const OdometryResult& r) const {
+bool Odometry::Impl::turn_overlap_or_age(const Motion& m, const OdometryResult& r) const {
   const KeyframeOptions& ko = options.keyframe;
   const double angle = Eigen::AngleAxisd(m.rigf_from_rigk.rotation()).angle() * 180.0 / M_PI;
+  return angle > ko.angle_deg || r.valid_share < ko.min_valid_share ||
+         frames_since_kf >= ko.max_frames;
+}
+
+bool Odometry::Impl::keep_for_second_look(const Motion& m, const OdometryResult& r) const {
   // (m.stale is not asked: it was the residual against the old pan's depth, which the
   // settling replaced; r's residual and valid share are the settled frame's.)
-  if (angle > ko.angle_deg || r.valid_share < ko.min_valid_share ||
-      frames_since_kf >= ko.max_frames)
-    return false;
+  if (turn_overlap_or_age(m, r)) return false;
   // The next frame, a step as long as this one's further on, stays within far_distance.
   const double dist = m.rigf_from_rigk.translation().norm() * mean_idepth;
-  return dist + step_from_previous(m.rigf_from_rigk) <= ko.far_distance;
+  return dist + step_from_previous(m.rigf_from_rigk) <= options.keyframe.far_distance;
 }
 
 Odometry::Impl::MapStep Odometry::Impl::decide_keyframe(const Motion& m,
@@ -1189,8 +1207,7 @@ Odometry::Impl::MapStep Odometry::Impl::decide_keyframe(const Motion& m,
                           : first_of_map      ? ko.first_distance
                           : young      ? std::max(ko.distance, ko.far_distance)
                                        : ko.distance;
-  const bool new_kf = dist > max_dist || angle > ko.angle_deg || m.stale ||
-                      r.valid_share < ko.min_valid_share || frames_since_kf >= ko.max_frames;
+  const bool new_kf = dist > max_dist || m.stale || turn_overlap_or_age(m, r);
   return new_kf ? MapStep::kNewKeyframe : MapStep::kRefine;
 }
 
@@ -1260,10 +1277,7 @@ void Odometry::Impl::update_map(const FrameBundle& bundle, const std::vector<cv:
       r.counters["bytes_uploaded"] += double(key.upload_and_record(stream, pending.images));
       stream.submit_and_wait();
       r.counters["submissions"] += 1;
-      const DepthMaps depth = mapper_depth();
-      tracker.set_keyframe(key, depth.idepth, theta_kf, depth.var);
-      set_feature_keyframe(depth.idepth[0]);
-      mean_idepth = mean_inverse_depth(depth.idepth);
+      track_against_mapper_depth(key, theta_kf);
     } else if (new_kf) {
       // The settling left the keyframe with static stereo at the settled pan and the updates of
       // the frames it tracked again (their first updates were at the old pan); this frame,
