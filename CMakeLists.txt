@@ -39,7 +39,13 @@ endif()
 
 find_package(Vulkan REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+# No imgcodecs (or videoio) in OpenCV_LIBS: on Debian they load about 240 shared libraries, 58 MiB
+# of every process's resident memory. Image files go through libpng and libjpeg-turbo
+# (vo/io/image_file.h), video through a module loaded when it is used (vo/io/CMakeLists.txt);
+# the tests link imgcodecs themselves.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc features2d calib3d)
+find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 # Video files (`flexvo run --video`, vo/io/dataset_video.cpp) need OpenCV's videoio module; where
 # it is missing flexvo builds without video input and says so when --video is given. Only flexvo_io
 # links it, so OpenCV_LIBS (what every other target links) stays as it was.

@@ -8,7 +8,8 @@ target_include_directories(flexvo_rigs PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/flexvo>)
 # OpenCV is public: rigs/camera.h hands out cv::Mat (Undistorter).
-target_link_libraries(flexvo_rigs PUBLIC flexvo_error Eigen3::Eigen ${OpenCV_LIBS} PRIVATE yaml-cpp)
+target_link_libraries(flexvo_rigs PUBLIC flexvo_error Eigen3::Eigen ${OpenCV_LIBS}
+  PRIVATE flexvo_image yaml-cpp)
 target_include_directories(flexvo_rigs PRIVATE ${OpenCV_INCLUDE_DIRS})
 set_target_properties(flexvo_rigs PROPERTIES EXPORT_NAME rigs)
 install(TARGETS flexvo_rigs EXPORT flexvoTargets)

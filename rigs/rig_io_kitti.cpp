@@ -11,11 +11,11 @@
 #include <fstream>
 #include <iomanip>
 #include <map>
-#include <opencv2/imgcodecs.hpp>
 #include <optional>
 #include <sstream>
 
 #include "rigs/rig_io_internal.h"
+#include "vo/io/image_file.h"
 
 namespace fs = std::filesystem;
 
@@ -34,7 +34,7 @@ std::optional<cv::Size> first_image_size(const fs::path& folder) {
   }
   if (files.empty()) return std::nullopt;
   std::sort(files.begin(), files.end());
-  const cv::Mat img = cv::imread(files.front().string(), cv::IMREAD_UNCHANGED);
+  const cv::Mat img = image_file::read(files.front(), nullptr);
   if (img.empty()) return std::nullopt;
   return img.size();
 }

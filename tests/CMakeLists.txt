@@ -7,12 +7,16 @@
 #   cli_*.cpp                     -> flexvo_test_cli     (label cli)
 # CPU references of the kernels live in reference/ (double precision, written for clarity).
 find_package(GTest REQUIRED)
+# The tests write and check their image files with OpenCV's imgcodecs, which flexvo's own
+# libraries do not link (vo/io/image_file.h): an independent codec for the parity of ours.
+find_package(OpenCV REQUIRED COMPONENTS imgcodecs)
 
 # Support + image references depend only on runtime and rigs, so the sanitizer build of the
 # runtime, kernel and rigs tests does not compile vo/.
 add_library(flexvo_test_support STATIC support/test_support.cpp reference/image_reference.cpp)
 target_include_directories(flexvo_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(flexvo_test_support PUBLIC flexvo_runtime flexvo_rigs GTest::gtest)
+target_link_libraries(flexvo_test_support PUBLIC flexvo_runtime flexvo_rigs opencv_imgcodecs
+  GTest::gtest)
 file(GLOB FLEXVO_REFERENCE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/reference/*.cpp)
 list(REMOVE_ITEM FLEXVO_REFERENCE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/reference/image_reference.cpp)
 add_library(flexvo_test_reference STATIC ${FLEXVO_REFERENCE_SOURCES})
@@ -44,6 +48,11 @@ flexvo_test_binary(flexvo_test_vo "vo" 900
 if(TARGET flexvo_run_outputs)
   flexvo_test_binary(flexvo_test_host "host" 300
     "flexvo_run_outputs;flexvo;flexvo_io;flexvo_eval" host)
+endif()
+# host_image_file.cpp writes PNG CRCs of its own.
+if(TARGET flexvo_test_host)
+  find_package(ZLIB REQUIRED)
+  target_link_libraries(flexvo_test_host PRIVATE ZLIB::ZLIB)
 endif()
 if(TARGET flexvo_cli)
   flexvo_test_binary(flexvo_test_cli "cli" 600 "flexvo;flexvo_io;flexvo_eval" cli)

@@ -3,6 +3,7 @@
 // name before --out is touched.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -95,6 +96,47 @@ TEST(CliVideo, MatchesTheFolderRunExactly) {
       EXPECT_EQ(read_text(from_video / f), want) << f << " (" << fps << ")";
     }
   }
+}
+
+// The shared libraries a run initialises, from the dynamic loader's own trace (glibc's
+// LD_DEBUG=libs: "calling init: PATH" once per library).
+std::vector<std::string> libraries_initialised(const std::string& args, std::string* text) {
+  EXPECT_EQ(test::run_command("LD_DEBUG=libs " + cli() + args, text), 0) << *text;
+  std::vector<std::string> libs;
+  std::istringstream in(*text);
+  for (std::string line; std::getline(in, line);) {
+    const size_t at = line.find("calling init: ");
+    if (at != std::string::npos) libs.push_back(line.substr(at + 14));
+  }
+  return libs;
+}
+
+bool any_contains(const std::vector<std::string>& libs, const std::string& part) {
+  return std::any_of(libs.begin(), libs.end(),
+                     [&](const std::string& l) { return l.find(part) != std::string::npos; });
+}
+
+// A run from image files loads neither OpenCV's imgcodecs nor its videoio (with what they pull
+// in, about 58 MiB of resident memory: vo/io/image_file.h); a video run loads videoio through
+// flexvo's capture module, found in the build tree.
+TEST(CliVideo, OnlyAVideoRunLoadsOpenCvVideoio) {
+  const VideoSequence& seq = sequence();
+  std::string text;
+  const auto folder_run = libraries_initialised(
+      " run " + seq.folder.string() + " --frames 0:3 --out " +
+          test::temp_dir("cli_video_libs_png").string() + kRunOptions,
+      &text);
+  EXPECT_TRUE(any_contains(folder_run, "libopencv_core")) << text;  // the trace is there
+  EXPECT_TRUE(any_contains(folder_run, "libpng16")) << text;
+  for (const char* lib : {"libopencv_imgcodecs", "libopencv_videoio", "libflexvo_capture", "libgdal",
+                          "libavcodec"})
+    EXPECT_FALSE(any_contains(folder_run, lib)) << lib;
+  const auto video_run = libraries_initialised(
+      " run --video " + seq.video_list() + " --rig " + (seq.folder / "rig.yaml").string() +
+          " --frames 0:3 --out " + test::temp_dir("cli_video_libs_mkv").string() + kRunOptions,
+      &text);
+  EXPECT_TRUE(any_contains(video_run, "lib/flexvo/libflexvo_capture.so")) << text;
+  EXPECT_TRUE(any_contains(video_run, "libopencv_videoio")) << text;
 }
 
 // Each problem is refused with its message, before the output folder exists.

@@ -6,7 +6,6 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <cerrno>
@@ -17,6 +16,7 @@
 
 #include "runtime/error.h"
 #include "tools/bench_util.h"
+#include "vo/io/image_file.h"
 #include "vo/io/pfm.h"
 #include "vo/io/trajectory_io.h"
 
@@ -492,10 +492,7 @@ size_t RunWriter::write_keyframe(const KeyframeEvent& e) {
   for (int c = 0; c < rig_.num_cameras(); ++c) {
     const std::string stem = frame_name(e.frame_index) + "_cam" + std::to_string(c);
     write_file_atomic(dir_ / "keyframes" / (stem + "_invdepth.pfm"), encode_pfm(e.inverse_depth[c]));
-    std::vector<uint8_t> png;
-    if (!cv::imencode(".png", preview(e.inverse_depth[c]), png, {cv::IMWRITE_PNG_COMPRESSION, 1}))
-      throw Error((dir_ / "keyframes" / (stem + "_invdepth.png")).string() +
-                  ": cannot encode the preview");
+    const std::vector<uint8_t> png = image_file::encode_png(preview(e.inverse_depth[c]), 1);
     write_file_atomic(dir_ / "keyframes" / (stem + "_invdepth.png"),
                       std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
     const auto& cam = rig_.cameras[c];

@@ -8,9 +8,10 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 packages=(cmake ninja-build g++ pkg-config libvulkan-dev mesa-vulkan-drivers
-  vulkan-validationlayers glslang-tools spirv-tools libeigen3-dev libopencv-dev
-  libopencv-videoio-dev gstreamer1.0-plugins-base librosbag-storage-dev libsensor-msgs-dev
-  libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev
+  vulkan-validationlayers glslang-tools spirv-tools libeigen3-dev libopencv-dev libpng-dev
+  libjpeg62-turbo-dev libopencv-videoio-dev gstreamer1.0-plugins-base librosbag-storage-dev
+  libsensor-msgs-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev
+  libbenchmark-dev
   python3-matplotlib python3-numpy python3-dev pybind11-dev python3-pytest
   libcpp-httplib-dev libjs-three chromium ${FLEXVO_EXTRA_PACKAGES:-})
 missing=()

@@ -7,4 +7,6 @@ add_executable(flexvo_example minimal_odometry.cpp)
 target_link_libraries(flexvo_example PRIVATE flexvo::flexvo flexvo::io)
 # A source of the embedding program's own (here a list of images) fed to the odometry.
 add_executable(flexvo_custom_source custom_source.cpp)
-target_link_libraries(flexvo_custom_source PRIVATE flexvo::flexvo flexvo::io)
+# It reads its images with OpenCV's imgcodecs, which flexvo itself does not link.
+find_package(OpenCV REQUIRED COMPONENTS imgcodecs)
+target_link_libraries(flexvo_custom_source PRIVATE flexvo::flexvo flexvo::io opencv_imgcodecs)

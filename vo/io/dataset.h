@@ -141,7 +141,7 @@ bool rosbag_input_available();
 
 // A ROS 1 bag with one image topic per camera of `rig`. Opening reads every message of the
 // topics once (header stamps, sizes and encodings: mono8, mono16, bgr8, rgb8, or any image
-// cv::imdecode reads in a CompressedImage) and pairs them across topics by header stamp within
+// PNG or JPEG in a CompressedImage, vo/io/image_file.h) and pairs them across topics by header stamp within
 // options.dataset.max_time_diff_ns, dropping messages without a partner on every topic (one
 // warning counts them); frame(i) then reads and decodes bundle i's messages. Throws
 // flexvo::Error naming the bag when it is missing or not a bag, when a topic is not in it (the

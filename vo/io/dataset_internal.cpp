@@ -1,9 +1,9 @@
 // The parts of the dataset readers every format shares (vo/io/dataset_internal.h).
 #include "vo/io/dataset_internal.h"
+#include "vo/io/image_file.h"
 
 #include <fstream>
 #include <iostream>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
@@ -80,9 +80,9 @@ cv::Mat to_gray8(cv::Mat img) {
 }
 
 cv::Mat read_gray(const fs::path& path, const CameraCalibration& cam) {
-  cv::Mat img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  if (img.empty())
-    throw Error(path.string() + ": cannot read image (missing, unreadable or not an image)");
+  std::string why;
+  cv::Mat img = image_file::read(path, &why);
+  if (img.empty()) throw Error(path.string() + ": cannot read image (" + why + ")");
   img = to_gray8(img);
   if (img.empty())
     throw Error(path.string() + ": unsupported image type (expected 8-bit gray or colour)");

@@ -1,4 +1,5 @@
-// The live camera source: one OpenCV VideoCapture per camera (V4L2 device or GStreamer pipeline),
+// The live camera source: one OpenCV VideoCapture per camera (V4L2 device or GStreamer pipeline;
+// in the capture module, capture_internal.h),
 // each read by a capture thread of its own into a bounded queue, frames paired across cameras by
 // timestamp (live_internal.h). Built without videoio, open_cameras refuses.
 #include <algorithm>
@@ -10,13 +11,9 @@
 #include <thread>
 
 #include "runtime/error.h"
+#include "vo/io/capture_internal.h"
 #include "vo/io/dataset_internal.h"
 #include "vo/io/live_internal.h"
-
-#ifdef FLEXVO_HAVE_VIDEOIO
-#include <opencv2/videoio.hpp>
-#include <opencv2/videoio/registry.hpp>
-#endif
 
 namespace fs = std::filesystem;
 
@@ -42,8 +39,8 @@ namespace {
 using live_detail::FrameQueues;
 using live_detail::TimedFrame;
 
-int api(CameraSource::Kind kind) {
-  return kind == CameraSource::Kind::kV4l2 ? cv::CAP_V4L2 : cv::CAP_GSTREAMER;
+capture::Api api(CameraSource::Kind kind) {
+  return kind == CameraSource::Kind::kV4l2 ? capture::Api::kV4l2 : capture::Api::kGstreamer;
 }
 
 std::string size_text(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
@@ -61,57 +58,50 @@ bool is_index(const std::string& spec) {
 }
 
 struct OpenedCamera {
-  std::unique_ptr<cv::VideoCapture> cap;
+  std::unique_ptr<capture::Capture> cap;
   double fps = 0;  // as the capture reports it; 0: unknown
 };
 
 OpenedCamera open_camera(const CameraSource& src, const CameraCalibration& calib) {
   OpenedCamera o;
-  o.cap = std::make_unique<cv::VideoCapture>();
   if (!camera_backend_available(src.kind)) {
     throw Error(src.name + ": this OpenCV has no " + camera_backend_name(src.kind) +
                 " video backend (cv::videoio_registry does not list it)");
   }
+  o.cap = capture::create();
   if (src.kind == CameraSource::Kind::kV4l2) {
     const std::string device = is_index(src.spec) ? "/dev/video" + src.spec : src.spec;
     std::error_code ec;
     if (!fs::exists(device, ec)) throw Error(src.name + ": " + device + ": no such V4L2 device");
-    try {
-      if (is_index(src.spec))
-        o.cap->open(std::stoi(src.spec), cv::CAP_V4L2);
-      else
-        o.cap->open(device, cv::CAP_V4L2);
-      // Ask for the calibrated size; what the device gives instead is checked below.
-      if (o.cap->isOpened()) {
-        o.cap->set(cv::CAP_PROP_FRAME_WIDTH, calib.width);
-        o.cap->set(cv::CAP_PROP_FRAME_HEIGHT, calib.height);
-      }
-    } catch (const cv::Exception&) {
-      // Reported below: OpenCV's own text says less than the device.
+    // A failure is reported below: OpenCV's own text says less than the device.
+    if (is_index(src.spec))
+      o.cap->open_index(std::stoi(src.spec), capture::Api::kV4l2);
+    else
+      o.cap->open_file(device, capture::Api::kV4l2);
+    // Ask for the calibrated size; what the device gives instead is checked below.
+    if (o.cap->opened()) {
+      o.cap->set(capture::Prop::kFrameWidth, calib.width);
+      o.cap->set(capture::Prop::kFrameHeight, calib.height);
     }
-    if (!o.cap->isOpened()) {
+    if (!o.cap->opened()) {
       throw Error(src.name + ": cannot open " + device +
                   " as a V4L2 camera (not a capture device, busy, or no permission)");
     }
   } else {
-    try {
-      o.cap->open(src.spec, cv::CAP_GSTREAMER);
-    } catch (const cv::Exception&) {
-      // As above.
-    }
-    if (!o.cap->isOpened()) {
+    o.cap->open_file(src.spec, capture::Api::kGstreamer);  // as above
+    if (!o.cap->opened()) {
       throw Error(src.name + ": cannot open the GStreamer pipeline '" + src.spec +
                   "' (an element, property or caps GStreamer does not know, or no appsink at "
                   "its end; OpenCV's warning above tells which)");
     }
   }
-  const int w = static_cast<int>(o.cap->get(cv::CAP_PROP_FRAME_WIDTH));
-  const int h = static_cast<int>(o.cap->get(cv::CAP_PROP_FRAME_HEIGHT));
+  const int w = static_cast<int>(o.cap->get(capture::Prop::kFrameWidth));
+  const int h = static_cast<int>(o.cap->get(capture::Prop::kFrameHeight));
   if (w > 0 && h > 0 && (w != calib.width || h != calib.height)) {
     throw Error(src.name + ": frames are " + size_text(w, h) + " but the calibration of " +
                 calib.name + " says " + size_text(calib.width, calib.height));
   }
-  const double fps = o.cap->get(cv::CAP_PROP_FPS);
+  const double fps = o.cap->get(capture::Prop::kFps);
   o.fps = std::isfinite(fps) && fps > 0 ? fps : 0;
   return o;
 }
@@ -128,7 +118,7 @@ struct Shared {
   std::string error;  // the first capture failure
 };
 
-void capture_loop(const std::shared_ptr<Shared>& s, size_t cam, cv::VideoCapture& cap,
+void capture_loop(const std::shared_ptr<Shared>& s, size_t cam, capture::Capture& cap,
                   const CameraSource& src, const CameraCalibration& calib, double fps) {
   auto fail = [&](const std::string& what) {
     std::lock_guard lock(s->error_mutex);
@@ -136,12 +126,7 @@ void capture_loop(const std::shared_ptr<Shared>& s, size_t cam, cv::VideoCapture
   };
   const bool v4l2 = src.kind == CameraSource::Kind::kV4l2;
   for (int64_t k = 0; !s->stop; ++k) {
-    bool grabbed = false;
-    try {
-      grabbed = cap.grab();
-    } catch (const cv::Exception&) {
-      grabbed = false;  // a device gone: the camera has ended
-    }
+    const bool grabbed = cap.grab();  // false also for a device gone: the camera has ended
     if (!grabbed || s->stop) break;
     const int64_t grabbed_ns = steady_now_ns();
     int64_t t = grabbed_ns;
@@ -150,17 +135,12 @@ void capture_loop(const std::shared_ptr<Shared>& s, size_t cam, cv::VideoCapture
     } else if (v4l2) {
       // The driver's timestamp where it gives one on the steady clock's timeline (V4L2's
       // CLOCK_MONOTONIC); a driver with another clock would not pair with the other cameras.
-      const double ms = cap.get(cv::CAP_PROP_POS_MSEC);
+      const double ms = cap.get(capture::Prop::kPosMsec);
       const int64_t driver_ns = std::isfinite(ms) ? std::llround(ms * 1e6) : 0;
       if (driver_ns > 0 && std::llabs(driver_ns - grabbed_ns) < 1'000'000'000) t = driver_ns;
     }
     cv::Mat img;
-    bool retrieved = false;
-    try {
-      retrieved = cap.retrieve(img) && !img.empty();
-    } catch (const cv::Exception&) {
-      retrieved = false;
-    }
+    const bool retrieved = cap.retrieve(img) && !img.empty();
     if (!retrieved) {
       fail("cannot decode frame " + std::to_string(k));
       break;
@@ -326,7 +306,7 @@ class LiveDataset final : public Dataset {
   Rig rig_;
   LiveOptions options_;
   fs::path root_;
-  std::vector<std::unique_ptr<cv::VideoCapture>> caps_;  // until the threads take them
+  std::vector<std::unique_ptr<capture::Capture>> caps_;  // until the threads take them
   int64_t tolerance_ns_ = 0;
   std::shared_ptr<Shared> shared_;
   std::vector<std::thread> threads_;
@@ -340,7 +320,7 @@ class LiveDataset final : public Dataset {
 }  // namespace
 
 bool camera_backend_available(CameraSource::Kind kind) {
-  return cv::videoio_registry::hasBackend(static_cast<cv::VideoCaptureAPIs>(api(kind)));
+  return capture::has_backend(api(kind));
 }
 
 std::unique_ptr<Dataset> open_cameras(const std::vector<CameraSource>& cameras, const Rig& rig,

@@ -4,12 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "runtime/error.h"
 #include "vo/io/dataset_internal.h"
+#include "vo/io/image_file.h"
 #include "vo/io/trajectory_io.h"
 
 #ifdef FLEXVO_HAVE_ROSBAG
@@ -155,10 +155,11 @@ class RosbagDataset final : public dataset_detail::ImageDataset {
     BagImage m = file_->read(cam, k);
     cv::Mat gray;
     if (m.compressed) {
-      const cv::Mat img = cv::imdecode(m.data, cv::IMREAD_UNCHANGED);
+      std::string why;
+      const cv::Mat img = image_file::decode(m.data.data(), m.data.size(), &why);
       if (img.empty()) {
         throw Error(where(cam, k, m.stamp_ns) + ": cannot decode the compressed image (format '" +
-                    m.encoding + "')");
+                    m.encoding + "': " + why + ")");
       }
       gray = dataset_detail::to_gray8(img);
       if (gray.empty()) {

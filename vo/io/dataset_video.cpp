@@ -1,18 +1,15 @@
-// Reader of video files, one per camera (OpenCV's VideoCapture): frames paired in lockstep,
-// timestamps from the container or from a frame rate. Built without videoio, open_video refuses.
+// Reader of video files, one per camera (OpenCV's VideoCapture, in the capture module:
+// capture_internal.h): frames paired in lockstep, timestamps from the container or from a frame
+// rate. Built without videoio, open_video refuses.
 #include <cmath>
 #include <functional>
 #include <iostream>
 #include <memory>
 
 #include "runtime/error.h"
+#include "vo/io/capture_internal.h"
 #include "vo/io/dataset_internal.h"
 #include "vo/io/trajectory_io.h"
-
-#ifdef FLEXVO_HAVE_VIDEOIO
-#include <opencv2/videoio.hpp>
-#include <opencv2/videoio/registry.hpp>
-#endif
 
 namespace fs = std::filesystem;
 
@@ -48,18 +45,14 @@ std::string size_text(int w, int h) { return std::to_string(w) + "x" + std::to_s
 
 // FFmpeg where this OpenCV has it, so that every file goes through the same demuxer whatever
 // OpenCV's order of backends (Debian's also has GStreamer); any other backend otherwise.
-int backend() {
-  return cv::videoio_registry::hasBackend(cv::CAP_FFMPEG) ? cv::CAP_FFMPEG : cv::CAP_ANY;
+capture::Api backend() {
+  return capture::has_backend(capture::Api::kFfmpeg) ? capture::Api::kFfmpeg : capture::Api::kAny;
 }
 
-std::unique_ptr<cv::VideoCapture> open_capture(const fs::path& path) {
-  auto cap = std::make_unique<cv::VideoCapture>();
-  try {
-    cap->open(path.string(), backend());
-  } catch (const cv::Exception&) {
-    // Reported below as unreadable: OpenCV's own text says less than the path.
-  }
-  if (!cap->isOpened()) {
+std::unique_ptr<capture::Capture> open_capture(const fs::path& path) {
+  auto cap = capture::create();
+  // A failure is reported as unreadable: OpenCV's own text says less than the path.
+  if (!cap->open_file(path.string(), backend()) || !cap->opened()) {
     throw Error(path.string() +
                 ": cannot read video (not a video, or a container or codec this OpenCV and "
                 "FFmpeg do not read)");
@@ -165,7 +158,7 @@ class VideoDataset final : public Dataset {
         if (!cap->retrieve(img)) break;
         checked_gray(img, cam, 0);
       }
-      t.push_back(std::llround(cap->get(cv::CAP_PROP_POS_MSEC) * 1e6));
+      t.push_back(std::llround(cap->get(capture::Prop::kPosMsec) * 1e6));
     }
     if (t.empty())
       throw Error(videos_[cam].string() + ": cannot read video (no frame could be decoded)");
@@ -198,7 +191,7 @@ class VideoDataset final : public Dataset {
   std::vector<int64_t> times_;
   // The decoding cursor: frame(i) is const for the caller, and the reader is used from one
   // thread like the rest of a run.
-  mutable std::vector<std::unique_ptr<cv::VideoCapture>> caps_;
+  mutable std::vector<std::unique_ptr<capture::Capture>> caps_;
   mutable size_t next_ = 0;
 };
 

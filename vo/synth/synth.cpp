@@ -9,12 +9,12 @@
 #include <cstdio>
 #include <fstream>
 #include <future>
-#include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <sstream>
 
 #include "rigs/rig_model.h"
 #include "runtime/error.h"
+#include "vo/io/image_file.h"
 #include "vo/io/pfm.h"
 #include "vo/io/trajectory_io.h"
 #include "vo/synth/synth_motion.h"
@@ -439,11 +439,9 @@ SynthResult write_sequence(const SynthOptions& o, const std::filesystem::path& o
     if (pending.valid()) pending.get();
     pending = std::async(std::launch::async, [&out, &o, k, n_cam, images = std::move(images),
                                               depths = std::move(depths)]() {
-      const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 1};
       for (int c = 0; c < n_cam; ++c) {
-        const auto img = out / ("image_" + std::to_string(c)) / frame_name(k, "png");
-        if (!cv::imwrite(img.string(), images[c], png))
-          throw Error(img.string() + ": cannot write image");
+        image_file::write_png(out / ("image_" + std::to_string(c)) / frame_name(k, "png"),
+                              images[c], 1);
         if (o.write_depth)
           write_pfm(out / ("depth_" + std::to_string(c)) / frame_name(k, "pfm"), depths[c]);
       }
