@@ -134,6 +134,8 @@ TEST_F(ImageFiles, BadFilesAreRefusedWithWhatIsWrong) {
   std::string why;
   EXPECT_TRUE(image_file::read(dir_ / "missing.png", &why).empty());
   EXPECT_EQ(why, "no such file");
+  EXPECT_TRUE(image_file::read(dir_, &why).empty());
+  EXPECT_EQ(why, "not a regular file (a folder?)");
   EXPECT_EQ(why_of({}), "empty file");
   EXPECT_EQ(why_of({'G', 'I', 'F', '8', '9', 'a', 1, 0}), "not a PNG, JPEG or binary PGM/PPM image");
   EXPECT_EQ(why_of({'P', '2', '\n', '2', ' ', '2', '\n', '2', '5', '5', '\n'}),

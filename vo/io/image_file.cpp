@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
-#include <iterator>
 
 // jpeglib.h needs size_t and FILE declared first.
 #include <jpeglib.h>
@@ -249,12 +248,19 @@ cv::Mat decode(const uint8_t* data, size_t size, std::string* why) {
 
 cv::Mat read(const fs::path& path, std::string* why) {
   std::error_code ec;
-  if (!fs::exists(path, ec)) return fail(why, "no such file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return fail(why, "cannot open the file (permissions?)");
-  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                                   std::istreambuf_iterator<char>());
-  if (in.bad()) return fail(why, "cannot read the file");
+  const fs::file_status st = fs::status(path, ec);
+  if (!fs::exists(st)) return fail(why, "no such file");
+  if (!fs::is_regular_file(st)) return fail(why, "not a regular file (a folder?)");
+  // stdio rather than a stream: libstdc++'s filebuf throws on a read error.
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return fail(why, "cannot open the file (permissions?)");
+  std::vector<uint8_t> bytes;
+  uint8_t chunk[65536];
+  for (size_t n; (n = std::fread(chunk, 1, sizeof chunk, f)) > 0;)
+    bytes.insert(bytes.end(), chunk, chunk + n);
+  const bool failed = std::ferror(f) != 0;
+  std::fclose(f);
+  if (failed) return fail(why, "cannot read the file");
   return decode(bytes.data(), bytes.size(), why);
 }
 
