@@ -3,12 +3,12 @@
 // cv::imread(IMREAD_UNCHANGED) gives, pixel for pixel; our PNGs decode in OpenCV to what was
 // written; damaged and foreign files are refused with what is wrong.
 #include <gtest/gtest.h>
+#include <zlib.h>
 
 #include <fstream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <zlib.h>
 
 #include "support/test_support.h"
 #include "vo/io/image_file.h"
@@ -137,7 +137,8 @@ TEST_F(ImageFiles, BadFilesAreRefusedWithWhatIsWrong) {
   EXPECT_TRUE(image_file::read(dir_, &why).empty());
   EXPECT_EQ(why, "not a regular file (a folder?)");
   EXPECT_EQ(why_of({}), "empty file");
-  EXPECT_EQ(why_of({'G', 'I', 'F', '8', '9', 'a', 1, 0}), "not a PNG, JPEG or binary PGM/PPM image");
+  EXPECT_EQ(why_of({'G', 'I', 'F', '8', '9', 'a', 1, 0}),
+            "not a PNG, JPEG or binary PGM/PPM image");
   EXPECT_EQ(why_of({'P', '2', '\n', '2', ' ', '2', '\n', '2', '5', '5', '\n'}),
             "not a PNG, JPEG or binary PGM/PPM image");  // ASCII PGM
 

@@ -12,20 +12,28 @@ using flexvo::capture::Prop;
 
 int cv_api(Api api) {
   switch (api) {
-    case Api::kFfmpeg: return cv::CAP_FFMPEG;
-    case Api::kV4l2: return cv::CAP_V4L2;
-    case Api::kGstreamer: return cv::CAP_GSTREAMER;
-    case Api::kAny: break;
+    case Api::kFfmpeg:
+      return cv::CAP_FFMPEG;
+    case Api::kV4l2:
+      return cv::CAP_V4L2;
+    case Api::kGstreamer:
+      return cv::CAP_GSTREAMER;
+    case Api::kAny:
+      break;
   }
   return cv::CAP_ANY;
 }
 
 int cv_prop(Prop p) {
   switch (p) {
-    case Prop::kPosMsec: return cv::CAP_PROP_POS_MSEC;
-    case Prop::kFrameWidth: return cv::CAP_PROP_FRAME_WIDTH;
-    case Prop::kFrameHeight: return cv::CAP_PROP_FRAME_HEIGHT;
-    case Prop::kFps: return cv::CAP_PROP_FPS;
+    case Prop::kPosMsec:
+      return cv::CAP_PROP_POS_MSEC;
+    case Prop::kFrameWidth:
+      return cv::CAP_PROP_FRAME_WIDTH;
+    case Prop::kFrameHeight:
+      return cv::CAP_PROP_FRAME_HEIGHT;
+    case Prop::kFps:
+      return cv::CAP_PROP_FPS;
   }
   return -1;
 }

@@ -10,9 +10,10 @@
 
 // jpeglib.h needs size_t and FILE declared first.
 #include <jpeglib.h>
-#include <opencv2/imgproc.hpp>
 #include <png.h>
 #include <zlib.h>
+
+#include <opencv2/imgproc.hpp>
 
 #include "runtime/error.h"
 
@@ -81,7 +82,8 @@ bool decode_png_into(const uint8_t* data, size_t size, Decoded* out) {
   png_infop info = png_create_info_struct(png);
   if (!info || setjmp(err.jump)) {
     png_destroy_read_struct(&png, info ? &info : nullptr, nullptr);
-    out->error = "damaged PNG: " + (err.message.empty() ? std::string("out of memory") : err.message);
+    out->error =
+        "damaged PNG: " + (err.message.empty() ? std::string("out of memory") : err.message);
     return false;
   }
   png_set_read_fn(png, &src, png_read_from_memory);
