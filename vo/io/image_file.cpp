@@ -30,10 +30,24 @@ cv::Mat fail(std::string* why, const std::string& what) {
 // A header may claim any size (a PNG's IDAT of a few KB inflates to gigabytes of zeros): a
 // decoded image above this is refused before anything is allocated.
 constexpr double kMaxImageBytes = 1024.0 * 1024.0 * 1024.0;
-std::string too_large(double w, double h, int channels, int bytes_per_sample) {
-  if (w * h * channels * bytes_per_sample <= kMaxImageBytes) return {};
-  return "image of " + std::to_string(int64_t(w)) + "x" + std::to_string(int64_t(h)) +
-         " is too large (more than 1 GiB decoded)";
+// True (and the reason in *error) for an image above kMaxImageBytes.
+bool too_large(double w, double h, int channels, int bytes_per_sample, std::string* error) {
+  if (w * h * channels * bytes_per_sample <= kMaxImageBytes) return false;
+  *error = "image of " + std::to_string(int64_t(w)) + "x" + std::to_string(int64_t(h)) +
+           " is too large (more than 1 GiB decoded)";
+  return true;
+}
+
+// Allocates the decoded image; false (and the reason) where memory runs out. No exception may
+// cross libpng's or libjpeg's frames.
+bool allocate(cv::Mat* image, int rows, int cols, int type, std::string* error) {
+  try {
+    image->create(rows, cols, type);
+    return true;
+  } catch (...) {
+    *error = "out of memory for an image of " + std::to_string(cols) + "x" + std::to_string(rows);
+    return false;
+  }
 }
 
 // ---- PNG ----
@@ -104,13 +118,13 @@ bool decode_png_into(const uint8_t* data, size_t size, Decoded* out) {
   const png_uint_32 w = png_get_image_width(png, info), h = png_get_image_height(png, info);
   if ((channels != 1 && channels != 3) || (out_depth != 8 && out_depth != 16))
     png_error(png, "unsupported sample layout");
-  const std::string large = too_large(w, h, channels, out_depth / 8);
-  if (!large.empty()) {
+  // Nothing with a destructor is made in this function after setjmp (a longjmp would skip it).
+  if (too_large(w, h, channels, out_depth / 8, &out->error) ||
+      !allocate(&out->image, int(h), int(w),
+                CV_MAKETYPE(out_depth == 16 ? CV_16U : CV_8U, channels), &out->error)) {
     png_destroy_read_struct(&png, &info, nullptr);
-    out->error = large;
     return false;
   }
-  out->image.create(int(h), int(w), CV_MAKETYPE(out_depth == 16 ? CV_16U : CV_8U, channels));
   out->rows.resize(h);
   for (png_uint_32 y = 0; y < h; ++y) out->rows[y] = out->image.ptr<uint8_t>(int(y));
   png_read_image(png, out->rows.data());
@@ -168,16 +182,13 @@ bool decode_jpeg_into(const uint8_t* data, size_t size, Decoded* out) {
   // Grey stays grey; colour comes as BGR, as cv::imread gives it.
   cinfo.out_color_space = cinfo.jpeg_color_space == JCS_GRAYSCALE ? JCS_GRAYSCALE : JCS_EXT_BGR;
   jpeg_calc_output_dimensions(&cinfo);
-  const std::string large =
-      too_large(cinfo.output_width, cinfo.output_height, cinfo.output_components, 1);
-  if (!large.empty()) {
+  if (too_large(cinfo.output_width, cinfo.output_height, cinfo.output_components, 1, &out->error) ||
+      !allocate(&out->image, int(cinfo.output_height), int(cinfo.output_width),
+                CV_8UC(int(cinfo.output_components)), &out->error)) {
     jpeg_destroy_decompress(&cinfo);
-    out->error = large;
     return false;
   }
   jpeg_start_decompress(&cinfo);
-  out->image.create(int(cinfo.output_height), int(cinfo.output_width),
-                    CV_8UC(int(cinfo.output_components)));
   while (cinfo.output_scanline < cinfo.output_height) {
     JSAMPROW row = out->image.ptr<JSAMPLE>(int(cinfo.output_scanline));
     jpeg_read_scanlines(&cinfo, &row, 1);
@@ -211,13 +222,16 @@ cv::Mat decode_pnm(const uint8_t* data, size_t size, std::string* why) {
     return fail(why, "damaged PGM/PPM header (size or maximum value out of range)");
   const int channels = colour ? 3 : 1;
   const bool wide = maxval > 255;
-  const std::string large = too_large(double(w), double(h), channels, wide ? 2 : 1);
-  if (!large.empty()) return fail(why, large);
+  std::string large;
+  if (too_large(double(w), double(h), channels, wide ? 2 : 1, &large)) return fail(why, large);
   const size_t need = size_t(w) * size_t(h) * channels * (wide ? 2 : 1);
   if (size - at < need)
     return fail(why, "PGM/PPM holds " + std::to_string(size - at) + " bytes of samples for " +
                          std::to_string(need) + " (truncated)");
-  cv::Mat image(int(h), int(w), CV_MAKETYPE(wide ? CV_16U : CV_8U, channels));
+  cv::Mat image;
+  std::string no_memory;
+  if (!allocate(&image, int(h), int(w), CV_MAKETYPE(wide ? CV_16U : CV_8U, channels), &no_memory))
+    return fail(why, no_memory);
   const uint8_t* p = data + at;
   for (int y = 0; y < image.rows; ++y) {
     if (wide) {
