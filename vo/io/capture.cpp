@@ -23,16 +23,21 @@ const ModuleTable& module() {
 
 namespace {
 
-// Where the module may be, in order: relative to the binary this code runs in (an install moved
-// to another prefix: BINDIR/FLEXVO_CAPTURE_MODULE_FROM_BINDIR), the build tree, the install
-// prefix configured at build time.
+// Where the module may be, in order: relative to the running program (an install moved to
+// another prefix: BINDIR/FLEXVO_CAPTURE_MODULE_FROM_BINDIR, from /proc/self/exe, since a program
+// started through PATH has no directory in its own name), beside a shared flexvo library that
+// holds this code (LIBDIR/flexvo/), the build tree, the install prefix configured at build time.
 std::vector<fs::path> candidates() {
   std::vector<fs::path> out;
+  const fs::path file = fs::path(FLEXVO_CAPTURE_MODULE_BUILD).filename();
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec && exe.is_absolute())
+    out.push_back(exe.parent_path() / FLEXVO_CAPTURE_MODULE_FROM_BINDIR);
   Dl_info info{};
-  if (dladdr(reinterpret_cast<void*>(&module), &info) && info.dli_fname && *info.dli_fname) {
-    std::error_code ec;
-    const fs::path self = fs::weakly_canonical(fs::path(info.dli_fname), ec);
-    if (!ec) out.push_back(self.parent_path() / FLEXVO_CAPTURE_MODULE_FROM_BINDIR);
+  if (dladdr(reinterpret_cast<void*>(&module), &info) && info.dli_fname) {
+    const fs::path self(info.dli_fname);
+    if (self.is_absolute() && self != exe) out.push_back(self.parent_path() / "flexvo" / file);
   }
   out.emplace_back(FLEXVO_CAPTURE_MODULE_BUILD);
   out.emplace_back(FLEXVO_CAPTURE_MODULE_INSTALL);
