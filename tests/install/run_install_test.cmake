@@ -89,6 +89,30 @@ if(NOT custom_out STREQUAL out)
   message(FATAL_ERROR "the custom-source example's poses differ from the dataset reader's")
 endif()
 
+# The capture module, where this build has video input: the installed flexvo finds its own
+# (relative to the program, not the build tree's, which comes later in its search) when a camera
+# opens; the dynamic loader's trace says which file it initialised. Two videotestsrc cameras of
+# the sequence's size, three frames each.
+file(GLOB capture_module ${WORK_DIR}/prefix/lib*/flexvo/libflexvo_capture.so
+     ${WORK_DIR}/prefix/lib*/*/flexvo/libflexvo_capture.so)
+if(capture_module)
+  set(cam "videotestsrc num-buffers=3 ! video/x-raw,format=GRAY8,width=310,height=94,framerate=10/1 ! appsink sync=false")
+  execute_process(COMMAND ${CMAKE_COMMAND} -E env LD_DEBUG=libs
+                  ${WORK_DIR}/prefix/bin/flexvo run --gstreamer ${cam} --gstreamer ${cam}
+                  --rig ${WORK_DIR}/seq/rig.yaml --rig-model rigid --pairs L2L+S --quiet
+                  --out ${WORK_DIR}/live
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(rc)
+    string(REGEX MATCH "error: [^\n]*" said "${err}")
+    message(FATAL_ERROR "the installed flexvo with two test cameras exited with ${rc}: ${said}")
+  endif()
+  if(NOT err MATCHES "calling init: ${WORK_DIR}/prefix/bin/\\.\\./lib[^\n]*/flexvo/libflexvo_capture\\.so")
+    string(REGEX MATCH "calling init: [^\n]*libflexvo_capture[^\n]*" said "${err}")
+    message(FATAL_ERROR "the installed flexvo did not load the installed capture module (${said})")
+  endif()
+  message(STATUS "the installed flexvo loaded ${capture_module} for its cameras")
+endif()
+
 # The Python module, where this build has one: installed into FLEXVO_PYTHON_INSTALL_DIR under the
 # prefix, and importable from there.
 if(PYTHON_DIR)
