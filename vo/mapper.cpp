@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 
 #include "runtime/error.h"
 #include "runtime/image_ops.h"
@@ -401,7 +402,11 @@ void Mapper::record_regularise() {
                    regularise_.groups_for(max_w_,
                                           (max_h_ + FLEXVO_REGULARISE_ROWS - 1) / FLEXVO_REGULARISE_ROWS,
                                           static_cast<uint32_t>(cams_.size())));
-  stream_.copy(state_tmp_, state_, size_t(total_px_) * sizeof(gpu::DepthState));
+  // The output becomes the state: the buffers swap roles (the recorded dispatch keeps the
+  // handles it was given) instead of a copy of every state back (14.5 MB at KITTI's size). The
+  // old states are overwritten whole before they are read again (every pixel of every camera
+  // here, the fill in record_propagate).
+  std::swap(state_, state_tmp_);
   stream_.end_stage();
 }
 
@@ -444,7 +449,7 @@ void Mapper::record_propagate(const Eigen::Isometry3d& rignew_from_rigk,
     if (c == 0) stream_.dispatch(prop_write_, buffers, params[c], groups);
     else stream_.dispatch_concurrent(prop_write_, buffers, params[c], groups);
   }
-  stream_.copy(state_tmp_, state_, size_t(total_px_) * sizeof(gpu::DepthState));
+  std::swap(state_, state_tmp_);  // as in record_regularise
   stream_.end_stage();
   key_cam_from_rig_ = cam_from_rig_new;
 }
