@@ -1,5 +1,6 @@
 // libflexvo_capture.so: OpenCV's VideoCapture behind capture::Capture (capture_internal.h). Only
 // this module links OpenCV's videoio; nothing may throw out of it.
+#include <iterator>
 #include <opencv2/videoio.hpp>
 #include <opencv2/videoio/registry.hpp>
 
@@ -10,33 +11,14 @@ namespace {
 using flexvo::capture::Api;
 using flexvo::capture::Prop;
 
-int cv_api(Api api) {
-  switch (api) {
-    case Api::kFfmpeg:
-      return cv::CAP_FFMPEG;
-    case Api::kV4l2:
-      return cv::CAP_V4L2;
-    case Api::kGstreamer:
-      return cv::CAP_GSTREAMER;
-    case Api::kAny:
-      break;
-  }
-  return cv::CAP_ANY;
-}
-
-int cv_prop(Prop p) {
-  switch (p) {
-    case Prop::kPosMsec:
-      return cv::CAP_PROP_POS_MSEC;
-    case Prop::kFrameWidth:
-      return cv::CAP_PROP_FRAME_WIDTH;
-    case Prop::kFrameHeight:
-      return cv::CAP_PROP_FRAME_HEIGHT;
-    case Prop::kFps:
-      return cv::CAP_PROP_FPS;
-  }
-  return -1;
-}
+// OpenCV's numbers for capture::Api and capture::Prop, indexed by their values (0..3).
+constexpr int kCvApi[] = {cv::CAP_ANY, cv::CAP_FFMPEG, cv::CAP_V4L2, cv::CAP_GSTREAMER};
+constexpr int kCvProp[] = {cv::CAP_PROP_POS_MSEC, cv::CAP_PROP_FRAME_WIDTH,
+                           cv::CAP_PROP_FRAME_HEIGHT, cv::CAP_PROP_FPS};
+static_assert(int(Api::kGstreamer) + 1 == int(std::size(kCvApi)));
+static_assert(int(Prop::kFps) + 1 == int(std::size(kCvProp)));
+int cv_api(Api api) { return kCvApi[int(api)]; }
+int cv_prop(Prop p) { return kCvProp[int(p)]; }
 
 class OpenCvCapture final : public flexvo::capture::Capture {
  public:
