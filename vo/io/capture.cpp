@@ -2,6 +2,7 @@
 // of this build's ABI.
 #include <dlfcn.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <mutex>
 #include <vector>
@@ -41,14 +42,20 @@ std::vector<fs::path> candidates() {
   }
   out.emplace_back(FLEXVO_CAPTURE_MODULE_BUILD);
   out.emplace_back(FLEXVO_CAPTURE_MODULE_INSTALL);
-  return out;
+  // Each place once (an install in its configured prefix is found both ways).
+  std::vector<fs::path> unique;
+  for (const fs::path& p : out) {
+    const fs::path n = p.lexically_normal();
+    if (std::find(unique.begin(), unique.end(), n) == unique.end()) unique.push_back(n);
+  }
+  return unique;
 }
 
 const ModuleTable* load(std::string* tried) {
   for (const fs::path& p : candidates()) {
     std::error_code ec;
     if (!fs::is_regular_file(p, ec)) {
-      *tried += "\n  " + p.lexically_normal().string() + ": not there";
+      *tried += "\n  " + p.string() + ": not there";
       continue;
     }
     // Never closed: a capture thread may outlive its reader (dataset_live.cpp).
