@@ -271,6 +271,8 @@ cv::Mat read(const fs::path& path, std::string* why) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) return fail(why, "cannot open the file (permissions?)");
   std::vector<uint8_t> bytes;
+  const uintmax_t known = fs::file_size(path, ec);
+  if (!ec && known < (uintmax_t(1) << 32)) bytes.reserve(size_t(known));  // else it grows
   uint8_t chunk[65536];
   for (size_t n; (n = std::fread(chunk, 1, sizeof chunk, f)) > 0;)
     bytes.insert(bytes.end(), chunk, chunk + n);
