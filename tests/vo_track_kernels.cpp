@@ -232,6 +232,60 @@ INSTANTIATE_TEST_SUITE_P(Levels, TrackKernelParity,
 // A frame uploaded for some cameras only (what the odometry does between keyframes): the
 // others hold no image of it and say so, tracking reads the uploaded ones exactly as from a
 // frame uploaded whole, and upload_rest completes it to the same pyramids.
+// The pan settling selects one keyframe's points from a dozen depths; KeyframeImageCache keeps
+// the images' part of the selection between the calls. The points must be those of a selection
+// without it, for another depth, and for a new upload into the same GpuFrame (whose serial tells
+// the cache that its copy is stale).
+TEST(KeyframePoints, ImageCacheGivesTheSamePoints) {
+  auto& ctx = test::context();
+  const int W = 173, Hh = 131;
+  const Rig rig = test_rig(2, W, Hh);
+  vk::ImageOps ops(ctx);
+  vk::Stream stream(ctx);
+  GpuFrame keyframe(ctx, ops, rig, 3);
+  keyframe.upload_and_record(stream, {noise_image(W, Hh, 1), noise_image(W, Hh, 2)});
+  stream.submit_and_wait();
+  const uint64_t first_serial = keyframe.upload_serial(0);
+  EXPECT_NE(first_serial, 0u);
+  EXPECT_NE(keyframe.upload_serial(1), first_serial);
+  std::vector<cv::Mat> depth = {depth_field(W, Hh, 0), depth_field(W, Hh, 1)};
+  std::vector<cv::Mat> other = {depth[0].clone(), depth[1].clone()};
+  for (int c = 0; c < 2; ++c)  // another depth: a band without estimates, the rest scaled
+    for (int y = 0; y < Hh; ++y)
+      for (int x = 0; x < W; ++x)
+        other[c].at<float>(y, x) = x > 40 && x < 90 ? NAN : 1.3f * depth[c].at<float>(y, x);
+  auto expect_same = [](const KeyframePoints& a, const KeyframePoints& b, const char* what) {
+    ASSERT_EQ(a.pixels().size(), b.pixels().size()) << what;
+    EXPECT_GT(a.pixels().size(), 1000u) << what;
+    size_t diff = 0;
+    for (size_t i = 0; i < a.pixels().size(); ++i) {
+      const auto &p = a.pixels()[i], &q = b.pixels()[i];
+      diff += p.x != q.x || p.y != q.y || p.inv_depth != q.inv_depth || p.intensity != q.intensity;
+    }
+    EXPECT_EQ(diff, 0u) << what;
+    for (int c = 0; c < a.num_cameras(); ++c)
+      for (int l = 0; l < a.num_levels(); ++l) EXPECT_EQ(a.count(c, l), b.count(c, l)) << what;
+  };
+  KeyframeImageCache cache;
+  expect_same(KeyframePoints(ctx, keyframe, depth, {}, {}, &cache),
+              KeyframePoints(ctx, keyframe, depth, {}, {}), "first call");
+  ASSERT_EQ(cache.cameras.size(), 2u);
+  EXPECT_EQ(cache.cameras[0].serial, first_serial);
+  expect_same(KeyframePoints(ctx, keyframe, other, {}, {}, &cache),
+              KeyframePoints(ctx, keyframe, other, {}, {}), "another depth");
+  keyframe.upload_and_record(stream, {noise_image(W, Hh, 3), noise_image(W, Hh, 4)});
+  stream.submit_and_wait();
+  EXPECT_GT(keyframe.upload_serial(0), first_serial);
+  const KeyframePoints fresh(ctx, keyframe, depth, {}, {});
+  expect_same(KeyframePoints(ctx, keyframe, depth, {}, {}, &cache), fresh, "a new upload");
+  EXPECT_EQ(cache.cameras[0].serial, keyframe.upload_serial(0));
+  PointSelectOptions coarser;
+  coarser.block_size = 32;
+  expect_same(KeyframePoints(ctx, keyframe, depth, coarser, {}, &cache),
+              KeyframePoints(ctx, keyframe, depth, coarser, {}), "other grid options");
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
+}
+
 TEST(GpuFrame, CamerasLeftOutHoldNoImageUntilUploaded) {
   auto& ctx = test::context();
   const int W = 97, Hh = 61;

@@ -1,6 +1,7 @@
 // Device frames: pyramids per camera.
 #include "vo/frame.h"
 
+#include <atomic>
 #include <cmath>
 #include <sstream>
 #include <string>
@@ -64,6 +65,7 @@ GpuFrame::GpuFrame(vk::Context& ctx, const vk::ImageOps& ops, const Rig& rig, in
     intrinsics_.push_back(pinhole_levels(cam, levels));
   }
   uploaded_.assign(pyramids_.size(), false);
+  serials_.assign(pyramids_.size(), 0);
 }
 
 size_t GpuFrame::upload_and_record(vk::Stream& stream, const std::vector<cv::Mat>& images,
@@ -104,6 +106,8 @@ size_t GpuFrame::upload_camera(vk::Stream& stream, size_t cam, const cv::Mat& im
   ops_.upload_u8(pyramids_[cam], image.ptr<uint8_t>(), static_cast<uint32_t>(image.step[0]));
   ops_.record_build(stream, pyramids_[cam]);
   uploaded_[cam] = true;
+  static std::atomic<uint64_t> next_serial{1};
+  serials_[cam] = next_serial++;
   return image.total() * image.elemSize();
 }
 

@@ -58,6 +58,9 @@ class GpuFrame {
   int num_cameras() const { return static_cast<int>(pyramids_.size()); }
   int num_levels() const { return levels_; }
   bool uploaded(int cam) const { return uploaded_.at(cam); }
+  // A number for the image camera `cam` holds, unique among every upload of every GpuFrame of
+  // the process (0: none yet): equal serials, equal pyramids.
+  uint64_t upload_serial(int cam) const { return serials_.at(cam); }
   // Camera `cam`'s pyramid; throws flexvo::Error unless it holds this frame's image.
   const vk::GpuPyramid& pyramid(int cam) const;
   // Its sizes and offsets only, uploaded or not (its buffers may hold another frame's image).
@@ -69,6 +72,7 @@ class GpuFrame {
   int levels_;
   std::vector<vk::GpuPyramid> pyramids_;
   std::vector<bool> uploaded_;  // per camera: holds the last upload's image
+  std::vector<uint64_t> serials_;
   size_t upload_camera(vk::Stream& stream, size_t cam, const cv::Mat& image);
   std::vector<std::vector<PinholeLevel>> intrinsics_;
 };

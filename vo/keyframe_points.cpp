@@ -21,7 +21,8 @@ HostPyramid download_pyramid(const vk::GpuPyramid& pyramid) {
 KeyframePoints::KeyframePoints(vk::Context& ctx, const GpuFrame& keyframe,
                                const std::vector<cv::Mat>& inv_depth_per_cam,
                                const PointSelectOptions& options,
-                               const std::vector<cv::Mat>& var_per_cam) {
+                               const std::vector<cv::Mat>& var_per_cam,
+                               KeyframeImageCache* cache) {
   const int cams = keyframe.num_cameras(), levels = keyframe.num_levels();
   if (static_cast<int>(inv_depth_per_cam.size()) != cams)
     throw Error("keyframe inverse depth: " + std::to_string(inv_depth_per_cam.size()) +
@@ -50,18 +51,38 @@ KeyframePoints::KeyframePoints(vk::Context& ctx, const GpuFrame& keyframe,
                     std::to_string(depth.cols) + "x" + std::to_string(depth.rows));
     }
   }
+  KeyframeImageCache local;
+  if (!cache) cache = &local;
+  cache->cameras.resize(cams);
   for (int c = 0; c < cams; ++c) {
     cv::Mat depth = inv_depth_per_cam[c];
     cv::Mat var;
     if (!var_per_cam.empty()) var = var_per_cam[c];
-    const HostPyramid pyr = download_pyramid(keyframe.pyramid(c));
+    KeyframeImageCache::Camera& held = cache->cameras[c];
+    const vk::GpuPyramid& gpu_pyramid = keyframe.pyramid(c);  // throws for a camera not uploaded
+    if (held.serial == 0 || held.serial != keyframe.upload_serial(c) ||
+        held.block_size != options.block_size || held.gradient_offset != options.gradient_offset ||
+        held.min_gradient != options.min_gradient || int(held.grids.size()) != levels) {
+      held.serial = keyframe.upload_serial(c);
+      held.block_size = options.block_size;
+      held.gradient_offset = options.gradient_offset;
+      held.min_gradient = options.min_gradient;
+      held.pyramid = download_pyramid(gpu_pyramid);
+      held.grids.clear();
+      for (int l = 0; l < levels; ++l) {
+        const auto& s = held.pyramid.sizes[l];
+        held.grids.push_back(selection_grid(
+            held.pyramid.gradient.data() + 2 * size_t(held.pyramid.offsets[l]), s.width, s.height,
+            options));
+      }
+      std::vector<float>().swap(held.pyramid.gradient);  // the grids hold what is needed of it
+    }
+    const HostPyramid& pyr = held.pyramid;
     for (int l = 0; l < levels; ++l) {
       if (l > 0) pool_inverse_depth(depth, var, options.max_depth_spread, &depth,
                                     var.empty() ? nullptr : &var);
-      const auto& s = pyr.sizes[l];
-      const auto pts = select_points(pyr.intensity.data() + pyr.offsets[l],
-                                     pyr.gradient.data() + 2 * size_t(pyr.offsets[l]), s.width,
-                                     s.height, depth, options, var);
+      const auto pts = select_points(held.grids[l], pyr.intensity.data() + pyr.offsets[l], depth,
+                                     options, var);
       const PinholeLevel& k = keyframe.intrinsics(c)[l];
       offsets_[c][l] = static_cast<uint32_t>(packed_.size());
       counts_[c][l] = static_cast<uint32_t>(pts.size());

@@ -29,6 +29,21 @@ struct HostPyramid {
 // Reads one camera's pyramid back from the device (the caller has waited for its build).
 HostPyramid download_pyramid(const vk::GpuPyramid& pyramid);
 
+// What the selection reads of a keyframe's images (the host copy of each camera's pyramid and
+// its selection grids), kept for the next selection from the same images with other depth (the
+// pan settling tracks one keyframe's images against a dozen candidate depths). An entry is used
+// only for the upload it was made from (GpuFrame::upload_serial) and the same grid options.
+struct KeyframeImageCache {
+  struct Camera {
+    uint64_t serial = 0;
+    int block_size = 0;
+    double gradient_offset = 0, min_gradient = 0;
+    HostPyramid pyramid;               // its intensities (the gradients are in the grids)
+    std::vector<SelectionGrid> grids;  // per level
+  };
+  std::vector<Camera> cameras;
+};
+
 class KeyframePoints {
  public:
   KeyframePoints() = default;
@@ -36,9 +51,12 @@ class KeyframePoints {
   // pyramid for the coarser levels. Selects on the host from the keyframe's pyramids (read
   // back once) and uploads all points into one device buffer. var_per_cam: the variance of
   // each inverse depth (CV_32F, same size), pooled alike; empty: every variance is 0.
+  // With `cache`, the images' part of the selection is taken from it where it holds this
+  // upload of the keyframe, and left in it for the next call: the same points either way.
   KeyframePoints(vk::Context& ctx, const GpuFrame& keyframe,
                  const std::vector<cv::Mat>& inv_depth_per_cam, const PointSelectOptions& options,
-                 const std::vector<cv::Mat>& var_per_cam = {});
+                 const std::vector<cv::Mat>& var_per_cam = {},
+                 KeyframeImageCache* cache = nullptr);
 
   int num_cameras() const { return static_cast<int>(offsets_.size()); }
   int num_levels() const { return offsets_.empty() ? 0 : static_cast<int>(offsets_[0].size()); }

@@ -968,9 +968,11 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // at the current pan tracked from the coarsest level to 3.6 m, residual 11.7 against 6.2).
   const int start_level =
       second_look && options.retry_level < frame.num_levels() - 1 ? options.retry_level : -1;
+  // The keyframe's images are set with a dozen depths: their part of the point selection once.
+  KeyframeImageCache key_images;
   auto track_with = [&](const Eigen::VectorXd& th, const DepthMaps& depth,
                         const RigPrior* frame_prior = nullptr, int end_level = -1) {
-    tracker.set_keyframe(key, depth.idepth, th);
+    tracker.set_keyframe(key, depth.idepth, th, {}, &key_images);
     TrackResult tr =
         tracker.track(frame, start_pose, th + dtheta, frame_prior, start_level, end_level);
     r.counters["initial_pan_candidates"] += 1;
@@ -1096,7 +1098,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // lost or lands far from the frame's first result keeps that result.
   if (!provisional_frames.empty()) {
     GpuFrame other(ctx, ops, rig, frame.num_levels());
-    tracker.set_keyframe(key, depth.idepth, th);
+    tracker.set_keyframe(key, depth.idepth, th, {}, &key_images);
     for (auto& p : provisional_frames) {
       if (p.keyframe) {
         p.reported.rig_params = th;

@@ -48,14 +48,17 @@ cv::Mat pool_inverse_depth(const cv::Mat& inv_depth, double max_spread) {
   return out;
 }
 
-std::vector<SelectedPoint> select_points(const float* intensity, const float* gradient, int width,
-                                         int height, const cv::Mat& inv_depth,
-                                         const PointSelectOptions& options, const cv::Mat& var) {
-  assert(inv_depth.cols == width && inv_depth.rows == height && inv_depth.type() == CV_32F);
-  assert(var.empty() || (var.type() == CV_32F && var.size() == inv_depth.size()));
+SelectionGrid selection_grid(const float* gradient, int width, int height,
+                             const PointSelectOptions& options) {
+  SelectionGrid g;
+  g.width = width;
+  g.height = height;
   const int bs = options.block_size;
   const int bw = (width + bs - 1) / bs, bh = (height + bs - 1) / bs;
-  std::vector<float> mag(size_t(width) * height);
+  g.blocks_x = bw;
+  g.blocks_y = bh;
+  std::vector<float>& mag = g.mag;
+  mag.resize(size_t(width) * height);
   // sqrt in double of squares exact in double, rounded once: the same value as hypotf (glibc
   // computes it so), but inlined and vectorised instead of a call per pixel.
   for (size_t i = 0; i < mag.size(); ++i) {
@@ -77,7 +80,7 @@ std::vector<SelectedPoint> select_points(const float* intensity, const float* gr
       std::nth_element(values.begin(), mid, values.end());
       median[size_t(by) * bw + bx] = *mid;
     }
-  std::vector<double> threshold(median.size());
+  g.threshold.resize(median.size());
   for (int by = 0; by < bh; ++by)
     for (int bx = 0; bx < bw; ++bx) {
       double s = 0;
@@ -89,12 +92,23 @@ std::vector<SelectedPoint> select_points(const float* intensity, const float* gr
           s += median[size_t(y) * bw + x];
           ++n;
         }
-      threshold[size_t(by) * bw + bx] =
+      g.threshold[size_t(by) * bw + bx] =
           std::max(options.min_gradient, s / n + options.gradient_offset);
     }
+  return g;
+}
 
+std::vector<SelectedPoint> select_points(const SelectionGrid& grid, const float* intensity,
+                                         const cv::Mat& inv_depth,
+                                         const PointSelectOptions& options, const cv::Mat& var) {
+  const int width = grid.width, height = grid.height, bw = grid.blocks_x;
+  assert(inv_depth.cols == width && inv_depth.rows == height && inv_depth.type() == CV_32F);
+  assert(var.empty() || (var.type() == CV_32F && var.size() == inv_depth.size()));
+  const int bs = options.block_size;
+  const std::vector<float>& mag = grid.mag;
+  const std::vector<double>& threshold = grid.threshold;
   std::vector<uint8_t> take(mag.size(), 0);
-  std::vector<int> best(median.size(), -1);
+  std::vector<int> best(threshold.size(), -1);
   for (int y = 1; y < height - 1; ++y)
     for (int x = 1; x < width - 1; ++x) {
       const size_t i = size_t(y) * width + x;
@@ -118,6 +132,14 @@ std::vector<SelectedPoint> select_points(const float* intensity, const float* gr
                      var.empty() ? 0.0f : var.at<float>(y, x)});
     }
   return out;
+}
+
+std::vector<SelectedPoint> select_points(const float* intensity, const float* gradient, int width,
+                                         int height, const cv::Mat& inv_depth,
+                                         const PointSelectOptions& options, const cv::Mat& var) {
+  assert(inv_depth.cols == width && inv_depth.rows == height && inv_depth.type() == CV_32F);
+  return select_points(selection_grid(gradient, width, height, options), intensity, inv_depth,
+                       options, var);
 }
 
 }  // namespace flexvo

@@ -28,6 +28,22 @@ cv::Mat pool_inverse_depth(const cv::Mat& inv_depth, double max_spread);
 void pool_inverse_depth(const cv::Mat& inv_depth, const cv::Mat& var, double max_spread,
                         cv::Mat* depth_out, cv::Mat* var_out);
 
+// What the selection of one level image takes from its gradients alone: |grad| per pixel and
+// the smoothed per-block threshold. A keyframe whose depth is selected from more than once (the
+// pan settling's candidates) works it out once.
+struct SelectionGrid {
+  int width = 0, height = 0, blocks_x = 0, blocks_y = 0;
+  std::vector<float> mag;          // |grad| per pixel
+  std::vector<double> threshold;   // per block
+};
+SelectionGrid selection_grid(const float* gradient, int width, int height,
+                             const PointSelectOptions& options);
+// select_points with the grid of this level's gradients (selection_grid with the same options).
+std::vector<SelectedPoint> select_points(const SelectionGrid& grid, const float* intensity,
+                                         const cv::Mat& inv_depth,
+                                         const PointSelectOptions& options,
+                                         const cv::Mat& var = cv::Mat());
+
 // Selects points of one level image. `intensity` is w*h floats, `gradient` w*h interleaved
 // (gx, gy); `inv_depth` is w x h CV_32F (NaN = none). Pixels within 1 of the border are never
 // taken (the tracker samples gradients there). Output in row-major pixel order (deterministic).

@@ -58,14 +58,16 @@ Tracker::~Tracker() = default;
 
 void Tracker::set_keyframe(const GpuFrame& keyframe, const std::vector<cv::Mat>& inv_depth_per_cam,
                            const Eigen::VectorXd& theta_kf,
-                           const std::vector<cv::Mat>& var_per_cam) {
+                           const std::vector<cv::Mat>& var_per_cam,
+                           KeyframeImageCache* image_cache) {
   if (theta_kf.size() != model_.num_params())
     throw Error("set_keyframe: theta has " + std::to_string(theta_kf.size()) +
                 " value(s), the rig model " + model_.name() + " has " +
                 std::to_string(model_.num_params()));
   points_ = KeyframePoints(ctx_, keyframe, inv_depth_per_cam, options_.points,
                            options_.depth_variance_weighting != "off" ? var_per_cam
-                                                                      : std::vector<cv::Mat>());
+                                                                      : std::vector<cv::Mat>(),
+                           image_cache);
   theta_kf_ = theta_kf;
   brightness_.assign(pairs_.size(), Eigen::Vector2d(1.0, 0.0));
   has_keyframe_ = true;

@@ -76,8 +76,11 @@ class Tracker {
   // mapper can hand over its maps. theta_kf: the keyframe's rig parameters. Resets brightness.
   // var_per_cam: the variance of each inverse depth (same maps' size), for the depth-variance
   // weighting (TrackerOptions::depth_variance_weighting); empty: every point counts as certain.
+  // image_cache: see KeyframePoints (for a caller that sets one keyframe's images again and
+  // again with other depth).
   void set_keyframe(const GpuFrame& keyframe, const std::vector<cv::Mat>& inv_depth_per_cam,
-                    const Eigen::VectorXd& theta_kf, const std::vector<cv::Mat>& var_per_cam = {});
+                    const Eigen::VectorXd& theta_kf, const std::vector<cv::Mat>& var_per_cam = {},
+                    KeyframeImageCache* image_cache = nullptr);
 
   // prior: optional Gaussian prior on theta (without one, a parameter the tracked pairs cannot
   // see is held only by the LM damping). start_level >= 0 starts the coarse-to-fine descent at
