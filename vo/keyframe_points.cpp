@@ -93,6 +93,8 @@ KeyframePoints::KeyframePoints(vk::Context& ctx, const GpuFrame& keyframe,
         variances.push_back(p.inv_depth_var);
       }
     }
+    // Without a caller's cache one camera's copy at a time, as before there was a cache.
+    if (cache == &local) held = {};
   }
   // An empty keyframe still gets a (tiny) buffer so the kernels always have a binding.
   buffer_ = vk::Buffer(ctx, std::max<size_t>(16, packed_.size() * sizeof(packed_[0])));
