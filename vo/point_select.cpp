@@ -105,6 +105,7 @@ std::vector<SelectedPoint> select_points(const SelectionGrid& grid, const float*
   assert(inv_depth.cols == width && inv_depth.rows == height && inv_depth.type() == CV_32F);
   assert(var.empty() || (var.type() == CV_32F && var.size() == inv_depth.size()));
   const int bs = options.block_size;
+  assert(grid.blocks_x == (width + bs - 1) / bs && grid.blocks_y == (height + bs - 1) / bs);
   const std::vector<float>& mag = grid.mag;
   const std::vector<double>& threshold = grid.threshold;
   std::vector<uint8_t> take(mag.size(), 0);
