@@ -41,28 +41,7 @@ layout(std430, binding = DEPTH_SEARCH_LISTS) buffer Lists {
 layout(std430, binding = DEPTH_SEARCH_ITEMS) buffer Items { uint items[]; };
 layout(push_constant) uniform Push { DepthSearchParams p; };
 
-// One camera's image at one pyramid level: w x h pixels from `off` in the packed buffer.
-struct Level {
-  uint off, w, h;
-};
-Level level0(DepthCamera c) { return Level(c.offset, c.width, c.height); }
-Level level1(DepthCamera c) { return Level(c.offset1, max(c.width / 2u, 1u), max(c.height / 2u, 1u)); }
-
-// Bilinear samples, clamped to the image (level-0 callers stay inside; a level-0 window that
-// touches the border reaches up to 0.75 px beyond level 1's): two row-pair words, columns x0
-// and x0 + 1, each with rows y0 (low half) and y0 + 1 (high half).
-#define FLEXVO_BILINEAR(name, buf)                                                       \
-  float name(Level l, vec2 pos) {                                                        \
-    pos = clamp(pos, vec2(0.0), vec2(float(l.w - 1u), float(l.h - 1u)));                 \
-    const int x0 = min(int(floor(pos.x)), max(int(l.w) - 2, 0));                         \
-    const int y0 = min(int(floor(pos.y)), max(int(l.h) - 2, 0));                         \
-    const float ax = pos.x - float(x0), ay = pos.y - float(y0);                          \
-    const uint i = l.off + uint(y0) * l.w + uint(x0);                                    \
-    const uvec2 q = uvec2(buf[i], buf[i + 1]);                                           \
-    const vec2 top = vec2(q & 0xffffu) * (1.0 / 64.0);                                   \
-    const vec2 bottom = vec2(q >> 16u) * (1.0 / 64.0);                                   \
-    return mix(mix(top.x, top.y, ax), mix(bottom.x, bottom.y, ax), ay);                  \
-  }
+#include "depth_rows.glsl"
 FLEXVO_BILINEAR(sample_key, key_i)
 FLEXVO_BILINEAR(sample_frame, frame_i)
 
@@ -101,17 +80,20 @@ void push(inout Window16 w, float v) {
   w.a2 = vec4(w.a2.yzw, w.a3.x);
   w.a3 = vec4(w.a3.yzw, v);
 }
-// Sums of squared differences over slots first..15 (Window8: first >= 8).
-float window_ssd(Window8 w, Window8 r, float first) {
+// Sums of squared differences over slots first..15 (Window8: first >= 8), less zm times the
+// squared sum of the differences (zm = 1 / n: the SSD of zero-mean windows; 0: plain SSD).
+float window_ssd(Window8 w, Window8 r, float first, float zm) {
   const vec4 lane = vec4(8.0, 9.0, 10.0, 11.0);
   const vec4 d2 = (w.a2 - r.a2) * step(first, lane), d3 = (w.a3 - r.a3) * step(first, lane + 4.0);
-  return dot(d2, d2) + dot(d3, d3);
+  const float sum = dot(d2 + d3, vec4(1.0));
+  return dot(d2, d2) + dot(d3, d3) - zm * sum * sum;
 }
-float window_ssd(Window16 w, Window16 r, float first) {
+float window_ssd(Window16 w, Window16 r, float first, float zm) {
   const vec4 lane = vec4(0.0, 1.0, 2.0, 3.0);
   const vec4 d0 = (w.a0 - r.a0) * step(first, lane), d1 = (w.a1 - r.a1) * step(first, lane + 4.0);
   const vec4 d2 = (w.a2 - r.a2) * step(first, lane + 8.0), d3 = (w.a3 - r.a3) * step(first, lane + 12.0);
-  return dot(d0, d0) + dot(d1, d1) + dot(d2, d2) + dot(d3, d3);
+  const float sum = dot(d0 + d1 + d2 + d3, vec4(1.0));
+  return dot(d0, d0) + dot(d1, d1) + dot(d2, d2) + dot(d3, d3) - zm * sum * sum;
 }
 
 #define LINE_SSD_NAME line_ssd8
@@ -157,6 +139,9 @@ struct Segment {
 int segment(uint x, uint y, DepthPair pr, DepthCamera ci, DepthCamera cj, DepthState s,
             out Segment sg) {
   sg.prior = s.validity > 0;
+  if (p.sample_stride > 1u &&
+      (x % p.sample_stride != p.sample_stride / 2u || y % p.sample_stride != p.sample_stride / 2u))
+    return FLEXVO_OBS_SKIPPED;
   if (s.blacklist > (sg.prior ? p.max_blacklist : p.max_blacklist_new)) return FLEXVO_OBS_SKIPPED;
 
   const mat3 R = pose_rotation(pr.camj_from_cami);
@@ -343,10 +328,10 @@ void main() {
     const vec2 pix_p = coarse ? 0.5 * pix - 0.25 : pix;
     const vec2 start_p = coarse ? 0.5 * start - 0.25 : start + float(lo) * ej;
 #ifdef FLEXVO_SEARCH_PRIOR
-    const LineMatch m = line_ssd8(hwp, li, lj, pix_p, step_i, start_p, ej, np);
+    const LineMatch m = line_ssd8(hwp, li, lj, pix_p, step_i, start_p, ej, np, pr.gain, pr.bias);
 #else
-    const LineMatch m = coarse ? line_ssd8(hwp, li, lj, pix_p, step_i, start_p, ej, np)
-                               : line_ssd16(hwp, li, lj, pix_p, step_i, start_p, ej, np);
+    const LineMatch m = coarse ? line_ssd8(hwp, li, lj, pix_p, step_i, start_p, ej, np, pr.gain, pr.bias)
+                               : line_ssd16(hwp, li, lj, pix_p, step_i, start_p, ej, np, pr.gain, pr.bias);
 #endif
     if (coarse) {
       if (m.ib <= 0 || m.ib >= np - 1) {  // no verified minimum (see below)

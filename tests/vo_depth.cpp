@@ -610,6 +610,149 @@ TEST(DepthKernels, GradientThresholdForNewPixelsMatchesReference) {
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
 }
 
+// mapper.fit_brightness: cameras whose exposures differ (camera 1 of the keyframe 0.9 I + 5)
+// and a frame whose exposure changed (camera 0 0.8 I + 12, camera 1 1.05 I - 4). The fit
+// matches its reference, recovers the affine brightness of every pair (from the images'
+// moments for the first static stereo, from the estimates' correspondences after it), and the
+// searches find the depth they find without the changes; without the fit they do not. Where
+// nothing changed, the fit finds gain 1 and bias 0. (The search's parity with the gain and
+// bias is checked in the fitted runs.)
+TEST(DepthKernels, BrightnessFitRecoversExposureChanges) {
+  Gpu gpu;
+  const Scene scene = test_scene();
+  const Rig rig = stereo_rig(157, 101, 140, 0.12);
+  const Frames key = render_rig(scene, rig, Eigen::Isometry3d::Identity());
+  const Eigen::Isometry3d world_from_f = moved_rig();
+  const Frames cur = render_rig(scene, rig, world_from_f);
+  const double key_gain[2] = {1.0, 0.9}, key_bias[2] = {0.0, 5.0};
+  const double cur_gain[2] = {0.8, 1.05}, cur_bias[2] = {12.0, -4.0};
+  std::vector<cv::Mat> key_exposed(2), cur_exposed(2);
+  for (int c = 0; c < 2; ++c) {
+    key.images[c].convertTo(key_exposed[c], CV_8U, key_gain[c], key_bias[c]);
+    cur.images[c].convertTo(cur_exposed[c], CV_8U, cur_gain[c], cur_bias[c]);
+  }
+  const Eigen::Isometry3d rigf_from_rigk = world_from_f.inverse();
+  // Recall@3% of the OK observations of every pair of the last search.
+  auto recall = [&](const Mapper& mapper) {
+    const auto o = mapper.download_observations();
+    size_t good = 0, n = 0;
+    for (const auto& pr : mapper.last_pairs()) {
+      const auto& gt = key.idepth[pr.key_cam];
+      for (int y = 0; y < gt.rows; ++y)
+        for (int x = 0; x < gt.cols; ++x) {
+          const auto& ob = o[pr.obs_offset + y * gt.cols + x];
+          if (!std::isfinite(gt.at<float>(y, x))) continue;
+          ++n;
+          good += ob.status == FLEXVO_OBS_OK && std::abs(gt.at<float>(y, x) / ob.idepth - 1) < 0.03;
+        }
+    }
+    return double(good) / double(n);
+  };
+  // The fitted gain and bias of each pair against the reference and against the truth
+  // (frame = gain * keyframe + bias, from the exposures above).
+  auto expect_fit = [&](const Mapper& mapper, bool static_stereo, const double* kg, const double* kb,
+                        const double* cg, const double* cb) {
+    const auto key_i = mapper.download_key_intensity();
+    const auto key_g = mapper.download_key_gradient();
+    const auto frame_i = static_stereo ? key_i : mapper.download_frame_intensity();
+    const auto state = mapper.download_state();
+    auto pairs = mapper.last_pairs();
+    // As a new mapper starts each pair's fit (nothing fitted for its cameras before).
+    for (auto& pr : pairs) pr.gain = 1.0f, pr.bias = 0.0f;
+    const auto& cams = mapper.cameras();
+    reference::SearchInputs in{&key_i, &key_g, &frame_i, &state, &cams, &pairs};
+    auto bp = mapper.brightness_params();
+    bp.num_pairs = uint32_t(pairs.size());
+    bp.use_moments = 1;  // Mapper::search falls back to the moments
+    const auto ref = reference::depth_brightness(in, bp);
+    ASSERT_EQ(ref.size(), mapper.last_pairs().size());
+    for (size_t k = 0; k < ref.size(); ++k) {
+      const auto& g = mapper.last_pairs()[k];
+      const int i = int(g.key_cam), j = int(g.frame_cam);
+      const double fg = static_stereo ? kg[j] : cg[j], fb = static_stereo ? kb[j] : cb[j];
+      const double true_gain = fg / kg[i], true_bias = fb - true_gain * kb[i];
+      test::diagf("  pair %d-%d: gain %.4f bias %.3f (reference %.4f %.3f, %s; true %.4f %.3f)\n",
+                  i, j, g.gain, g.bias, ref[k].gain, ref[k].bias,
+                  ref[k].from_correspondences ? "correspondences" : "moments", true_gain, true_bias);
+      EXPECT_NEAR(g.gain, ref[k].gain, 1e-3);
+      EXPECT_NEAR(g.bias, ref[k].bias, 0.1);
+      EXPECT_EQ(ref[k].from_correspondences, !static_stereo);
+      // The moments (the cameras see slightly different parts of the scene) within 4% and 5
+      // intensity units at mid-grey, the correspondences within 1.5% and 1.5 units (measured:
+      // 0.5% and 0.6 units; 3.3% and 4 units with the keyframe's own pixel values).
+      const double gain_tol = static_stereo ? 0.04 : 0.015, grey_tol = static_stereo ? 5.0 : 1.5;
+      EXPECT_NEAR(g.gain, true_gain, gain_tol * true_gain);
+      EXPECT_NEAR(g.gain * 128 + g.bias, true_gain * 128 + true_bias, grey_tol);
+    }
+  };
+  // Static stereo (no estimates yet: the images' moments), then a frame against its fused
+  // estimates; recall@3% of each search.
+  const double unit_gain[2] = {1.0, 1.0}, zero_bias[2] = {0.0, 0.0};
+  auto run = [&](const std::vector<cv::Mat>& key_images, const std::vector<cv::Mat>& cur_images,
+                 bool fit, bool exposed) {
+    auto key_frame = gpu.frame(rig, key_images);
+    auto cur_frame = gpu.frame(rig, cur_images);
+    MapperOptions opt;
+    opt.pairs = "all+S";
+    opt.fit_brightness = fit;
+    Mapper mapper(gpu.ctx, rig, opt);
+    mapper.set_keyframe(*key_frame, rest_poses(rig));
+    mapper.search(nullptr, static_pairs_at_rest(mapper, rig));
+    if (fit) expect_fit(mapper, true, exposed ? key_gain : unit_gain, exposed ? key_bias : zero_bias,
+                        nullptr, nullptr);
+    if (fit) expect_search_parity(mapper, true);
+    const double r_static = recall(mapper);
+    mapper.fuse();
+    mapper.regularise();
+    std::vector<MapperPair> dyn;
+    for (const auto& p : mapper.pairs().dynamic_pairs)
+      dyn.push_back({p, rig.cam_from_rig(p.frame_cam) * rigf_from_rigk *
+                            rig.cam_from_rig(p.key_cam).inverse()});
+    mapper.search(cur_frame.get(), dyn);
+    if (fit)
+      expect_fit(mapper, false, exposed ? key_gain : unit_gain, exposed ? key_bias : zero_bias,
+                 exposed ? cur_gain : unit_gain, exposed ? cur_bias : zero_bias);
+    if (fit) expect_search_parity(mapper, false);
+    return std::pair(r_static, recall(mapper));
+  };
+  const auto clean = run(key.images, cur.images, true, false);
+  const auto fitted = run(key_exposed, cur_exposed, true, true);
+  const auto unfitted = run(key_exposed, cur_exposed, false, true);
+  test::diagf("recall@3%%, static / temporal: no exposure change %.3f / %.3f; changed, fitted "
+              "%.3f / %.3f, not fitted %.3f / %.3f\n",
+              clean.first, clean.second, fitted.first, fitted.second, unfitted.first,
+              unfitted.second);
+  EXPECT_GT(fitted.first, clean.first - 0.02);
+  EXPECT_GT(fitted.second, clean.second - 0.03);
+  EXPECT_LT(unfitted.first, fitted.first - 0.1);
+  EXPECT_LT(unfitted.second, fitted.second - 0.1);
+  // A map's first static stereo (Mapper::initialise): the probe's fit is taken where the
+  // cameras differ, and where they agree the static stereo keeps gain 1 and bias 0 exactly.
+  for (const bool exposed : {true, false}) {
+    MapperOptions opt;
+    opt.pairs = "all+S";
+    Mapper mapper(gpu.ctx, rig, opt);
+    mapper.initialise(*gpu.frame(rig, exposed ? key_exposed : key.images), rest_poses(rig));
+    ASSERT_EQ(mapper.last_pairs().size(), 2u);
+    for (const auto& g : mapper.last_pairs()) {
+      const int i = int(g.key_cam), j = int(g.frame_cam);
+      test::diagf("  initialise, %s: pair %d-%d gain %.4f bias %.3f\n",
+                  exposed ? "exposed" : "unchanged", i, j, g.gain, g.bias);
+      if (exposed) {
+        const double true_gain = key_gain[j] / key_gain[i];
+        EXPECT_NEAR(g.gain, true_gain, 0.015 * true_gain);
+        EXPECT_NEAR(g.gain * 128 + g.bias, true_gain * 128 + key_bias[j] - true_gain * key_bias[i],
+                    1.5);
+      } else {
+        EXPECT_EQ(g.gain, 1.0f);
+        EXPECT_EQ(g.bias, 0.0f);
+      }
+    }
+    EXPECT_EQ(mapper.counters().count("map_static_pixels_searched"), 1u);
+  }
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
+}
+
 // Middlebury 2014 calib.txt: cam0=[f 0 cx; 0 f cy; 0 0 1], doffs, baseline (mm), width, height.
 struct MiddleburyCalib {
   double f = 0, cx0 = 0, cy0 = 0, cx1 = 0, doffs = 0, baseline_mm = 0;

@@ -688,6 +688,34 @@ TEST(Odometry, RealKittiAtTwiceTheSpeedFromTheStart) {
   expect_fast_start("kitti03_f0-98", 0, 6, 2, 0.15);
 }
 
+// Cameras with their own auto-exposure: paper-720p seed 1 rendered with `--exposure 0.2` (each
+// camera's gain and offset swing by up to 20% and 4 intensity units over seconds, in different
+// rhythms: the two cameras' gains differ by up to 40%). The mapper's searches fit each pair's
+// affine brightness (docs/decisions.md, "Brightness of the search pairs"). Measured at 320x180,
+// 40 frames, defaults: ATE 0.36% of path, pan RMSE 0.021 deg, recall@3% 0.67; without the fit
+// (`mapper.fit_brightness: false`) 23.9%, 2.6 deg and 0.001.
+TEST(Odometry, CamerasWithTheirOwnExposure) {
+  synth::SynthOptions so = test::synth_options("paper-720p", 40, 320, 180, 1);
+  so.exposure = 0.2;
+  so.write_depth = false;
+  auto ds = open_dataset(test::render_synth("odometry_paper720p_exposure", so));
+  OdometryOptions o;
+  o.pairs = "all+S";
+  const auto run = run_all(*ds, o);
+  const auto ev = evaluate_trajectory(run.poses);
+  const double ate_pct = 100 * ev.ate_m.rmse / ev.path_length_m;
+  double max_pan_err = 0;
+  for (size_t i = 10; i < ds->size(); ++i)
+    max_pan_err = std::max(max_pan_err, std::abs(run.results[i].rig_params[1] -
+                                                 ds->gt_rig_params(i)[1]) * 180 / M_PI);
+  test::diagf("[ odometry ] paper-720p seed 1 320x180 40 frames, exposure 0.2: ATE %.3f%% of path, "
+              "max pan error %.4f deg from frame 10\n", ate_pct, max_pan_err);
+  EXPECT_LE(ate_pct, 0.7);
+  EXPECT_LE(max_pan_err, 0.06);
+  for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
+}
+
 // street-drive rendered at 5 Hz (1.8-2.1 m per frame, a flexing stereo rig, all+S, defaults).
 // Frame 3 converged to a wrong basin and was reported ok (at 640x360 a 1.02 m step where the
 // truth is 1.96 m, at residual 12.4 against 5.7 and 4.5 on frames 1 and 2; here, at 320x180,

@@ -20,8 +20,9 @@ namespace flexvo {
 static_assert(sizeof(gpu::DepthState) == 16);
 static_assert(sizeof(gpu::DepthObs) == 20);
 static_assert(sizeof(gpu::DepthCamera) == 16);
-static_assert(sizeof(gpu::DepthPair) == 96);
-static_assert(sizeof(gpu::DepthSearchParams) == 84);
+static_assert(sizeof(gpu::DepthPair) == 104);
+static_assert(sizeof(gpu::DepthBrightnessParams) == 56);
+static_assert(sizeof(gpu::DepthSearchParams) == 92);
 static_assert(sizeof(gpu::DepthFuseParams) == 48);
 static_assert(sizeof(gpu::DepthRegulariseParams) == 32);
 static_assert(sizeof(gpu::DepthPackParams) == 16);
@@ -31,6 +32,19 @@ namespace {
 
 constexpr std::array<uint32_t, 3> kLocal2d = {16, 16, 1};
 constexpr int kMaxPairsPerCamera = 16;  // depth_fuse.comp keeps this many products
+// The brightness fit (depth_brightness.comp; docs/decisions.md, "Brightness of the search
+// pairs"): every 4th keyframe pixel in x and y, correspondences weighted 1 / (1 + |g|^2 / 10^2);
+// at least 200 of them (or of the moments' pixels) for a fit, and a gain within [0.5, 2] to
+// take it.
+constexpr uint32_t kBrightnessStride = 4;
+constexpr float kBrightnessGradVar = 100.0f;
+constexpr float kBrightnessInlier = 10.0f;
+constexpr uint32_t kBrightnessMinSamples = 200;
+constexpr float kBrightnessMinGain = 0.5f, kBrightnessMaxGain = 2.0f;
+// A map's first static stereo takes the probe's fit where it moves gain * I + bias by more than 2
+// intensity units (about the images' noise) at I = 32 or 224 from the brightness it had.
+constexpr float kBrightnessChangeUnits = 2.0f;
+constexpr float kBrightnessChangeLow = 32.0f, kBrightnessChangeHigh = 224.0f;
 
 }  // namespace
 
@@ -114,6 +128,12 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
                   std::to_string(cams_[c].width) + "x" + std::to_string(cams_[c].height) +
                   " pixels, more than the " + std::to_string(65535 * FLEXVO_SEARCH_GROUP) +
                   " one depth search dispatch covers");
+  brightness_sums_ = vk::Kernel(ctx, {"depth_brightness_sums", DEPTH_BRIGHTNESS_BINDINGS,
+                                      sizeof(gpu::DepthBrightnessParams),
+                                      {FLEXVO_BRIGHTNESS_GROUP_X, FLEXVO_BRIGHTNESS_GROUP_Y, 1}, {}});
+  brightness_solve_ = vk::Kernel(ctx, {"depth_brightness_solve", DEPTH_BRIGHTNESS_BINDINGS,
+                                       sizeof(gpu::DepthBrightnessParams),
+                                       {FLEXVO_BRIGHTNESS_GROUP, 1, 1}, {}});
   select_ = vk::Kernel(ctx, {"depth_search_select", DEPTH_SEARCH_BINDINGS,
                              sizeof(gpu::DepthSearchParams), kLocal2d, {}});
   // The list of pixels with prior and the list without have kernels of their own.
@@ -149,6 +169,12 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
   search_lists_.fill_zero();
   search_items_ = vk::Buffer(ctx, obs_capacity * sizeof(uint32_t));
   search_items_.fill_zero();
+  {
+    const auto bp = brightness_params();
+    brightness_partials_ = vk::Buffer(ctx, max_pairs * bp.groups_x * bp.groups_y *
+                                               FLEXVO_BRIGHTNESS_SUMS * sizeof(float));
+    brightness_partials_.fill_zero();
+  }
   zbuf_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(uint32_t));
   cams_buf_.upload(cams_.data(), cams_.size() * sizeof(gpu::DepthCamera));
   key_gradient_.fill_zero();
@@ -186,6 +212,22 @@ gpu::DepthSearchParams Mapper::search_params() const {
   p.max_scale = static_cast<float>(options_.max_scale_change);
   p.init_half_window = options_.init_half_window;
   p.coarse_min_steps = options_.coarse_min_px;
+  return p;
+}
+
+gpu::DepthBrightnessParams Mapper::brightness_params() const {
+  gpu::DepthBrightnessParams p{};
+  p.num_pairs = static_cast<uint32_t>(last_pair_count_);
+  p.stride = kBrightnessStride;
+  p.grid_width = (max_w_ + kBrightnessStride - 1) / kBrightnessStride;
+  p.grid_height = (max_h_ + kBrightnessStride - 1) / kBrightnessStride;
+  p.groups_x = (p.grid_width + FLEXVO_BRIGHTNESS_GROUP_X - 1) / FLEXVO_BRIGHTNESS_GROUP_X;
+  p.groups_y = (p.grid_height + FLEXVO_BRIGHTNESS_GROUP_Y - 1) / FLEXVO_BRIGHTNESS_GROUP_Y;
+  p.grad_var = kBrightnessGradVar;
+  p.inlier_k = kBrightnessInlier;
+  p.min_samples = kBrightnessMinSamples;
+  p.min_gain = kBrightnessMinGain;
+  p.max_gain = kBrightnessMaxGain;
   return p;
 }
 
@@ -238,6 +280,13 @@ void Mapper::submit() {
     double without_prior = 0;
     for (size_t q = 0; q < last_pair_count_; ++q)
       without_prior += lists[FLEXVO_SEARCH_LIST_HEADER + 2 * q + 1];
+    // The pairs' fitted brightness, kept as the start of the next fit of the same cameras.
+    if (options_.fit_brightness) {
+      pairs_buf_.download(last_pairs_.data(), last_pair_count_ * sizeof(gpu::DepthPair));
+      counters_["bytes_read_back"] += double(last_pair_count_ * sizeof(gpu::DepthPair));
+      for (const auto& d : last_pairs_)
+        brightness_[{pending_static_ ? 1 : 0, int(d.key_cam), int(d.frame_cam)}] = {d.gain, d.bias};
+    }
     counters_["map_" + kind + "_pixels_searched"] += searched;
     counters_["map_" + kind + "_pixels_without_prior"] += without_prior;
     counters_["map_" + kind + "_ssd_terms"] += terms;
@@ -317,7 +366,8 @@ void Mapper::dispatch_lists(const vk::Kernel& with_prior, const vk::Kernel& with
                                        3 * sizeof(uint32_t));
 }
 
-void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_stereo) {
+void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_stereo, bool fit,
+                           bool moments, bool probe) {
   last_pairs_.clear();
   uint32_t obs_offset = 0;
   for (const auto& mp : pairs) {
@@ -330,6 +380,10 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
     d.key_cam = static_cast<uint32_t>(mp.cams.key_cam);
     d.frame_cam = static_cast<uint32_t>(mp.cams.frame_cam);
     d.obs_offset = obs_offset;
+    const auto last = brightness_.find(
+        {static_stereo ? 1 : 0, int(mp.cams.key_cam), int(mp.cams.frame_cam)});
+    d.gain = last == brightness_.end() ? 1.0f : last->second[0];
+    d.bias = last == brightness_.end() ? 0.0f : last->second[1];
     obs_offset += cams_[mp.cams.key_cam].width * cams_[mp.cams.key_cam].height;
     last_pairs_.push_back(d);
   }
@@ -339,6 +393,7 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
   // Host writes before recording: the Stream contract (nothing in flight uses pairs_buf_).
   pairs_buf_.upload(last_pairs_.data(), last_pairs_.size() * sizeof(gpu::DepthPair));
   const vk::Buffer& frame = static_stereo ? key_rows_ : frame_rows_;
+  if (options_.fit_brightness && fit) record_brightness(frame, moments);
   stream_.begin_stage(static_stereo ? "static_stereo_search" : "search");
   stream_.fill(search_counters_, 0u);
   pending_counters_ = true;
@@ -360,9 +415,36 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
       {DEPTH_SEARCH_COUNTERS, &search_counters_},
       {DEPTH_SEARCH_LISTS, &search_lists_},
       {DEPTH_SEARCH_ITEMS, &search_items_}};
-  const gpu::DepthSearchParams params = search_params();
+  gpu::DepthSearchParams params = search_params();
+  if (probe) {
+    params.zero_mean = 1;
+    params.sample_stride = kBrightnessStride;
+  }
   stream_.dispatch(select_, buffers, params, select_.groups_for(max_w_, max_h_, num_pairs));
   dispatch_lists(search_prior_, search_, buffers, params);
+  stream_.end_stage();
+}
+
+void Mapper::record_brightness(const vk::Buffer& frame, bool moments) {
+  stream_.begin_stage("brightness");
+  const std::initializer_list<vk::Binding> buffers = {
+      {DEPTH_BRIGHTNESS_KEY_INTENSITY, &key_rows_},
+      {DEPTH_BRIGHTNESS_KEY_GRADIENT, &key_gradient_},
+      {DEPTH_BRIGHTNESS_FRAME_INTENSITY, &frame},
+      {DEPTH_BRIGHTNESS_STATES, &state_},
+      {DEPTH_BRIGHTNESS_CAMERAS, &cams_buf_},
+      {DEPTH_BRIGHTNESS_PAIRS, &pairs_buf_},
+      {DEPTH_BRIGHTNESS_PARTIALS, &brightness_partials_}};
+  gpu::DepthBrightnessParams params = brightness_params();
+  params.use_moments = moments ? 1u : 0u;
+  // Pass 0 writes each pair's reduced-major-axis fit, pass 1 refits about it (each solve reads
+  // what the sums before it left).
+  for (uint32_t pass = 0; pass < 2; ++pass) {
+    params.pass = pass;
+    stream_.dispatch(brightness_sums_, buffers, params,
+                     {params.groups_x, params.groups_y, params.num_pairs});
+    stream_.dispatch(brightness_solve_, buffers, params, {1, 1, params.num_pairs});
+  }
   stream_.end_stage();
 }
 
@@ -467,7 +549,7 @@ void Mapper::set_keyframe(const GpuFrame& frame,
 }
 
 void Mapper::initialise(const GpuFrame& frame,
-                        const std::vector<Eigen::Isometry3d>& cam_from_rig) {
+                        const std::vector<Eigen::Isometry3d>& cam_from_rig, bool probe_brightness) {
   times_.clear();
   counters_.clear();
   if (cam_from_rig.size() != cams_.size())
@@ -476,8 +558,33 @@ void Mapper::initialise(const GpuFrame& frame,
   key_cam_from_rig_ = cam_from_rig;
   record_images(frame, key_rows_, &key_gradient_);
   stream_.fill(state_, 0u);
-  record_search(make_pairs(pairs_.static_pairs, Eigen::Isometry3d::Identity(), cam_from_rig),
-                true);
+  const auto pairs = make_pairs(pairs_.static_pairs, Eigen::Isometry3d::Identity(), cam_from_rig);
+  // No estimates yet to fit the brightness from, and a fit from a search that assumed a
+  // brightness is biased towards it (the matches it finds are where the images agree under that
+  // assumption). So a probe first: static stereo of the pixels the fit samples, with zero-mean
+  // windows (blind to an offset, nearly so to a gain), fused, and the fit from its estimates
+  // (the images' moments where those are too few). The static stereo proper then runs with
+  // that fit, or with the brightness it started from where the fit is within
+  // kBrightnessChangeUnits of it (cameras that agree keep gain 1, bias 0 exactly);
+  // docs/decisions.md, "Brightness of the search pairs".
+  if (options_.fit_brightness && probe_brightness && !pairs.empty()) {
+    record_search(pairs, true, /*fit=*/false, /*moments=*/false, /*probe=*/true);
+    const std::vector<gpu::DepthPair> start = last_pairs_;
+    record_fuse();
+    record_brightness(key_rows_, /*moments=*/true);
+    submit();
+    for (size_t k = 0; k < start.size(); ++k) {
+      const auto& f = last_pairs_[k];
+      bool changed = false;
+      for (const float v : {kBrightnessChangeLow, kBrightnessChangeHigh})
+        changed |= std::abs((f.gain - start[k].gain) * v + (f.bias - start[k].bias)) >
+                   kBrightnessChangeUnits;
+      if (!changed)
+        brightness_[{1, int(f.key_cam), int(f.frame_cam)}] = {start[k].gain, start[k].bias};
+    }
+    stream_.fill(state_, 0u);
+  }
+  record_search(pairs, true, /*fit=*/false);
   record_fuse();
   record_regularise();
   submit();
@@ -520,7 +627,7 @@ void Mapper::search(const GpuFrame* frame, const std::vector<MapperPair>& pairs)
   times_.clear();
   counters_.clear();
   if (frame) record_images(*frame, frame_rows_, nullptr);
-  record_search(pairs, frame == nullptr);
+  record_search(pairs, frame == nullptr, /*fit=*/true, /*moments=*/true);
   submit();
 }
 

@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include <array>
 #include <map>
 #include <string>
 #include <vector>
@@ -101,6 +102,13 @@ struct MapperOptions {
   // recall and cost pose accuracy (docs/decisions.md, "Propagation noise").
   double propagation_rel_sigma = 0.005;
   double occlusion_margin = 0.1;         // a 3x3 neighbour this much nearer occludes; untuned
+  // Brightness. Each search pair's affine brightness (frame = gain * keyframe + bias) is fitted
+  // on the device before its search, from the keyframe's estimates projected into the frame
+  // camera (the images' moments where there are none yet), and the search compares the
+  // keyframe's samples so transformed: cameras with their own auto-exposure, and exposure
+  // changes between keyframe and frame (docs/decisions.md, "Brightness of the search pairs").
+  // false: gain 1, bias 0.
+  bool fit_brightness = true;
 
   // Throws flexvo::Error naming the first bad field after `prefix` (vo/option_check.h; the
   // Mapper's prefix is "mapper option ", the odometry's "<source>: mapper.").
@@ -118,8 +126,12 @@ class Mapper {
   Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options);
 
   // First keyframe: copies the frame's level-0 images and runs static stereo (absolute scale).
-  // The frame's pyramids must have been built (stream submitted).
-  void initialise(const GpuFrame& frame, const std::vector<Eigen::Isometry3d>& cam_from_rig);
+  // The frame's pyramids must have been built (stream submitted). probe_brightness: the static
+  // pairs' brightness is probed and fitted first (with fit_brightness; see the .cpp); false:
+  // the brightness of the last static stereo (the same images again at other rig parameters,
+  // as the pan settling's candidates, which must be compared under one brightness).
+  void initialise(const GpuFrame& frame, const std::vector<Eigen::Isometry3d>& cam_from_rig,
+                  bool probe_brightness = true);
   // Depth update of the keyframe from a tracked frame: search over every dynamic pair,
   // fusion, regularisation.
   void update(const GpuFrame& frame, const Eigen::Isometry3d& rigf_from_rigk,
@@ -167,9 +179,10 @@ class Mapper {
   std::vector<float> download_key_gradient() const;  // gx, gy interleaved
   std::vector<float> download_frame_intensity() const;
   const std::vector<gpu::DepthCamera>& cameras() const { return cams_; }
-  // The DepthPair records the last search used (obs offsets included).
+  // The DepthPair records the last search used (obs offsets and fitted brightness included).
   const std::vector<gpu::DepthPair>& last_pairs() const { return last_pairs_; }
   gpu::DepthSearchParams search_params() const;
+  gpu::DepthBrightnessParams brightness_params() const;
   gpu::DepthFuseParams fuse_params() const;
   gpu::DepthRegulariseParams regularise_params() const;
 
@@ -179,7 +192,17 @@ class Mapper {
   // Packs the frame's cameras (those `which` marks, or all) into `rows` (and their gradients).
   void record_images(const GpuFrame& frame, vk::Buffer& rows, vk::Buffer* gradient,
                      const std::vector<bool>* which = nullptr);
-  void record_search(const std::vector<MapperPair>& pairs, bool static_stereo);
+  // fit: the pairs' brightness is fitted first (if options_.fit_brightness), from the
+  // correspondences or, with `moments`, the images' moments where those are too few; each pair
+  // starts from (and without a fit keeps) the last brightness fitted for its cameras.
+  // probe: the brightness probe of initialise (zero-mean windows, the fit's pixels only).
+  void record_search(const std::vector<MapperPair>& pairs, bool static_stereo, bool fit = true,
+                     bool moments = false, bool probe = false);
+  // The brightness fit of the pairs in pairs_buf_ (depth_brightness.comp), before their search
+  // of `frame` (the frame's rows, or the keyframe's for static stereo).
+  void record_brightness(const vk::Buffer& frame, bool moments);
+  // The last brightness fitted (gain, bias) per (static?, key camera, frame camera).
+  std::map<std::array<int, 3>, std::array<float, 2>> brightness_;
   // A kernel's two dispatches over the search's lists, sized by them: the list with prior
   // (params.list 0), then the one without (1), which may overlap the first (the lists hold
   // different pixels of each camera).
@@ -206,12 +229,14 @@ class Mapper {
   std::vector<gpu::DepthPair> last_pairs_;
   size_t last_pair_count_ = 0;
 
+  vk::Kernel brightness_sums_, brightness_solve_;
   vk::Kernel select_, search_prior_, search_, fuse_, fuse_listed_, regularise_, prop_zbuf_, prop_write_, pack_rows_;
   // search_lists_: the indirect dispatch sizes and list lengths (depth_layouts.h), search_items_:
   // the listed pixels, one slot per observation.
   // key_rows_ / frame_rows_: the intensities as the search reads them (depth_pack_rows.comp).
   vk::Buffer key_gradient_, key_rows_, frame_rows_, state_, state_tmp_, cams_buf_,
-      pairs_buf_, obs_, zbuf_, search_counters_, search_lists_, search_items_;
+      pairs_buf_, obs_, zbuf_, search_counters_, search_lists_, search_items_,
+      brightness_partials_;
   bool pending_counters_ = false, pending_static_ = false;
   vk::Stream stream_;
   std::vector<vk::StageTime> times_;

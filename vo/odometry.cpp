@@ -949,8 +949,10 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     start[ip] = th[ip];
     return fit_static_params(calib_matches, *model, focal_lengths(), start);
   };
+  // Every candidate's static stereo with the keyframe's static brightness (the first static
+  // stereo's), so that their errors are compared under one brightness.
   auto static_stereo = [&](const Eigen::VectorXd& th) {
-    mapper.initialise(key, cam_from_rig(th));
+    mapper.initialise(key, cam_from_rig(th), /*probe_brightness=*/false);
     add_mapper_counters(r);
     return mapper_depth();
   };

@@ -160,6 +160,7 @@ std::vector<Field> fields(OdometryOptions& o) {
       {"mapper.smoothing", &m.smoothing, nullptr},
       {"mapper.propagation_rel_sigma", &m.propagation_rel_sigma, nullptr},
       {"mapper.occlusion_margin", &m.occlusion_margin, nullptr},
+      {"mapper.fit_brightness", &m.fit_brightness, nullptr},
   };
   return f;
 }

@@ -106,6 +106,11 @@ struct DepthPair {
   uint key_cam;
   uint frame_cam;
   uint obs_offset;  // first DepthObs of this pair (one per keyframe-camera pixel)
+  // Affine brightness of the pair, frame = gain * keyframe + bias (intensity units): the
+  // search compares the keyframe's samples so transformed. depth_brightness.comp fits it on the
+  // device before the search (mapper.fit_brightness); 1 and 0 otherwise.
+  float gain;
+  float bias;
   uint pad;
 };
 
@@ -133,9 +138,58 @@ struct DepthSearchParams {
   uint list;             // depth_search: the list searched (0: pixels with prior, 1: without)
   float min_epl_grad_new;  // the same for a pixel without prior (a whole-range search)
   int max_blacklist_new;   // a pixel without prior with blacklist > this is skipped
+  // The brightness probe of a map's first static stereo (Mapper::initialise): 1 compares
+  // zero-mean windows (the SSD less n times the squared mean difference: blind to an offset
+  // and nearly so to a gain), and sample_stride > 1 searches only the pixels the brightness fit
+  // samples (x and y = stride / 2 modulo stride). 0 and 0 otherwise.
+  uint zero_mean;
+  uint sample_stride;
 };
 
 #define FLEXVO_MAX_HALF_WINDOW 6
+
+// depth_brightness.comp (depth_brightness_sums): one invocation per sampled keyframe pixel
+// (every `stride`-th in x and y) and pair; each workgroup of FLEXVO_BRIGHTNESS_GROUP writes
+// FLEXVO_BRIGHTNESS_SUMS partial sums. depth_brightness_solve: one workgroup per pair adds a
+// pair's partials and writes its gain and bias into DepthPair.
+#define DEPTH_BRIGHTNESS_KEY_INTENSITY 0
+#define DEPTH_BRIGHTNESS_KEY_GRADIENT 1
+#define DEPTH_BRIGHTNESS_FRAME_INTENSITY 2
+#define DEPTH_BRIGHTNESS_STATES 3
+#define DEPTH_BRIGHTNESS_CAMERAS 4
+#define DEPTH_BRIGHTNESS_PAIRS 5
+#define DEPTH_BRIGHTNESS_PARTIALS 6
+#define DEPTH_BRIGHTNESS_BINDINGS 7
+#define FLEXVO_BRIGHTNESS_GROUP_X 8
+#define FLEXVO_BRIGHTNESS_GROUP_Y 8
+#define FLEXVO_BRIGHTNESS_GROUP 64
+// Partial sums per workgroup, intensities centred at 128 (x keyframe, y frame): the moments of
+// both images at the sampled pixels (n, Sx, Sxx, Sy, Syy), then the weighted correspondences
+// at the keyframe's inverse depth (Sw, Swx, Swy, Swxx, Swyy, Swxy, n).
+#define FLEXVO_BRIGHTNESS_SUMS 12
+// The correspondences' keyframe sample lies this far from the pixel in x and y (bilinear): the
+// frame's samples are bilinear at arbitrary fractions, whose smoothing of fine texture a
+// pixel's own value lacks (a slope 3% low on a test scene of equal brightness); at a fraction
+// a, (1 - a)^2 + a^2 = 2/3, the mean over uniform fractions (a = (1 - sqrt(1/3)) / 2).
+#define FLEXVO_BRIGHTNESS_OFFSET 0.2113
+
+struct DepthBrightnessParams {
+  uint num_pairs;
+  uint stride;          // every stride-th keyframe pixel in x and y is sampled
+  uint grid_width;      // sampled grid of the largest keyframe camera
+  uint grid_height;
+  uint groups_x;        // workgroups per pair along x and y (partials per pair: their product)
+  uint groups_y;
+  float grad_var;       // correspondence weight 1 / (1 + |g|^2 / grad_var)
+  uint min_samples;     // fewer correspondences (moments) than this: not fitted from them
+  float min_gain;       // a fitted gain outside [min_gain, max_gain] is not taken
+  float max_gain;
+  uint use_moments;     // 1: without enough correspondences, the moments (else the pair keeps
+                        //   the gain and bias the host gave it)
+  uint pass;            // 0: the reduced major axis; 1: least squares of the correspondences
+  float inlier_k;       //   within inlier_k of pass 0's line (Tukey's weights), intensity units
+  uint pad0;
+};
 
 // depth_fuse.comp: one invocation per (pixel, keyframe camera).
 struct DepthFuseParams {

@@ -57,6 +57,9 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
   const auto& ci = (*in.cams)[pr.key_cam];
   const auto& cj = (*in.cams)[pr.frame_cam];
   const auto& s = (*in.state)[ci.offset + size_t(y) * ci.width + x];
+  if (p.sample_stride > 1 && (x % int(p.sample_stride) != int(p.sample_stride / 2) ||
+                              y % int(p.sample_stride) != int(p.sample_stride / 2)))
+    return r;
   if (s.blacklist > (s.validity > 0 ? p.max_blacklist : p.max_blacklist_new)) return r;
   const gpu::PackedPose& T = pr.camj_from_cami;
   Eigen::Matrix3d R;
@@ -155,14 +158,16 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
   // start + i ej, i in [0, n), at level l (coordinates of that level).
   auto line_ssd = [&](int h, const Level& li, const Level& lj, Vec2 q, Vec2 start_l, int n) {
     std::vector<double> ref(2 * h + 1), ssd(n);
-    for (int k = 0; k <= 2 * h; ++k) ref[k] = bilinear(*in.key_intensity, li, q + (k - h) * step_i);
+    for (int k = 0; k <= 2 * h; ++k)
+      ref[k] = pr.gain * bilinear(*in.key_intensity, li, q + (k - h) * step_i) + pr.bias;
     for (int i = 0; i < n; ++i) {
-      double e = 0;
+      double e = 0, sum = 0;
       for (int k = 0; k <= 2 * h; ++k) {
         const double d = bilinear(*in.frame_intensity, lj, start_l + double(i + k - h) * ej) - ref[k];
         e += d * d;
+        sum += d;
       }
-      ssd[i] = e;
+      ssd[i] = p.zero_mean ? e - sum * sum / (2 * h + 1) : e;
     }
     return ssd;
   };
@@ -316,6 +321,80 @@ std::vector<SearchResult> depth_search(const SearchInputs& in, const gpu::DepthS
     for (uint32_t y = 0; y < ci.height; ++y)
       for (uint32_t x = 0; x < ci.width; ++x)
         out[pr.obs_offset + y * ci.width + x] = search_pixel(in, p, pr, int(x), int(y));
+  }
+  return out;
+}
+
+std::vector<Brightness> depth_brightness(const SearchInputs& in,
+                                         const gpu::DepthBrightnessParams& p) {
+  std::vector<Brightness> out;
+  for (uint32_t k = 0; k < p.num_pairs; ++k) {
+    const auto& pr = (*in.pairs)[k];
+    const auto& ci = (*in.cams)[pr.key_cam];
+    const auto& cj = (*in.cams)[pr.frame_cam];
+    const gpu::PackedPose& T = pr.camj_from_cami;
+    Eigen::Matrix3d R;
+    R << T.r00, T.r01, T.r02, T.r10, T.r11, T.r12, T.r20, T.r21, T.r22;
+    const Vec3 t(T.t0, T.t1, T.t2);
+    Brightness b{pr.gain, pr.bias, false};  // as the host starts it
+    for (uint32_t pass = 0; pass < 2; ++pass) {
+      // Moments (n, Sx, Sxx, Sy, Syy) and weighted correspondences (Sw, Swx, Swy, Swxx, Swyy,
+      // Swxy, n), intensities centred at 128.
+      double m[5] = {0, 0, 0, 0, 0}, c[7] = {0, 0, 0, 0, 0, 0, 0};
+      for (uint32_t y = p.stride / 2; y < ci.height; y += p.stride)
+        for (uint32_t x = p.stride / 2; x < ci.width; x += p.stride) {
+          const size_t px = ci.offset + size_t(y) * ci.width + x;
+          const double xi = (*in.key_intensity)[px] - 128.0;
+          if (x < cj.width && y < cj.height) {
+            const double yj = (*in.frame_intensity)[cj.offset + size_t(y) * cj.width + x] - 128.0;
+            m[0] += 1, m[1] += xi, m[2] += xi * xi, m[3] += yj, m[4] += yj * yj;
+          }
+          const auto& s = (*in.state)[px];
+          if (!(s.validity > 0 && s.idepth > 0)) continue;
+          // The keyframe sampled as blurred as the frame's bilinear samples are on average.
+          const Vec2 pk = Vec2(x, y) + Vec2::Constant(FLEXVO_BRIGHTNESS_OFFSET);
+          const double xs = bilinear(*in.key_intensity, level0(ci), pk) - 128.0;
+          const Vec3 ray((pk.x() - pr.cxi) / pr.fxi, (pk.y() - pr.cyi) / pr.fyi, 1.0);
+          const Vec3 q = R * ray + double(s.idepth) * t;
+          if (!(q.z() > 1e-3 * s.idepth)) continue;
+          const Vec2 qj = project(q, pr.fxj, pr.fyj, pr.cxj, pr.cyj);
+          if (!(qj.x() >= 1 && qj.y() >= 1 && qj.x() <= cj.width - 2.0 && qj.y() <= cj.height - 2.0))
+            continue;
+          const double yj = bilinear(*in.frame_intensity, level0(cj), qj) - 128.0;
+          const Vec2 g((*in.key_gradient)[2 * px], (*in.key_gradient)[2 * px + 1]);
+          double w = 1.0 / (1.0 + g.squaredNorm() / p.grad_var);
+          if (pass == 1) {
+            const double u = (yj + 128.0 - (b.gain * (xs + 128.0) + b.bias)) / p.inlier_k;
+            w *= std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
+          }
+          c[0] += w, c[1] += w * xs, c[2] += w * yj, c[3] += w * xs * xs, c[4] += w * yj * yj;
+          c[5] += w * xs * yj, c[6] += 1;
+        }
+      // Pass 0: the ratio of standard deviations (the reduced major axis) of the
+      // correspondences, else of the moments; pass 1: least squares about pass 0's line. The
+      // line through the (weighted) means.
+      double gain = 0, cb = 0;
+      bool fitted = false, from_c = false;
+      if (c[6] >= p.min_samples && c[0] > 0) {
+        const double mx = c[1] / c[0], my = c[2] / c[0];
+        const double vxx = c[3] / c[0] - mx * mx, vyy = c[4] / c[0] - my * my;
+        const double vxy = c[5] / c[0] - mx * my;
+        if (vxx > 1 && vyy > 0 && vxy > 0)
+          gain = pass == 1 ? vxy / vxx : std::sqrt(vyy / vxx), cb = my - gain * mx,
+          fitted = from_c = true;
+      }
+      if (!fitted && pass == 0 && p.use_moments && m[0] >= p.min_samples) {
+        const double mx = m[1] / m[0], my = m[3] / m[0];
+        const double vxx = m[2] / m[0] - mx * mx, vyy = m[4] / m[0] - my * my;
+        if (vxx > 1 && vyy > 0) gain = std::sqrt(vyy / vxx), cb = my - gain * mx, fitted = true;
+      }
+      if (fitted && gain >= p.min_gain && gain <= p.max_gain) {
+        b.gain = gain;
+        b.bias = cb + 128.0 * (1.0 - gain);
+        b.from_correspondences = b.from_correspondences || from_c;
+      }
+    }
+    out.push_back(b);
   }
   return out;
 }

@@ -32,6 +32,15 @@ struct SearchInputs {
 // One result per (pair, keyframe pixel), laid out like the kernel's observations.
 std::vector<SearchResult> depth_search(const SearchInputs& in, const gpu::DepthSearchParams& p);
 
+// The brightness fit of depth_brightness.comp for each of in.pairs (their gain and bias as the
+// host sets them before the fit, kept where nothing is fitted): frame = gain * keyframe + bias.
+struct Brightness {
+  double gain = 1, bias = 0;
+  bool from_correspondences = false;  // else the moments (or none)
+};
+std::vector<Brightness> depth_brightness(const SearchInputs& in,
+                                         const gpu::DepthBrightnessParams& p);
+
 // Fusion of eqs. 14-16 for one pixel: prior (valid or not) and the pixel's observations of
 // every pair of its camera, in pair order.
 gpu::DepthState depth_fuse_pixel(gpu::DepthState prior, const std::vector<gpu::DepthObs>& obs,
