@@ -21,7 +21,7 @@ static_assert(sizeof(gpu::DepthState) == 16);
 static_assert(sizeof(gpu::DepthObs) == 20);
 static_assert(sizeof(gpu::DepthCamera) == 16);
 static_assert(sizeof(gpu::DepthPair) == 104);
-static_assert(sizeof(gpu::DepthBrightnessParams) == 56);
+static_assert(sizeof(gpu::DepthBrightnessParams) == 48);
 static_assert(sizeof(gpu::DepthSearchParams) == 92);
 static_assert(sizeof(gpu::DepthFuseParams) == 48);
 static_assert(sizeof(gpu::DepthRegulariseParams) == 32);
@@ -130,10 +130,9 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
                   " one depth search dispatch covers");
   brightness_sums_ = vk::Kernel(ctx, {"depth_brightness_sums", DEPTH_BRIGHTNESS_BINDINGS,
                                       sizeof(gpu::DepthBrightnessParams),
-                                      {FLEXVO_BRIGHTNESS_GROUP_X, FLEXVO_BRIGHTNESS_GROUP_Y, 1}, {}});
+                                      {FLEXVO_BRIGHTNESS_GROUP, 1, 1}, {}});
   brightness_solve_ = vk::Kernel(ctx, {"depth_brightness_solve", DEPTH_BRIGHTNESS_BINDINGS,
-                                       sizeof(gpu::DepthBrightnessParams),
-                                       {FLEXVO_BRIGHTNESS_GROUP, 1, 1}, {}});
+                                       sizeof(gpu::DepthBrightnessParams), {1, 1, 1}, {}});
   select_ = vk::Kernel(ctx, {"depth_search_select", DEPTH_SEARCH_BINDINGS,
                              sizeof(gpu::DepthSearchParams), kLocal2d, {}});
   // The list of pixels with prior and the list without have kernels of their own.
@@ -171,8 +170,8 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
   search_items_.fill_zero();
   {
     const auto bp = brightness_params();
-    brightness_partials_ = vk::Buffer(ctx, max_pairs * bp.groups_x * bp.groups_y *
-                                               FLEXVO_BRIGHTNESS_SUMS * sizeof(float));
+    brightness_partials_ =
+        vk::Buffer(ctx, max_pairs * bp.grid_height * FLEXVO_BRIGHTNESS_SUMS * sizeof(float));
     brightness_partials_.fill_zero();
   }
   zbuf_ = vk::Buffer(ctx, size_t(total_px_) * sizeof(uint32_t));
@@ -221,8 +220,6 @@ gpu::DepthBrightnessParams Mapper::brightness_params() const {
   p.stride = kBrightnessStride;
   p.grid_width = (max_w_ + kBrightnessStride - 1) / kBrightnessStride;
   p.grid_height = (max_h_ + kBrightnessStride - 1) / kBrightnessStride;
-  p.groups_x = (p.grid_width + FLEXVO_BRIGHTNESS_GROUP_X - 1) / FLEXVO_BRIGHTNESS_GROUP_X;
-  p.groups_y = (p.grid_height + FLEXVO_BRIGHTNESS_GROUP_Y - 1) / FLEXVO_BRIGHTNESS_GROUP_Y;
   p.grad_var = kBrightnessGradVar;
   p.inlier_k = kBrightnessInlier;
   p.min_samples = kBrightnessMinSamples;
@@ -442,7 +439,8 @@ void Mapper::record_brightness(const vk::Buffer& frame, bool moments) {
   for (uint32_t pass = 0; pass < 2; ++pass) {
     params.pass = pass;
     stream_.dispatch(brightness_sums_, buffers, params,
-                     {params.groups_x, params.groups_y, params.num_pairs});
+                     {(params.grid_height + FLEXVO_BRIGHTNESS_GROUP - 1) / FLEXVO_BRIGHTNESS_GROUP, 1,
+                      params.num_pairs});
     stream_.dispatch(brightness_solve_, buffers, params, {1, 1, params.num_pairs});
   }
   stream_.end_stage();

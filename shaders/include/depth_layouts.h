@@ -148,10 +148,10 @@ struct DepthSearchParams {
 
 #define FLEXVO_MAX_HALF_WINDOW 6
 
-// depth_brightness.comp (depth_brightness_sums): one invocation per sampled keyframe pixel
-// (every `stride`-th in x and y) and pair; each workgroup of FLEXVO_BRIGHTNESS_GROUP writes
-// FLEXVO_BRIGHTNESS_SUMS partial sums. depth_brightness_solve: one workgroup per pair adds a
-// pair's partials and writes its gain and bias into DepthPair.
+// depth_brightness.comp (depth_brightness_sums): one invocation per sampled keyframe row
+// (every `stride`-th pixel in x and y) and pair, each writing FLEXVO_BRIGHTNESS_SUMS partial
+// sums. depth_brightness_solve: one invocation per pair adds a pair's partials and writes its
+// gain and bias into DepthPair.
 #define DEPTH_BRIGHTNESS_KEY_INTENSITY 0
 #define DEPTH_BRIGHTNESS_KEY_GRADIENT 1
 #define DEPTH_BRIGHTNESS_FRAME_INTENSITY 2
@@ -160,10 +160,8 @@ struct DepthSearchParams {
 #define DEPTH_BRIGHTNESS_PAIRS 5
 #define DEPTH_BRIGHTNESS_PARTIALS 6
 #define DEPTH_BRIGHTNESS_BINDINGS 7
-#define FLEXVO_BRIGHTNESS_GROUP_X 8
-#define FLEXVO_BRIGHTNESS_GROUP_Y 8
 #define FLEXVO_BRIGHTNESS_GROUP 64
-// Partial sums per workgroup, intensities centred at 128 (x keyframe, y frame): the moments of
+// Partial sums per row, intensities centred at 128 (x keyframe, y frame): the moments of
 // both images at the sampled pixels (n, Sx, Sxx, Sy, Syy), then the weighted correspondences
 // at the keyframe's inverse depth (Sw, Swx, Swy, Swxx, Swyy, Swxy, n).
 #define FLEXVO_BRIGHTNESS_SUMS 12
@@ -177,9 +175,7 @@ struct DepthBrightnessParams {
   uint num_pairs;
   uint stride;          // every stride-th keyframe pixel in x and y is sampled
   uint grid_width;      // sampled grid of the largest keyframe camera
-  uint grid_height;
-  uint groups_x;        // workgroups per pair along x and y (partials per pair: their product)
-  uint groups_y;
+  uint grid_height;     //   (one partial per sampled row)
   float grad_var;       // correspondence weight 1 / (1 + |g|^2 / grad_var)
   uint min_samples;     // fewer correspondences (moments) than this: not fitted from them
   float min_gain;       // a fitted gain outside [min_gain, max_gain] is not taken
