@@ -885,8 +885,15 @@ TEST(DepthStaticStereo, MiddleburyMotorcycleAccuracy) {
       e.accuracy[0], e.accuracy[2], e.accuracy[4], e.coverage, e.recall[2], e.estimates);
   for (const auto& t : mapper.stage_times())
     test::diagf("  %s %.1f ms\n", t.name.c_str(), t.gpu_ms);
+  for (const auto& pr : mapper.last_pairs())
+    test::diagf("  pair %u-%u: gain %.4f bias %.3f\n", pr.key_cam, pr.frame_cam, pr.gain, pr.bias);
   EXPECT_GE(e.accuracy[2], 0.85);
   EXPECT_GT(e.coverage, 0.2);
+  // The two images differ in brightness (a real pair): with the pairs' brightness fitted
+  // (mapper.fit_brightness, docs/decisions.md "Brightness of the search pairs") accuracy@3%
+  // 0.936 and coverage 0.712, without it 0.917 and 0.675.
+  EXPECT_GE(e.accuracy[2], 0.925);
+  EXPECT_GT(e.coverage, 0.69);
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
 }
 
