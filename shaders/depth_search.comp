@@ -139,9 +139,6 @@ struct Segment {
 int segment(uint x, uint y, DepthPair pr, DepthCamera ci, DepthCamera cj, DepthState s,
             out Segment sg) {
   sg.prior = s.validity > 0;
-  if (p.sample_stride > 1u &&
-      (x % p.sample_stride != p.sample_stride / 2u || y % p.sample_stride != p.sample_stride / 2u))
-    return FLEXVO_OBS_SKIPPED;
   if (s.blacklist > (sg.prior ? p.max_blacklist : p.max_blacklist_new)) return FLEXVO_OBS_SKIPPED;
 
   const mat3 R = pose_rotation(pr.camj_from_cami);
@@ -256,7 +253,11 @@ int segment(uint x, uint y, DepthPair pr, DepthCamera ci, DepthCamera cj, DepthS
 void main() {
   // The pair is the workgroup's z (local size z is 1): uniform over the workgroup, so its
   // records are loaded once per workgroup rather than per invocation.
-  const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y, z = gl_WorkGroupID.z;
+  // With a sample stride (the brightness probe) one invocation per sampled pixel: the other
+  // pixels' observations are not written (the probe fuses its lists only).
+  const uint st = max(p.sample_stride, 1u);
+  const uint x = gl_GlobalInvocationID.x * st + st / 2u, y = gl_GlobalInvocationID.y * st + st / 2u;
+  const uint z = gl_WorkGroupID.z;
   if (z >= p.num_pairs) return;
   const DepthPair pr = pairs[z];
   const DepthCamera ci = cams[pr.key_cam];

@@ -417,7 +417,10 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
     params.zero_mean = 1;
     params.sample_stride = kBrightnessStride;
   }
-  stream_.dispatch(select_, buffers, params, select_.groups_for(max_w_, max_h_, num_pairs));
+  const uint32_t stride = std::max(params.sample_stride, 1u);
+  stream_.dispatch(select_, buffers, params,
+                   select_.groups_for((max_w_ + stride - 1) / stride, (max_h_ + stride - 1) / stride,
+                                      num_pairs));
   dispatch_lists(search_prior_, search_, buffers, params);
   stream_.end_stage();
 }
@@ -568,7 +571,7 @@ void Mapper::initialise(const GpuFrame& frame,
   if (options_.fit_brightness && probe_brightness && !pairs.empty()) {
     record_search(pairs, true, /*fit=*/false, /*moments=*/false, /*probe=*/true);
     const std::vector<gpu::DepthPair> start = last_pairs_;
-    record_fuse();
+    record_fuse(/*listed=*/true);  // the probe wrote the observations of its pixels only
     record_brightness(key_rows_, /*moments=*/true);
     submit();
     for (size_t k = 0; k < start.size(); ++k) {

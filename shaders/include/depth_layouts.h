@@ -141,7 +141,8 @@ struct DepthSearchParams {
   // The brightness probe of a map's first static stereo (Mapper::initialise): 1 compares
   // zero-mean windows (the SSD less n times the squared mean difference: blind to an offset
   // and nearly so to a gain), and sample_stride > 1 searches only the pixels the brightness fit
-  // samples (x and y = stride / 2 modulo stride). 0 and 0 otherwise.
+  // samples (x and y = stride / 2 modulo stride; the select pass runs over those alone and
+  // writes no observation of the others). 0 and 0 otherwise.
   uint zero_mean;
   uint sample_stride;
 };

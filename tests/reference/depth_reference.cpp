@@ -59,7 +59,7 @@ SearchResult search_pixel(const SearchInputs& in, const gpu::DepthSearchParams& 
   const auto& s = (*in.state)[ci.offset + size_t(y) * ci.width + x];
   if (p.sample_stride > 1 && (x % int(p.sample_stride) != int(p.sample_stride / 2) ||
                               y % int(p.sample_stride) != int(p.sample_stride / 2)))
-    return r;
+    return r;  // (the kernel writes nothing for these pixels)
   if (s.blacklist > (s.validity > 0 ? p.max_blacklist : p.max_blacklist_new)) return r;
   const gpu::PackedPose& T = pr.camj_from_cami;
   Eigen::Matrix3d R;
