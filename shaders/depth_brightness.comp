@@ -7,13 +7,14 @@
 // make the SSD of every match large and biased. Two kernels from this source:
 // depth_brightness_sums (one invocation per sampled keyframe row and pair, z = pair) writes
 // each row's partial sums; depth_brightness_solve (FLEXVO_BRIGHTNESS_SOLVE, one invocation
-// per pair) adds them and writes the pair's gain and bias (one pass). The correspondences are keyframe
-// pixels with an estimate, projected at their inverse depth into the frame camera, weighted
-// towards flat pixels (a small depth error moves a textured pixel's intensity most). Without
-// enough of them the pair keeps the gain and bias the host gave it (the last fitted for those
-// cameras), or, where the host asks for it (a map's first static stereo, checked after it),
-// the two images' moments at the sampled pixels give the fit. Mirrored in
-// tests/reference/depth_reference.cpp.
+// per pair) adds them and writes the pair's gain and bias. The host runs both twice: pass 0
+// fits the reduced major axis, pass 1 least squares with Tukey's weights about it. The
+// correspondences are keyframe pixels with an estimate, projected at their inverse depth into
+// the frame camera, weighted towards flat pixels (a small depth error moves a textured pixel's
+// intensity most). Without enough of them the pair keeps the gain and bias the host gave it
+// (the last fitted for those cameras), or, where the host asks for it (the probe before a
+// map's first static stereo), the two images' moments at the sampled pixels give the fit.
+// Mirrored in tests/reference/depth_reference.cpp.
 #include "depth_common.glsl"
 
 layout(std430, binding = DEPTH_BRIGHTNESS_KEY_INTENSITY) readonly buffer KeyIntensity {
