@@ -692,8 +692,9 @@ TEST(Odometry, RealKittiAtTwiceTheSpeedFromTheStart) {
 // camera's gain and offset swing by up to 20% and 4 intensity units over seconds, in different
 // rhythms: the two cameras' gains differ by up to 40%). The mapper's searches fit each pair's
 // affine brightness (docs/decisions.md, "Brightness of the search pairs"). Measured at 320x180,
-// 40 frames, defaults: ATE 0.36% of path, pan RMSE 0.021 deg, recall@3% 0.67; without the fit
-// (`mapper.fit_brightness: false`) 23.9%, 2.6 deg and 0.001.
+// 40 frames, defaults: ATE 0.30% of path, the largest pan error from frame 10 0.031 deg; without
+// the fit (`mapper.fit_brightness: false`, `flexvo run`) 23.9% of path, pan 2.6 deg RMSE and
+// recall@3% 0.001.
 TEST(Odometry, CamerasWithTheirOwnExposure) {
   synth::SynthOptions so = test::synth_options("paper-720p", 40, 320, 180, 1);
   so.exposure = 0.2;
