@@ -564,7 +564,7 @@ void Mapper::initialise(const GpuFrame& frame,
   // brightness is biased towards it (the matches it finds are where the images agree under that
   // assumption). So a probe first: static stereo of the pixels the fit samples, with zero-mean
   // windows (blind to an offset, nearly so to a gain), fused, and the fit from its estimates
-  // (the images' moments where those are too few). The static stereo proper then runs with
+  // (where those are too few, none). The static stereo proper then runs with
   // that fit, or with the brightness it started from where the fit is within
   // kBrightnessChangeUnits of it (cameras that agree keep gain 1, bias 0 exactly);
   // docs/decisions.md, "Brightness of the search pairs".
@@ -572,7 +572,10 @@ void Mapper::initialise(const GpuFrame& frame,
     record_search(pairs, true, /*fit=*/false, /*moments=*/false, /*probe=*/true);
     const std::vector<gpu::DepthPair> start = last_pairs_;
     record_fuse(/*listed=*/true);  // the probe wrote the observations of its pixels only
-    record_brightness(key_rows_, /*moments=*/true);
+    // Without enough correspondences the start is kept: the images' moments are no fit for
+    // cameras that see different parts of the scene (ladybug6's neighbours overlap little:
+    // with the moments its ATE went 0.70% -> 0.88% of path, recall@3% 0.16 -> 0.08).
+    record_brightness(key_rows_, /*moments=*/false);
     submit();
     for (size_t k = 0; k < start.size(); ++k) {
       const auto& f = last_pairs_[k];
