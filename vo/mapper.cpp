@@ -218,7 +218,6 @@ gpu::DepthBrightnessParams Mapper::brightness_params() const {
   gpu::DepthBrightnessParams p{};
   p.num_pairs = static_cast<uint32_t>(last_pair_count_);
   p.stride = kBrightnessStride;
-  p.grid_width = (max_w_ + kBrightnessStride - 1) / kBrightnessStride;
   p.grid_height = (max_h_ + kBrightnessStride - 1) / kBrightnessStride;
   p.grad_var = kBrightnessGradVar;
   p.inlier_k = kBrightnessInlier;

@@ -175,8 +175,7 @@ struct DepthSearchParams {
 struct DepthBrightnessParams {
   uint num_pairs;
   uint stride;          // every stride-th keyframe pixel in x and y is sampled
-  uint grid_width;      // sampled grid of the largest keyframe camera
-  uint grid_height;     //   (one partial per sampled row)
+  uint grid_height;     // sampled rows of the largest keyframe camera (one partial each)
   float grad_var;       // correspondence weight 1 / (1 + |g|^2 / grad_var)
   uint min_samples;     // fewer correspondences (moments) than this: not fitted from them
   float min_gain;       // a fitted gain outside [min_gain, max_gain] is not taken
@@ -186,6 +185,7 @@ struct DepthBrightnessParams {
   uint pass;            // 0: the reduced major axis; 1: least squares of the correspondences
   float inlier_k;       //   within inlier_k of pass 0's line (Tukey's weights), intensity units
   uint pad0;
+  uint pad1;
 };
 
 // depth_fuse.comp: one invocation per (pixel, keyframe camera).
