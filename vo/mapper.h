@@ -104,10 +104,10 @@ struct MapperOptions {
   double occlusion_margin = 0.1;         // a 3x3 neighbour this much nearer occludes; untuned
   // Brightness. Each search pair's affine brightness (frame = gain * keyframe + bias) is fitted
   // on the device before its search, from the keyframe's estimates projected into the frame
-  // camera (the images' moments where there are none yet), and the search compares the
-  // keyframe's samples so transformed: cameras with their own auto-exposure, and exposure
-  // changes between keyframe and frame (docs/decisions.md, "Brightness of the search pairs").
-  // false: gain 1, bias 0.
+  // camera (before a map's first static stereo, which has none yet, from a probe of the fit's
+  // pixels: initialise), and the search compares the keyframe's samples so transformed: cameras
+  // with their own auto-exposure, and exposure changes between keyframe and frame
+  // (docs/decisions.md, "Brightness of the search pairs"). false: gain 1, bias 0.
   bool fit_brightness = true;
 
   // Throws flexvo::Error naming the first bad field after `prefix` (vo/option_check.h; the
