@@ -329,6 +329,76 @@ TEST(Odometry, PanSettlingRefitsTheCalibrationsRollAndTilt) {
   for (const auto& r : b.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 
+// flex-3deg `seed` at 256x256, `frames` frames, all+S with the defaults: the first settling's
+// pan, the true pan at frame 0, the largest pan error from frame 1 on (each frame's parameters
+// as flexvo run writes them, the frames before the settling revised; deg) and the ATE in % of
+// path. Every frame but the first is expected ok.
+struct BentFlexRun {
+  double settled_deg = NAN, true_pan0_deg = 0, max_pan_err_deg = 0, ate_pct = 0;
+};
+BentFlexRun run_bent_flex(uint32_t seed, int frames) {
+  auto ds = open_dataset(test::render_synth("odometry_flex3deg_seed" + std::to_string(seed),
+                                            "flex-3deg", frames, 256, 256, seed));
+  OdometryOptions o;
+  o.pairs = "all+S";
+  const auto run = run_all(*ds, o);
+  BentFlexRun b;
+  b.true_pan0_deg = ds->gt_rig_params(0)[1] * 180 / M_PI;
+  std::vector<Eigen::VectorXd> params;
+  for (size_t i = 0; i < run.results.size(); ++i) {
+    const OdometryResult& r = run.results[i];
+    EXPECT_EQ(r.status, i == 0 ? OdometryStatus::kInitialising : OdometryStatus::kOk) << i;
+    if (r.counters.count("initial_pan_deg") && std::isnan(b.settled_deg))
+      b.settled_deg = r.counters.at("initial_pan_deg");
+    params.push_back(r.rig_params);
+    for (const auto& rv : r.revised)
+      for (size_t j = 0; j + 1 < params.size(); ++j)
+        if (ds->timestamp_ns(j) == rv.timestamp_ns) params[j] = rv.rig_params;
+  }
+  for (size_t i = 1; i < params.size(); ++i)
+    b.max_pan_err_deg = std::max(
+        b.max_pan_err_deg, std::abs(params[i][1] - ds->gt_rig_params(i)[1]) * 180 / M_PI);
+  const auto ev = evaluate_trajectory(run.poses);
+  b.ate_pct = 100 * ev.ate_m.rmse / ev.path_length_m;
+  test::diagf("[ odometry ] flex-3deg seed %u 256x256 %d frames: settled pan %.3f deg (true "
+              "%.3f), max pan error %.3f deg, ATE %.3f%% of path\n",
+              seed, frames, b.settled_deg, b.true_pan0_deg, b.max_pan_err_deg, b.ate_pct);
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
+  return b;
+}
+
+// Issue 12: a rig bent beyond initial_pan_range_deg (1) at the first frame. Held-out flex-3deg
+// seed 2 (256x256) is bent by -2.08 deg of pan, 3.0 of roll and 0.95 of tilt at frame 0. Its
+// coarse candidates' error fell all the way to -2.0 deg, but every candidate from -1.0 on scored
+// as lost for lying more than 0.1 mean depths from the constant-velocity prediction (tracked
+// against the old pan's depth), and the grid ended at 1 deg: settled at -1.0, ATE 7.9% of path
+// over these 16 frames (3.6% over the 301-frame loop, recall@3% 0.02). A candidate is now far
+// only beyond a rescale of the prediction, the coarse grid walks on while its minimum is at an
+// end, and the frames tracked before the settling accept a rescaled re-tracking: measured
+// settled at -2.035 deg, ATE 0.52%, the largest pan error from frame 1 on 0.126 deg
+// (docs/decisions.md, "Initial pan").
+TEST(Odometry, PanSettlingWalksBeyondItsRange) {
+  const BentFlexRun b = run_bent_flex(2, 16);
+  ASSERT_LT(b.true_pan0_deg, -2.0);  // the case: beyond the range
+  EXPECT_NEAR(b.settled_deg, b.true_pan0_deg, 0.2);
+  EXPECT_LE(b.max_pan_err_deg, 0.3);
+  EXPECT_LE(b.ate_pct, 2.0);
+}
+
+// Issue 12: held-out flex-3deg seed 5, bent by -2.90 deg of pan, -2.42 of roll and 2.36 of tilt
+// at frame 0. Its coarse candidates (depth re-triangulated from matches at rest pan) have a
+// shallow minimum at -1.25 deg, so the coarse walk stops there, and the fine walk, still
+// descending, stopped at the walked range (-1.5 deg; the 301-frame loop then ends at ATE 2.5%
+// of path, recall@3% 0.03). Stopped there, the walk goes on with static stereo searched on the
+// coarse step while the error falls: measured settled at -2.821 deg over these 12 frames.
+TEST(Odometry, PanSettlingSearchesOnWhereTheCoarseGridStopped) {
+  const BentFlexRun b = run_bent_flex(5, 12);
+  ASSERT_LT(b.true_pan0_deg, -2.5);  // the case
+  EXPECT_NEAR(b.settled_deg, b.true_pan0_deg, 0.2);
+  EXPECT_LE(b.max_pan_err_deg, 0.3);
+  EXPECT_LE(b.ate_pct, 2.0);
+}
+
 // Issue 12: a rig bent in every parameter at the first frame, whose settling frame is tracked
 // into a basin of the first keyframe's depth at the wrong pan. paper-720p seed 11 (true roll,
 // pan, tilt 0.52, 0.57, 0.53 deg at frame 0; at 640x360, where it happens) tracked its settling

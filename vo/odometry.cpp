@@ -562,6 +562,21 @@ struct Odometry::Impl {
   bool far_from_prediction(const Eigen::Isometry3d& rigf_from_rigk) const {
     return velocity_known && far_apart(rigf_from_rigk, prediction());
   }
+  // far_apart for a motion tracked against depth whose scale changed since `reference` was
+  // tracked: a pan settling changes the keyframe's depth scale, and with it each motion from the
+  // keyframe, along its direction and (through the rig's rotation) across it. Far: the component
+  // along the reference is not the reference rescaled by a factor in [lo, hi], or the rest lies
+  // beyond kMaxStepChange plus `across` times the reference's length (in mean scene depths). A
+  // reference of no length: far_apart (docs/decisions.md, "Initial pan").
+  bool far_apart_rescaled(const Eigen::Isometry3d& a, const Eigen::Isometry3d& reference,
+                          double lo, double hi, double across) const {
+    const Eigen::Vector3d pa = a.inverse().translation(), pr = reference.inverse().translation();
+    const double length = pr.norm() * mean_idepth;
+    if (!(length > 1e-3)) return far_apart(a, reference);
+    const double s = pa.dot(pr) / pr.squaredNorm();
+    if (!(s >= lo && s <= hi)) return true;
+    return !((pa - s * pr).norm() * mean_idepth <= kMaxStepChange + across * length);
+  }
   // A rig parameter beyond 20 deg, or beyond rig_prior.max_sigmas of its prior from rest.
   bool runaway_params(const Eigen::VectorXd& theta) const {
     return (theta.size() && !(theta.cwiseAbs().maxCoeff() <= 20 * M_PI / 180)) ||
@@ -926,7 +941,16 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // candidates started from there (some then 250-760 m away at a residual RMS of 0.9: the scene
   // collapsed onto a few pixels) settled pan 0.4 deg off. A result far from the constant-velocity
   // prediction (far_from_prediction) is not a start: the prediction, with the previous frame's
-  // theta, is; and such a candidate scores as lost (docs/decisions.md, "Initial pan").
+  // theta, is. A candidate far from the prediction scores as lost; far as a rescaled motion
+  // (far_apart_rescaled: along the prediction not within 1/3 to 3 times its length, or across it
+  // beyond kMaxStepChange plus its length), since the prediction comes from frames tracked
+  // against the old pan's depth, whose scale each candidate pan changes. With kMaxStepChange
+  // alone, held-out flex-3deg seed 2 (bent by -2.08 deg of pan at frame 0, predicted 0.15 mean
+  // depths from the keyframe) had every candidate from -1.0 deg on, the true pan's included,
+  // 0.10-0.12 mean depths from the prediction, and its settling stopped at -1.0; seed 3's
+  // candidate 2.75 deg off lies 2.14 times the prediction's length along it and 0.14 mean depths
+  // across. paper-720p seed 20's candidates, which ran backwards (-1.7 to -17 times the
+  // prediction), stay lost (docs/decisions.md, "Initial pan").
   const bool from_prediction = far_from_prediction(m.rigf_from_rigk);
   const Eigen::Isometry3d start_pose =
       from_prediction ? prediction() : m.rigf_from_rigk;
@@ -982,7 +1006,9 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     return tr;
   };
   auto score = [&](const TrackResult& tr) {
-    return tr.status == TrackStatus::kLost || far_from_prediction(tr.rigf_from_rigk)
+    return tr.status == TrackStatus::kLost ||
+                   (velocity_known &&
+                    far_apart_rescaled(tr.rigf_from_rigk, prediction(), 1.0 / 3, 3.0, 1.0))
                ? INFINITY
                : tr.residual_rms;
   };
@@ -1028,6 +1054,13 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       1, int(std::floor(options.initial_pan_range_deg / options.initial_pan_step_deg + 1e-9)));
   // A second look has no coarse grid: its fine grid is about the current pan.
   std::vector<double> offsets{0.0}, energy{0.0};
+  // How far any walk may go: within the runaway guard's bound on the rig parameters.
+  auto within_guard = [&](double pan_offset) {
+    Eigen::VectorXd t = theta_kf0;
+    t[ip] += pan_offset;
+    return !runaway_params(t);
+  };
+  int b = 0;
   if (!second_look) {
     offsets.clear();
     energy.clear();
@@ -1035,40 +1068,81 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       offsets.push_back(i * step);
       energy.push_back(coarse(i * step));
     }
+    b = int(std::min_element(energy.begin(), energy.end()) - energy.begin());
+    // A minimum at an end of the coarse grid: walk on that way, as far as the runaway guard's
+    // bound (a rig bent beyond initial_pan_range_deg at the first frame; the fine walk below
+    // may then go as far as the coarse one did).
+    while ((b == 0 || b + 1 == int(energy.size())) && std::isfinite(energy[b])) {
+      const double o = b == 0 ? offsets.front() - step : offsets.back() + step;
+      if (!within_guard(o)) break;
+      if (b == 0) {
+        offsets.insert(offsets.begin(), o);
+        energy.insert(energy.begin(), coarse(o));
+      } else {
+        offsets.push_back(o);
+        energy.push_back(coarse(o));
+      }
+      b = int(std::min_element(energy.begin(), energy.end()) - energy.begin());
+    }
   }
-  int b = int(std::min_element(energy.begin(), energy.end()) - energy.begin());
   const double fine = step / 5;
-  // Fine point i: the coarse best plus i fine steps, beyond +-2 one step from its neighbour
-  // (the same values as the +-2 grid this replaced, extended step by step).
-  const double centre = offsets[b];
+  // Fine point i: the centre plus i fine steps, beyond +-2 one step from its neighbour (the
+  // same values as the +-2 grid this replaced, extended step by step).
+  double centre = offsets[b];
   auto fine_offset = [&](int i) {
     double o = centre + std::clamp(i, -2, 2) * fine;
     for (int k = 2; k < std::abs(i); ++k) o += i < 0 ? -fine : fine;
     return o;
   };
-  std::vector<double> fo, fe;
-  for (int i = -1; i <= 1; ++i) {
-    fo.push_back(fine_offset(i));
-    fe.push_back(searched(fo.back()));
-  }
-  int lo = -1, hi = 1;  // the fine points walked
-  b = int(std::min_element(fe.begin(), fe.end()) - fe.begin());
   // A minimum at an end of the fine grid: extend the grid that way, as far as the search range.
   // (It was 5 points at most: held-out paper-720p seed 20, true pan +0.59 deg at frame 0, got a
   // coarse minimum at 0 where every other coarse candidate's motion was implausible, and its
   // fine walk was still descending when the bound stopped it at +0.30 deg.)
-  const double range = options.initial_pan_range_deg * M_PI / 180.0 + 1e-9;
+  double range = std::max(options.initial_pan_range_deg * M_PI / 180.0,
+                          std::max(-offsets.front(), offsets.back())) +
+                 1e-9;
   auto in_range = [&](int i) { return std::abs(fine_offset(i)) <= range; };
-  while ((b == 0 || b + 1 == int(fe.size())) && std::isfinite(fe[b]) &&
-         in_range(b == 0 ? lo - 1 : hi + 1)) {
-    if (b == 0) {
-      fo.insert(fo.begin(), fine_offset(--lo));
-      fe.insert(fe.begin(), searched(fo.front()));
-    } else {
-      fo.push_back(fine_offset(++hi));
+  std::vector<double> fo, fe;
+  for (;;) {
+    fo.clear();
+    fe.clear();
+    for (int i = -1; i <= 1; ++i) {
+      fo.push_back(fine_offset(i));
       fe.push_back(searched(fo.back()));
     }
+    int lo = -1, hi = 1;  // the fine points walked
     b = int(std::min_element(fe.begin(), fe.end()) - fe.begin());
+    while ((b == 0 || b + 1 == int(fe.size())) && std::isfinite(fe[b]) &&
+           in_range(b == 0 ? lo - 1 : hi + 1)) {
+      if (b == 0) {
+        fo.insert(fo.begin(), fine_offset(--lo));
+        fe.insert(fe.begin(), searched(fo.front()));
+      } else {
+        fo.push_back(fine_offset(++hi));
+        fe.push_back(searched(fo.back()));
+      }
+      b = int(std::min_element(fe.begin(), fe.end()) - fe.begin());
+    }
+    // Stopped by the range while still descending: the coarse candidates' re-triangulated depth,
+    // from matches at the old pan, can miss a minimum far from it (held-out flex-3deg seed 5,
+    // bent by -2.90 deg of pan, -2.42 of roll and 2.36 of tilt at frame 0: a coarse minimum at
+    // -1.25 deg, 2.5% above the one at -2.75, while the searched depth's error fell from 7.34 to
+    // 7.00 between -1.3 and -1.5). Walk on that way on the coarse step with static stereo
+    // searched, while the error falls, as far as the runaway guard; then a fine walk about the
+    // last point. A walk that ends inside the range, as every other one, is not touched.
+    if (!((b == 0 || b + 1 == int(fe.size())) && std::isfinite(fe[b]))) break;
+    const double dir = b == 0 ? -1.0 : 1.0;
+    double at = fo[b], e_at = fe[b], last = at;
+    while (within_guard(last + dir * step)) {
+      last += dir * step;
+      const double e = searched(last);
+      if (!(e < e_at)) break;
+      at = last;
+      e_at = e;
+    }
+    if (at == fo[b]) break;  // no lower error a coarse step on
+    centre = at;
+    range = std::max(range, std::abs(at) + step + 1e-9);
   }
   double best = fo[b];
   if (b > 0 && b + 1 < int(fe.size()) && std::isfinite(fe[b - 1]) && std::isfinite(fe[b + 1])) {
@@ -1097,7 +1171,14 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // 13, pan 0.60 deg off at frame 0: steps of 0.27-0.30 m for 0.17, 0.35 m off by frame 3, then
   // 0.007 m from the settling frame on). Before this frame's own tracking, whose set_keyframe
   // resets the brightness, so the run after them is the same bit for bit; a re-tracking that is
-  // lost or lands far from the frame's first result keeps that result.
+  // lost or lands far from the frame's first result keeps that result. Far as a rescaled motion
+  // (far_apart_rescaled: along the first result not within 1/3 to 3 times its length, or beyond
+  // kMaxStepChange across it): the settled pan rescales the depth, and each frame's motion with
+  // it, the more the farther it lies (held-out flex-3deg seed 2, settled 2.0 deg from rest: the
+  // re-tracked frames 1-5 moved by 0.018-0.105 mean depths, and with kMaxStepChange alone
+  // frame 5 kept its old-pan result at a pan error of 2.3 deg; seeds 3 and 5, settled 2.8-3.0
+  // deg from rest, rescaled by more than 2). Across it stays kMaxStepChange: paper-720p seed
+  // 20's second look (0.04 deg) re-tracked frame 9 1 m sideways of its first result.
   if (!provisional_frames.empty()) {
     GpuFrame other(ctx, ops, rig, frame.num_levels());
     tracker.set_keyframe(key, depth.idepth, th, {}, &key_images);
@@ -1120,7 +1201,8 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       r.counters["initial_pan_retracked"] += 1;
       account(t, 1);  // and the upload's submission
       if (t.status == TrackStatus::kLost || !finite_pose(t.rigf_from_rigk) ||
-          !t.theta.allFinite() || far_apart(t.rigf_from_rigk, p.rigf_from_rigk))
+          !t.theta.allFinite() ||
+          far_apart_rescaled(t.rigf_from_rigk, p.rigf_from_rigk, 1.0 / 3, 3.0, 0.0))
         continue;
       p.reported.world_from_rig = normalized(world_from_kf * t.rigf_from_rigk.inverse());
       p.reported.rig_params = t.theta;

@@ -122,7 +122,9 @@ struct OdometryOptions {
   // with the lowest photometric error is kept (the paper's observation: the error is always
   // lowest at the right pan). 0 turns this off. Rig models without a pan parameter skip it.
   // Both untuned: +-1 deg spans the paper's 0.56-deg bend at 1 g (§1); the fine grid of a fifth
-  // of the step is what settles the pan (docs/decisions.md, "Initial pan").
+  // of the step is what settles the pan (docs/decisions.md, "Initial pan"). Where the error is
+  // lowest at an end of the range, the grid walks on beyond it (as far as the runaway guard,
+  // rig_prior.max_sigmas), for a rig bent further at the first frame.
   double initial_pan_range_deg = 1.0;
   double initial_pan_step_deg = 0.25;
   // A second look: after the first settling the map's first keyframe stays until this
