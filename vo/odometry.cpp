@@ -3,6 +3,7 @@
 #include "vo/odometry.h"
 
 #include <algorithm>
+#include <map>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -1044,10 +1045,29 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     return score(track_with(th, {retriangulate(depth0.idepth, theta_kf0, th), {}}, nullptr,
                             coarse_end));
   };
+  // Each pan searched once: a fine walk re-centred on a point of the coarse-step walk below
+  // starts at that point.
+  std::map<double, double> searched_at;
   auto searched = [&](double pan_offset) {
     if (pan_offset == 0.0) return at_current_pan();
+    if (const auto it = searched_at.find(pan_offset); it != searched_at.end()) return it->second;
     const Eigen::VectorXd th = with_pan(pan_offset);
-    return score(track_with(th, static_stereo(th)));
+    return searched_at[pan_offset] = score(track_with(th, static_stereo(th)));
+  };
+  // Extends a grid (offsets o, errors e) at the end that holds its minimum while that minimum
+  // is finite and next(front) gives an offset (NAN: none); returns the minimum's index.
+  auto walk = [](std::vector<double>& o, std::vector<double>& e, auto&& next, auto&& error) {
+    int m = int(std::min_element(e.begin(), e.end()) - e.begin());
+    while ((m == 0 || m + 1 == int(e.size())) && std::isfinite(e[m])) {
+      const bool front = m == 0;
+      const double x = next(front);
+      if (std::isnan(x)) break;
+      o.insert(front ? o.begin() : o.end(), x);
+      const double ex = error(x);
+      e.insert(front ? e.begin() : e.end(), ex);
+      m = int(std::min_element(e.begin(), e.end()) - e.begin());
+    }
+    return m;
   };
   const double step = options.initial_pan_step_deg * M_PI / 180.0;
   const int n = std::max(
@@ -1068,22 +1088,13 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       offsets.push_back(i * step);
       energy.push_back(coarse(i * step));
     }
-    b = int(std::min_element(energy.begin(), energy.end()) - energy.begin());
     // A minimum at an end of the coarse grid: walk on that way, as far as the runaway guard's
     // bound (a rig bent beyond initial_pan_range_deg at the first frame; the fine walk below
     // may then go as far as the coarse one did).
-    while ((b == 0 || b + 1 == int(energy.size())) && std::isfinite(energy[b])) {
-      const double o = b == 0 ? offsets.front() - step : offsets.back() + step;
-      if (!within_guard(o)) break;
-      if (b == 0) {
-        offsets.insert(offsets.begin(), o);
-        energy.insert(energy.begin(), coarse(o));
-      } else {
-        offsets.push_back(o);
-        energy.push_back(coarse(o));
-      }
-      b = int(std::min_element(energy.begin(), energy.end()) - energy.begin());
-    }
+    b = walk(offsets, energy, [&](bool front) -> double {
+      const double o = front ? offsets.front() - step : offsets.back() + step;
+      return within_guard(o) ? o : NAN;
+    }, coarse);
   }
   const double fine = step / 5;
   // Fine point i: the centre plus i fine steps, beyond +-2 one step from its neighbour (the
@@ -1111,18 +1122,12 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       fe.push_back(searched(fo.back()));
     }
     int lo = -1, hi = 1;  // the fine points walked
-    b = int(std::min_element(fe.begin(), fe.end()) - fe.begin());
-    while ((b == 0 || b + 1 == int(fe.size())) && std::isfinite(fe[b]) &&
-           in_range(b == 0 ? lo - 1 : hi + 1)) {
-      if (b == 0) {
-        fo.insert(fo.begin(), fine_offset(--lo));
-        fe.insert(fe.begin(), searched(fo.front()));
-      } else {
-        fo.push_back(fine_offset(++hi));
-        fe.push_back(searched(fo.back()));
-      }
-      b = int(std::min_element(fe.begin(), fe.end()) - fe.begin());
-    }
+    b = walk(fo, fe, [&](bool front) -> double {
+      const int i = front ? lo - 1 : hi + 1;
+      if (!in_range(i)) return NAN;
+      (front ? lo : hi) = i;
+      return fine_offset(i);
+    }, searched);
     // Stopped by the range while still descending: the coarse candidates' re-triangulated depth,
     // from matches at the old pan, can miss a minimum far from it (held-out flex-3deg seed 5,
     // bent by -2.90 deg of pan, -2.42 of roll and 2.36 of tilt at frame 0: a coarse minimum at
