@@ -329,16 +329,17 @@ TEST(Odometry, PanSettlingRefitsTheCalibrationsRollAndTilt) {
   for (const auto& r : b.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 
-// flex-3deg `seed` at 256x256, `frames` frames, all+S with the defaults: the first settling's
+// flex-3deg `seed` at `size` x `size` (256 unless named), `frames` frames, all+S with the defaults: the first settling's
 // pan, the true pan at frame 0, the largest pan error from frame 1 on (each frame's parameters
 // as flexvo run writes them, the frames before the settling revised; deg) and the ATE in % of
 // path. Every frame but the first is expected ok.
 struct BentFlexRun {
   double settled_deg = NAN, true_pan0_deg = 0, max_pan_err_deg = 0, ate_pct = 0;
 };
-BentFlexRun run_bent_flex(uint32_t seed, int frames) {
-  auto ds = open_dataset(test::render_synth("odometry_flex3deg_seed" + std::to_string(seed),
-                                            "flex-3deg", frames, 256, 256, seed));
+BentFlexRun run_bent_flex(uint32_t seed, int frames, int size = 256) {
+  const std::string name = "odometry_flex3deg_seed" + std::to_string(seed) +
+                           (size == 256 ? "" : "_" + std::to_string(size));
+  auto ds = open_dataset(test::render_synth(name, "flex-3deg", frames, size, size, seed));
   OdometryOptions o;
   o.pairs = "all+S";
   const auto run = run_all(*ds, o);
@@ -360,9 +361,10 @@ BentFlexRun run_bent_flex(uint32_t seed, int frames) {
         b.max_pan_err_deg, std::abs(params[i][1] - ds->gt_rig_params(i)[1]) * 180 / M_PI);
   const auto ev = evaluate_trajectory(run.poses);
   b.ate_pct = 100 * ev.ate_m.rmse / ev.path_length_m;
-  test::diagf("[ odometry ] flex-3deg seed %u 256x256 %d frames: settled pan %.3f deg (true "
+  test::diagf("[ odometry ] flex-3deg seed %u %dx%d %d frames: settled pan %.3f deg (true "
               "%.3f), max pan error %.3f deg, ATE %.3f%% of path\n",
-              seed, frames, b.settled_deg, b.true_pan0_deg, b.max_pan_err_deg, b.ate_pct);
+              seed, size, size, frames, b.settled_deg, b.true_pan0_deg, b.max_pan_err_deg,
+              b.ate_pct);
   EXPECT_EQ(test::context().validation_message_count(), 0u);
   return b;
 }
@@ -397,6 +399,21 @@ TEST(Odometry, PanSettlingSearchesOnWhereTheCoarseGridStopped) {
   EXPECT_NEAR(b.settled_deg, b.true_pan0_deg, 0.2);
   EXPECT_LE(b.max_pan_err_deg, 0.3);
   EXPECT_LE(b.ate_pct, 2.0);
+}
+
+// Issue 12: held-out flex-3deg seed 2 at the preset's own 512x512 (bent by -2.08 deg of pan, 3.0
+// of roll and 0.95 of tilt at frame 0). There the coarse candidates' error is flat within its
+// noise over +-1 deg (8.06-8.35), lowest at +0.5 deg, the wrong side, so nothing was walked and
+// the pan settled at +0.48 deg (ATE 18.2% of path over these 12 frames, 17.3% over 40). The wide
+// scan beyond the grid (+-1.5 to 3.0 deg) finds its lowest error at -2.0 deg (6.64), confirmed
+// by static stereo searched there: measured settled at -1.941 deg, ATE 1.41% of path
+// (docs/decisions.md, "Rigs bent beyond the range").
+TEST(Odometry, PanSettlingScansWideWhereTheGridIsFlat) {
+  const BentFlexRun b = run_bent_flex(2, 12, 512);
+  ASSERT_LT(b.true_pan0_deg, -2.0);  // the case
+  EXPECT_NEAR(b.settled_deg, b.true_pan0_deg, 0.25);
+  EXPECT_LE(b.max_pan_err_deg, 0.3);
+  EXPECT_LE(b.ate_pct, 3.0);
 }
 
 // Issue 12: a rig bent in every parameter at the first frame, whose settling frame is tracked
@@ -818,6 +835,10 @@ TEST(Odometry, RealKittiAtThreeTimesTheSpeedFromTheStart) {
 // frame had 225 matches and 43 inliers (19%); a gate of a fifth of the matches refused it and the
 // map re-initialised at frames 4 and 8 (the whole run: ATE 2.68 m). A tenth lets the start be
 // tracked (the whole run 0.122 m, none re-initialised; docs/decisions.md, "Feature start").
+// Its pan settles at frame 4, where the pan settling's wide scan found a coarse error of 11.6 at
+// -3.0 deg against 13.0 at rest on this rigid rig; taken unconfirmed, the whole run ended at
+// ATE 12.6 m. The searched depth at -3.0 deg tracks at 18.0, so it is refused ("Rigs bent
+// beyond the range").
 TEST(Odometry, RealKitti06AtFourTimesTheSpeedFromTheStart) {
   expect_fast_start("kitti06_f0-50", 0, 12, 4, 0.2);
 }

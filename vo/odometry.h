@@ -127,6 +127,12 @@ struct OdometryOptions {
   // rig_prior.max_sigmas), for a rig bent further at the first frame.
   double initial_pan_range_deg = 1.0;
   double initial_pan_step_deg = 0.25;
+  // Beyond the coarse grid (as walked), a sparse scan at twice its step out to
+  // +-initial_pan_wide_deg, whose candidates count only where they keep initial_pan_wide_share
+  // of the valid share of the candidate at the current pan (a rig bent by 2-3 deg whose error
+  // is flat over the grid itself; docs/decisions.md, "Rigs bent beyond the range"). 0: off.
+  double initial_pan_wide_deg = 3.0;
+  double initial_pan_wide_share = 0.9;
   // A second look: after the first settling the map's first keyframe stays until this
   // scale-free distance (keyframe.distance's measure), and the frame that replaces it settles
   // the pan again, on the fine grid about the first result, from a start tracked against the
