@@ -406,8 +406,9 @@ TEST(Odometry, PanSettlingSearchesOnWhereTheCoarseGridStopped) {
 // noise over +-1 deg (8.06-8.35), lowest at +0.5 deg, the wrong side, so nothing was walked and
 // the pan settled at +0.48 deg (ATE 18.2% of path over these 12 frames, 17.3% over 40). The wide
 // scan beyond the grid (+-1.5 to 3.0 deg) finds its lowest error at -2.0 deg (6.64), confirmed
-// by static stereo searched there: measured settled at -1.941 deg, ATE 1.41% of path
-// (docs/decisions.md, "Rigs bent beyond the range").
+// by static stereo searched there: measured settled at -1.941 deg, ATE 1.41% of path; with the
+// first-frame calibration matched again about its fit, -1.929 deg, 1.20% (docs/decisions.md,
+// "Rigs bent beyond the range").
 TEST(Odometry, PanSettlingScansWideWhereTheGridIsFlat) {
   const BentFlexRun b = run_bent_flex(2, 12, 512);
   ASSERT_LT(b.true_pan0_deg, -2.0);  // the case
@@ -908,6 +909,30 @@ TEST(Odometry, FirstFrameRigParametersFromStaticStereo) {
   o.calibrate_first_frame = false;
   Odometry rest(test::context(), ds->rig(), o);
   EXPECT_EQ(rest.track(ds->frame(0)).rig_params.norm(), 0.0);
+}
+
+// A rig bent further than the matcher's band reaches: held-out flex-3deg seed 1 at its 512x512
+// (roll -2.23, tilt 2.66 deg at frame 0, about 12 px across the epipolar lines at its focal
+// length of 256 px, the band +-12 px). Matched once about the rest lines, the fit came out at
+// roll -1.52, tilt 2.11 (70 matches): the band clipped the matches where the lines moved most.
+// Matched again about the fitted lines: roll -2.25, tilt 2.66 (103 matches; the 301-frame loop's
+// gap 0.73% -> 0.16% of path; docs/decisions.md, "First-frame calibration").
+TEST(Odometry, FirstFrameCalibrationMatchesAgainAboutAFarBentRig) {
+  auto ds = open_dataset(
+      test::render_synth("odometry_first_frame_flex512", "flex-3deg", 1, 512, 512, 1));
+  const Eigen::VectorXd gt = ds->gt_rig_params(0);
+  ASSERT_GT(std::abs(gt[2]) * 180 / M_PI, 2.5);  // the case: tilt beyond 2.5 deg
+  OdometryOptions o;
+  o.pairs = "all+S";
+  Odometry odo(test::context(), ds->rig(), o);
+  const auto r = odo.track(ds->frame(0));
+  const auto names = odo.rig_model().param_names();
+  for (int i = 0; i < gt.size(); ++i) {
+    test::diag() << names[i] << ": estimated " << r.rig_params[i] * 180 / M_PI << " deg, true "
+                 << gt[i] * 180 / M_PI << " deg\n";
+    if (names[i] == "pan") continue;
+    EXPECT_LT(std::abs(r.rig_params[i] - gt[i]) * 180 / M_PI, 0.1) << names[i];
+  }
 }
 
 TEST(Odometry, RejectsTimestampsOutOfOrder) {

@@ -3,11 +3,11 @@
 #include "vo/odometry.h"
 
 #include <algorithm>
-#include <map>
 #include <chrono>
 #include <cmath>
 #include <deque>
 #include <limits>
+#include <map>
 #include <optional>
 #include <random>
 
@@ -322,7 +322,28 @@ struct Odometry::Impl {
     StaticPairMatcher matcher(ctx);
     calib_matches = matcher.match(frame, *model, mapper.pairs().static_pairs, rest);
     calib_keyframe_id = keyframe_id + 1;  // the keyframe made from this frame next
-    const Eigen::VectorXd theta = fit_static_params(calib_matches, *model, focal_lengths(), rest);
+    Eigen::VectorXd theta = fit_static_params(calib_matches, *model, focal_lengths(), rest);
+    // The matches are searched in a band of +-STEREO_MATCH_BAND px about the rest epipolar
+    // lines. Where the fit moves the lines across by half the band or more, the band has likely
+    // clipped the matches of a rig bent further, and the fit, pulled towards the ones it kept,
+    // falls short: held-out flex-3deg seed 1 at its 512x512 (roll -2.23, tilt 2.66 deg at frame
+    // 0: about 12 px across at its focal length of 256 px) fitted roll -1.52, tilt 2.11 from 70
+    // matches. So the patches are matched again about the fitted lines and fitted again (seed 1:
+    // 103 matches, roll -2.25, tilt 2.66), while the fit moves the lines by half the band
+    // (docs/decisions.md, "First-frame calibration").
+    // At most two passes more. Every rig parameter is a rotation (pan, which moves matches
+    // along the lines, is not fitted), so a change moves the lines by at most about f * angle.
+    const auto fl = focal_lengths();
+    const double f = *std::max_element(fl.begin(), fl.end());
+    Eigen::VectorXd centre = rest;
+    for (int pass = 1;
+         pass < 3 && f * (theta - centre).cwiseAbs().maxCoeff() >= 0.5 * STEREO_MATCH_BAND;
+         ++pass) {
+      centre = theta;
+      calib_matches = matcher.match(frame, *model, mapper.pairs().static_pairs, centre);
+      theta = fit_static_params(calib_matches, *model, fl, centre);
+      r.counters["submissions"] += 1;
+    }
     r.counters["submissions"] += 1;
     r.times.ms["calibrate"] += ms_since(t0);
     return theta;
