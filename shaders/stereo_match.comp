@@ -1,5 +1,5 @@
 // The first-frame calibration's patch matcher (vo/first_frame_calibration.h): one invocation
-// per 16x16 cell of camera i. It picks the cell's most textured pixel (the larger smaller
+// per cell of camera i (p.cell px square, 16 but on small images). It picks the cell's most textured pixel (the larger smaller
 // structure-tensor eigenvalue over a 7x7 window, every second pixel), then searches that 7x7
 // patch by ZNCC in camera j over a band of +-12 px across the epipolar line of the rest rig
 // and from -2 to max_along px along it, keeps the best and the best away from it (more than
@@ -76,14 +76,15 @@ void main() {
   out_cell.key_x = out_cell.key_y = out_cell.other_x = out_cell.other_y = 0.0;
   out_cell.zncc = out_cell.runner_up = -2.0;
   out_cell.pad = 0.0;
-  const int cx = R + 1 + int(cell % p.cells_x) * STEREO_MATCH_CELL;
-  const int cy = R + 1 + int(cell / p.cells_x) * STEREO_MATCH_CELL;
+  const int cs = int(p.cell);
+  const int cx = R + 1 + int(cell % p.cells_x) * cs;
+  const int cy = R + 1 + int(cell / p.cells_x) * cs;
 
   // The most textured pixel of the cell.
   float best_e = 0.0;
   int bx = -1, by = -1;
-  for (int y = cy; y < cy + STEREO_MATCH_CELL; y += 2)
-    for (int x = cx; x < cx + STEREO_MATCH_CELL; x += 2) {
+  for (int y = cy; y < cy + cs; y += 2)
+    for (int x = cx; x < cx + cs; x += 2) {
       float sxx = 0.0, syy = 0.0, sxy = 0.0;
       [[unroll]] for (int dy = -R; dy <= R; ++dy)
         [[unroll]] for (int dx = -R; dx <= R; ++dx) {

@@ -417,6 +417,18 @@ TEST(Odometry, PanSettlingScansWideWhereTheGridIsFlat) {
   EXPECT_LE(b.ate_pct, 3.0);
 }
 
+// Issue 12: held-out flex-3deg seed 2 at 128x128 (the soak's size). Its first-frame calibration
+// had 25 matches over the stereo pair, below the fit's 30 (16-px cells: 64 per camera), so the
+// first keyframe kept the rest roll and tilt (the truth 3.0 and 0.95 deg), and the pan settled
+// at -0.47 deg of -2.08 (ATE 15.7% of path over these 16 frames). With the cells halved on small
+// images (stereo_match_cell): measured settled at -2.122 deg, ATE 0.29%.
+TEST(Odometry, PanSettlingOnASmallImage) {
+  const BentFlexRun b = run_bent_flex(2, 16, 128);
+  ASSERT_LT(b.true_pan0_deg, -2.0);  // the case
+  EXPECT_NEAR(b.settled_deg, b.true_pan0_deg, 0.2);
+  EXPECT_LE(b.ate_pct, 2.0);
+}
+
 // Issue 12: a rig bent in every parameter at the first frame, whose settling frame is tracked
 // into a basin of the first keyframe's depth at the wrong pan. paper-720p seed 11 (true roll,
 // pan, tilt 0.52, 0.57, 0.53 deg at frame 0; at 640x360, where it happens) tracked its settling
@@ -976,6 +988,10 @@ TEST(Odometry, RejectsBadOptionsAndPairs) {
        "options: keyframe.far_angle_deg: expected a positive number, found nan"},
       {[](OdometryOptions& x) { x.suspect_rms_ratio = INFINITY; },
        "options: suspect_rms_ratio: expected 0 (off) or a ratio > 1, found inf"},
+      {[](OdometryOptions& x) { x.initial_pan_wide_deg = NAN; },
+       "options: initial_pan_wide_deg: expected degrees in [0, 10] (0: off), found nan"},
+      {[](OdometryOptions& x) { x.initial_pan_wide_share = 1.5; },
+       "options: initial_pan_wide_share: expected a ratio in [0, 1], found 1.5"},
   };
   for (const auto& [set, message] : bad) {
     o = {};

@@ -70,8 +70,8 @@ Compared compare(const Dataset& ds, const RigModel& model, const Eigen::VectorXd
   return c;
 }
 
-void expect_parity(const Compared& c, const RigModel& model) {
-  ASSERT_GE(c.reference, 100u);
+void expect_parity(const Compared& c, const RigModel& model, size_t min_matches = 100) {
+  ASSERT_GE(c.reference, min_matches);
   // Float against double: a patch whose ZNCC lies at a threshold (0.9, or a runner-up 0.02
   // below the best) may fall either side; no more than 1% of them.
   EXPECT_GE(double(c.common), 0.99 * double(c.reference));
@@ -99,6 +99,19 @@ TEST(StereoMatch, KernelMatchesReferenceOnABentRig) {
     if (names[p] == "pan") continue;
     EXPECT_NEAR(c.fit_kernel[p] * 180 / M_PI, gt[p] * 180 / M_PI, 0.05) << names[p];
   }
+}
+
+// A small image: flex-3deg at 128x128, whose 16-px cells (64 per camera) gave 25 matches over
+// the pair; the cells are halved there (stereo_match_cell), and the kernel and the reference
+// take the same cells.
+TEST(StereoMatch, KernelMatchesReferenceOnASmallImage) {
+  auto ds = open_dataset(test::render_synth("static_match_flex128", "flex-3deg", 1, 128, 128, 2));
+  EXPECT_EQ(stereo_match_cell(128, 128), 8);
+  EXPECT_EQ(stereo_match_cell(256, 256), 16);
+  auto model = make_rig_model("stereo3", ds->rig(), {});
+  const Compared c = compare(*ds, *model, model->rest_params(), {{0, 1}, {1, 0}});
+  // 57 matches (25 with 16-px cells): above the fit's 30.
+  expect_parity(c, *model, 50);
 }
 
 TEST(StereoMatch, KernelMatchesReferenceOnRealKitti) {

@@ -13,17 +13,20 @@
 namespace flexvo {
 
 static_assert(sizeof(gpu::StereoMatchCell) == 32);
-static_assert(sizeof(gpu::StereoMatchParams) == 112);
+static_assert(sizeof(gpu::StereoMatchParams) == 116);
 
-namespace {
-// Cells of a camera: the host loop `for (c = R + 1; c + CELL < size - R - 1; c += CELL)`.
-uint32_t cell_count(uint32_t size) {
-  constexpr int R = STEREO_MATCH_RADIUS, C = STEREO_MATCH_CELL;
+int stereo_match_cells(int size, int cell) {
   int n = 0;
-  for (int c = R + 1; c + C < int(size) - R - 1; c += C) ++n;
-  return uint32_t(n);
+  for (int c = STEREO_MATCH_RADIUS + 1; c + cell < size - STEREO_MATCH_RADIUS - 1; c += cell) ++n;
+  return n;
 }
-}  // namespace
+
+int stereo_match_cell(int width, int height) {
+  int cell = STEREO_MATCH_CELL;
+  while (cell > 4 && stereo_match_cells(width, cell) * stereo_match_cells(height, cell) < 128)
+    cell /= 2;
+  return cell;
+}
 
 StaticPairMatcher::StaticPairMatcher(vk::Context& ctx)
     : ctx_(ctx),
@@ -58,8 +61,9 @@ std::vector<StereoMatch> StaticPairMatcher::match(const GpuFrame& frame, const R
     prm.other_cx = float(kj.cx), prm.other_cy = float(kj.cy);
     prm.key_width = ki.width, prm.key_height = ki.height;
     prm.other_width = kj.width, prm.other_height = kj.height;
-    prm.cells_x = cell_count(ki.width);
-    prm.cells_y = cell_count(ki.height);
+    prm.cell = uint32_t(stereo_match_cell(int(ki.width), int(ki.height)));
+    prm.cells_x = uint32_t(stereo_match_cells(int(ki.width), int(prm.cell)));
+    prm.cells_y = uint32_t(stereo_match_cells(int(ki.height), int(prm.cell)));
     prm.max_along = std::max(8, int(kj.width) / 3);
     const uint32_t n = prm.cells_x * prm.cells_y;
     if (n == 0) continue;

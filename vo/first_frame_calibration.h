@@ -23,6 +23,14 @@ struct StereoMatch {
   Eigen::Vector3d xi, xj;  // normalised image coordinates (z = 1)
 };
 
+// The matcher's cell in px for a camera of width x height: STEREO_MATCH_CELL (16), halved
+// (down to 4) while the camera has fewer than 128 cells. At 128x128 16-px cells gave 64 cells
+// and 25 matches over a stereo pair, below the fit's 30 (docs/decisions.md, "First-frame
+// calibration"). And the cells along a side of `size` px: the host loop
+// `for (c = R + 1; c + cell < size - R - 1; c += cell)`.
+int stereo_match_cell(int width, int height);
+int stereo_match_cells(int size, int cell);
+
 // Rig parameters of the first frame from its own stereo geometry. The keyframe's static stereo
 // searches along epipolar lines of the current rig estimate; at the first frame that estimate
 // is the calibration at rest, but a flexible rig may already be bent there (docs/decisions.md,
@@ -33,8 +41,9 @@ struct StereoMatch {
 //
 // In two halves (the odometry keeps the matches: its pan settling fits again to them,
 // docs/decisions.md "Initial pan"). The matcher (shaders/stereo_match.comp, one invocation per
-// cell; CPU reference tests/reference/stereo_match_reference.h): per 16 px cell of camera i the most
-// textured pixel, its 7x7 patch searched by ZNCC in camera j in a band of +-12 px around the
+// cell; CPU reference tests/reference/stereo_match_reference.h): per cell of camera i
+// (stereo_match_cell: 16 px but on small images) the most textured pixel, its 7x7 patch
+// searched by ZNCC in camera j in a band of +-12 px around the
 // epipolar line of theta0 and from -2 to max(8, width / 3) px along it; kept when distinct
 // (best >= 0.9, the runner-up 0.02 below), sub-pixel by parabolas. Matches in pair, then cell
 // order; `cells`, when given, receives every cell's record (valid or not) in that order.

@@ -129,8 +129,10 @@ struct OdometryOptions {
   double initial_pan_step_deg = 0.25;
   // Beyond the coarse grid (as walked), a sparse scan at twice its step out to
   // +-initial_pan_wide_deg, whose candidates count only where they keep initial_pan_wide_share
-  // of the valid share of the candidate at the current pan (a rig bent by 2-3 deg whose error
-  // is flat over the grid itself; docs/decisions.md, "Rigs bent beyond the range"). 0: off.
+  // of the valid share of the candidate at the current pan, and where static stereo searched at
+  // the best of them tracks with a lower error than searched at the grid's minimum (a rig bent
+  // by 2-3 deg whose error is flat over the grid itself; docs/decisions.md, "Rigs bent beyond
+  // the range"). 0: off.
   double initial_pan_wide_deg = 3.0;
   double initial_pan_wide_share = 0.9;
   // A second look: after the first settling the map's first keyframe stays until this

@@ -16,7 +16,8 @@ namespace flexvo::gpu {
 #define STEREO_MATCH_BINDINGS 3
 
 // The matcher's constants: 7x7 patches, a band of +-12 px across the epipolar line, one
-// candidate per 16x16 cell, a patch kept at ZNCC >= 0.9 with the runner-up 0.02 below.
+// candidate per cell of STEREO_MATCH_CELL px (halved on small images: stereo_match_cell in
+// vo/first_frame_calibration.h), a patch kept at ZNCC >= 0.9 with the runner-up 0.02 below.
 #define STEREO_MATCH_RADIUS 3
 #define STEREO_MATCH_BAND 12
 #define STEREO_MATCH_CELL 16
@@ -40,6 +41,7 @@ struct StereoMatchParams {
   uint cells_x, cells_y;  // cells of camera i, row-major in the output
   int max_along;          // the search runs from -2 to max_along px along the line
   uint out_offset;        // the first cell's index in the output
+  uint cell;              // the cells' size in px
 };
 
 #ifdef __cplusplus

@@ -39,7 +39,6 @@ std::vector<StereoMatch> match_static_pairs(const GpuFrame& frame, const RigMode
                                             const Eigen::VectorXd& theta0) {
   constexpr int R = 3;        // 7x7 patches
   constexpr int kBand = 12;   // +- px across the rest epipolar line
-  constexpr int kCell = 16;   // one candidate per cell
   std::vector<HostImage> img(frame.num_cameras());
   std::vector<bool> have(frame.num_cameras(), false);
   std::vector<StereoMatch> matches;
@@ -52,6 +51,7 @@ std::vector<StereoMatch> match_static_pairs(const GpuFrame& frame, const RigMode
     const PinholeLevel &ki = frame.intrinsics(i)[0], &kj = frame.intrinsics(j)[0];
     const Eigen::Isometry3d T = model.cam_from_rig(j, theta0) * model.cam_from_rig(i, theta0).inverse();
     const int max_along = std::max(8, B.w / 3);
+    const int kCell = stereo_match_cell(A.w, A.h);  // one candidate per cell
     for (int cy = R + 1; cy + kCell < A.h - R - 1; cy += kCell)
       for (int cx = R + 1; cx + kCell < A.w - R - 1; cx += kCell) {
         // The most textured pixel of the cell (smaller structure-tensor eigenvalue).
