@@ -1,8 +1,9 @@
 // The first-frame calibration's patch matcher (vo/first_frame_calibration.h): one invocation
-// per cell of camera i (p.cell px square, 16 but on small images). It picks the cell's most textured pixel (the larger smaller
-// structure-tensor eigenvalue over a 7x7 window, every second pixel), then searches that 7x7
-// patch by ZNCC in camera j over a band of +-12 px across the epipolar line of the rest rig
-// and from -2 to max_along px along it, keeps the best and the best away from it (more than
+// per cell of camera i (p.cell px square: 16, smaller on small images). It picks the cell's
+// most textured pixel (the larger smaller structure-tensor eigenvalue over a 7x7 window, every
+// second pixel), then searches that 7x7 patch by ZNCC in camera j over a band of +-12 px
+// across the epipolar line of the rest rig and from -2 to max_along px along it, keeps the
+// best and the best away from it (more than
 // 2 px along or across, in scan order as tests/reference/stereo_match_reference.cpp has it),
 // and refines the best by a parabola across and along the line. The CPU reference is
 // tests/reference/stereo_match_reference.cpp (double precision); the parity test is
