@@ -369,6 +369,14 @@ BentFlexRun run_bent_flex(uint32_t seed, int frames, int size = 256) {
   return b;
 }
 
+// Expects a bent flex run settled within pan_tol deg of its true pan at frame 0, its pan within
+// 0.3 deg of the truth from frame 1 on, and its ATE within ate_pct % of path.
+void expect_settled(const BentFlexRun& b, double pan_tol, double ate_pct) {
+  EXPECT_NEAR(b.settled_deg, b.true_pan0_deg, pan_tol);
+  EXPECT_LE(b.max_pan_err_deg, 0.3);
+  EXPECT_LE(b.ate_pct, ate_pct);
+}
+
 // Issue 12: a rig bent beyond initial_pan_range_deg (1) at the first frame. Held-out flex-3deg
 // seed 2 (256x256) is bent by -2.08 deg of pan, 3.0 of roll and 0.95 of tilt at frame 0. Its
 // coarse candidates' error fell all the way to -2.0 deg, but every candidate from -1.0 on scored
@@ -382,9 +390,7 @@ BentFlexRun run_bent_flex(uint32_t seed, int frames, int size = 256) {
 TEST(Odometry, PanSettlingWalksBeyondItsRange) {
   const BentFlexRun b = run_bent_flex(2, 16);
   ASSERT_LT(b.true_pan0_deg, -2.0);  // the case: beyond the range
-  EXPECT_NEAR(b.settled_deg, b.true_pan0_deg, 0.2);
-  EXPECT_LE(b.max_pan_err_deg, 0.3);
-  EXPECT_LE(b.ate_pct, 2.0);
+  expect_settled(b, 0.2, 2.0);
 }
 
 // Issue 12: held-out flex-3deg seed 5, bent by -2.90 deg of pan, -2.42 of roll and 2.36 of tilt
@@ -396,9 +402,7 @@ TEST(Odometry, PanSettlingWalksBeyondItsRange) {
 TEST(Odometry, PanSettlingSearchesOnWhereTheCoarseGridStopped) {
   const BentFlexRun b = run_bent_flex(5, 12);
   ASSERT_LT(b.true_pan0_deg, -2.5);  // the case
-  EXPECT_NEAR(b.settled_deg, b.true_pan0_deg, 0.2);
-  EXPECT_LE(b.max_pan_err_deg, 0.3);
-  EXPECT_LE(b.ate_pct, 2.0);
+  expect_settled(b, 0.2, 2.0);
 }
 
 // Issue 12: held-out flex-3deg seed 2 at the preset's own 512x512 (bent by -2.08 deg of pan, 3.0
@@ -412,9 +416,7 @@ TEST(Odometry, PanSettlingSearchesOnWhereTheCoarseGridStopped) {
 TEST(Odometry, PanSettlingScansWideWhereTheGridIsFlat) {
   const BentFlexRun b = run_bent_flex(2, 12, 512);
   ASSERT_LT(b.true_pan0_deg, -2.0);  // the case
-  EXPECT_NEAR(b.settled_deg, b.true_pan0_deg, 0.25);
-  EXPECT_LE(b.max_pan_err_deg, 0.3);
-  EXPECT_LE(b.ate_pct, 3.0);
+  expect_settled(b, 0.25, 3.0);
 }
 
 // Issue 12: held-out flex-3deg seed 2 at 128x128 (the soak's size). Its first-frame calibration
@@ -425,8 +427,7 @@ TEST(Odometry, PanSettlingScansWideWhereTheGridIsFlat) {
 TEST(Odometry, PanSettlingOnASmallImage) {
   const BentFlexRun b = run_bent_flex(2, 16, 128);
   ASSERT_LT(b.true_pan0_deg, -2.0);  // the case
-  EXPECT_NEAR(b.settled_deg, b.true_pan0_deg, 0.2);
-  EXPECT_LE(b.ate_pct, 2.0);
+  expect_settled(b, 0.2, 2.0);
 }
 
 // Issue 12: a rig bent in every parameter at the first frame, whose settling frame is tracked
