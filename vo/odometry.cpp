@@ -322,7 +322,8 @@ struct Odometry::Impl {
     StaticPairMatcher matcher(ctx);
     calib_matches = matcher.match(frame, *model, mapper.pairs().static_pairs, rest);
     calib_keyframe_id = keyframe_id + 1;  // the keyframe made from this frame next
-    Eigen::VectorXd theta = fit_static_params(calib_matches, *model, focal_lengths(), rest);
+    const auto fl = focal_lengths();
+    Eigen::VectorXd theta = fit_static_params(calib_matches, *model, fl, rest);
     // The matches are searched in a band of +-STEREO_MATCH_BAND px about the rest epipolar
     // lines. Where the fit moves the lines across by half the band or more, the band has likely
     // clipped the matches of a rig bent further, and the fit, pulled towards the ones it kept,
@@ -333,7 +334,6 @@ struct Odometry::Impl {
     // (docs/decisions.md, "First-frame calibration").
     // At most two passes more. Every rig parameter is a rotation (pan, which moves matches
     // along the lines, is not fitted), so a change moves the lines by at most about f * angle.
-    const auto fl = focal_lengths();
     const double f = *std::max_element(fl.begin(), fl.end());
     Eigen::VectorXd centre = rest;
     for (int pass = 1;
@@ -1041,15 +1041,16 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // bit: the keyframe's first static stereo is used instead where it was kept.)
   const DepthMaps depth0 = !first_static.idepth.empty() ? first_static : static_stereo(theta_kf0);
   first_static = {};
+  // A candidate's score and its valid share (the wide scan below compares shares).
+  struct Scored {
+    double e = NAN, share = NAN;
+  };
+  auto scored = [&](const TrackResult& t) { return Scored{score(t), t.valid_share}; };
   // The candidate at the current pan is depth0 itself, searched and tracked once for both grids.
-  double score0 = NAN, share0 = NAN;
+  Scored current;
   auto at_current_pan = [&]() {
-    if (std::isnan(score0)) {
-      const TrackResult t = track_with(theta_kf0, depth0);
-      score0 = score(t);
-      share0 = t.valid_share;
-    }
-    return score0;
+    if (std::isnan(current.e)) current = scored(track_with(theta_kf0, depth0));
+    return current.e;
   };
   // Coarse grid: re-triangulated depth. Fine grid (a fifth of the step, +-1 point around the
   // coarse best, walked on while its minimum is at an end): static stereo searched again, which
@@ -1062,21 +1063,19 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // an error that ranks the same.
   const int coarse_end = std::min(1, tracker_levels() - 1);
   const bool coarse_is_full = tracker.options().finest_level >= coarse_end;
-  // Each coarse pan tracked once; its valid share kept for the wide scan below.
-  std::map<double, double> coarse_share;
-  std::map<double, double> coarse_at;
+  // Each coarse pan tracked once.
+  std::map<double, Scored> coarse_at;
   auto coarse = [&](double pan_offset) {
-    if (const auto it = coarse_at.find(pan_offset); it != coarse_at.end()) return it->second;
+    if (const auto it = coarse_at.find(pan_offset); it != coarse_at.end()) return it->second.e;
     if (pan_offset == 0.0 && coarse_is_full) {
-      coarse_share[0.0] = (at_current_pan(), share0);
-      return coarse_at[0.0] = score0;
+      at_current_pan();
+      return (coarse_at[0.0] = current).e;
     }
     const Eigen::VectorXd th = pan_offset == 0.0 ? theta_kf0 : with_pan(pan_offset);
     const TrackResult t = track_with(
         th, pan_offset == 0.0 ? depth0 : DepthMaps{retriangulate(depth0.idepth, theta_kf0, th), {}},
         nullptr, coarse_end);
-    coarse_share[pan_offset] = t.valid_share;
-    return coarse_at[pan_offset] = score(t);
+    return (coarse_at[pan_offset] = scored(t)).e;
   };
   // Each pan searched once: a fine walk re-centred on a point of the coarse-step walk below
   // starts at that point.
@@ -1113,6 +1112,11 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     t[ip] += pan_offset;
     return !runaway_params(t);
   };
+  // The coarse grid's next point a step beyond its front or back end (NAN: beyond the guard).
+  auto coarse_next = [&](bool front) -> double {
+    const double o = front ? offsets.front() - step : offsets.back() + step;
+    return within_guard(o) ? o : NAN;
+  };
   int b = 0;
   if (!second_look) {
     offsets.clear();
@@ -1124,10 +1128,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     // A minimum at an end of the coarse grid: walk on that way, as far as the runaway guard's
     // bound (a rig bent beyond initial_pan_range_deg at the first frame; the fine walk below
     // may then go as far as the coarse one did).
-    b = walk(offsets, energy, [&](bool front) -> double {
-      const double o = front ? offsets.front() - step : offsets.back() + step;
-      return within_guard(o) ? o : NAN;
-    }, coarse);
+    b = walk(offsets, energy, coarse_next, coarse);
     // The wide scan: beyond the coarse grid as walked, every second coarse step out to
     // +-initial_pan_wide_deg. Over +-1 deg about a rig bent by 2 deg the error can be flat within
     // its noise, lowest on the wrong side (held-out flex-3deg seed 2 at its 512x512: 8.06-8.35,
@@ -1143,14 +1144,14 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     // candidate becomes the centre of a coarse walk of its own.
     const double wide = options.initial_pan_wide_deg * M_PI / 180.0;
     if (wide > 0) {
-      coarse(0.0);
-      const double min_share = options.initial_pan_wide_share * coarse_share[0.0];
+      // (The grid holds the current pan: i = 0.)
+      const double min_share = options.initial_pan_wide_share * coarse_at.at(0.0).share;
       double best_e = energy[b], best_o = NAN;
       for (const double side : {-1.0, 1.0}) {
         for (double o = (side < 0 ? offsets.front() : offsets.back()) + side * 2 * step;
              std::abs(o) <= wide + 1e-9 && within_guard(o); o += side * 2 * step) {
           const double e = coarse(o);
-          if (coarse_share[o] >= min_share && e < best_e) {
+          if (coarse_at.at(o).share >= min_share && e < best_e) {
             best_e = e;
             best_o = o;
           }
@@ -1159,10 +1160,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       if (!std::isnan(best_o) && searched(best_o) < searched(offsets[b])) {
         offsets = {best_o - step, best_o, best_o + step};
         energy = {coarse(offsets[0]), best_e, coarse(offsets[2])};
-        b = walk(offsets, energy, [&](bool front) -> double {
-          const double o = front ? offsets.front() - step : offsets.back() + step;
-          return within_guard(o) ? o : NAN;
-        }, coarse);
+        b = walk(offsets, energy, coarse_next, coarse);
       }
     }
   }
