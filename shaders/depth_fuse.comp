@@ -129,7 +129,7 @@ bool searched(uint k, uint pix) {
 void main() {
   // Listed pixel i of pair z's list p.list (0: with prior, 1: without; a camera's pixel is in
   // the same list of each of its pairs, so the two dispatches write disjoint states).
-  const uint i = gl_GlobalInvocationID.x, z = gl_WorkGroupID.z;
+  const uint i = depth_list_item(), z = gl_WorkGroupID.z;
   if (z >= p.num_pairs) return;
   const uint n = p.list == 0u ? list_length[z].x : list_length[z].y;
   if (i >= n) return;

@@ -269,19 +269,24 @@ void main() {
   if (status != FLEXVO_SEARCH_GO) { reject(o, status); return; }
   atomicAdd(counters[z].searched, 1u);
   // Append to the pair's list; the first pixel of each workgroup's worth of the list raises
-  // that list's indirect dispatch size (the lists of all pairs share one dispatch, z = pair).
+  // that list's indirect dispatch size, in rows of FLEXVO_SEARCH_ROW_GROUPS workgroups (the
+  // lists of all pairs share one dispatch, z = pair; the host starts y at 1).
   const uint list = sg.prior ? 0u : 1u;
   const uint i = list == 0u ? atomicAdd(list_length[z].x, 1u) : atomicAdd(list_length[z].y, 1u);
   const uint cap = ci.width * ci.height;
   items[pr.obs_offset + (list == 0u ? i : cap - 1u - i)] = y * ci.width + x;
-  if (i % FLEXVO_SEARCH_GROUP == 0u) atomicMax(dispatch_size[3u * list], i / FLEXVO_SEARCH_GROUP + 1u);
+  if (i % FLEXVO_SEARCH_GROUP == 0u) {
+    const uint g = i / FLEXVO_SEARCH_GROUP;
+    atomicMax(dispatch_size[3u * list], min(g + 1u, FLEXVO_SEARCH_ROW_GROUPS));
+    atomicMax(dispatch_size[3u * list + 1u], g / FLEXVO_SEARCH_ROW_GROUPS + 1u);
+  }
 }
 
 #else
 
 void main() {
   // One invocation per listed pixel of list p.list (0: with prior, 1: without) and pair z.
-  const uint i = gl_GlobalInvocationID.x, z = gl_WorkGroupID.z;
+  const uint i = depth_list_item(), z = gl_WorkGroupID.z;
   if (z >= p.num_pairs) return;
   const uint n = p.list == 0u ? list_length[z].x : list_length[z].y;
   if (i >= n) return;

@@ -156,6 +156,39 @@ TEST(CliBench, RunTimesAGivenDataset) {
       << text;
 }
 
+// flexvo bench map at a size the device cannot hold (2048x2048 with all+S on lavapipe: the
+// observations exceed its storage-buffer range) says so and still times the other sizes, and
+// its JSON has both; on a device that holds it, the size is timed like any other.
+TEST(CliBench, MapReportsASizeTheDeviceRefusesAndTimesTheRest) {
+  const auto dir = test::temp_dir("cli_bench_map");
+  const auto json = dir / "map.json";
+  std::string text;
+  ASSERT_EQ(test::run_command(cli() + " bench map --size 2048x2048 --size 64x48 --repeats 1 --work-dir " +
+                                  (dir / "work").string() + " --json " + json.string(),
+                              &text),
+            0)
+      << text;
+  EXPECT_NE(text.find("64x48      update/search "), std::string::npos) << text;
+  std::ifstream in(json);
+  const auto j = nlohmann::json::parse(in);
+  bool small = false, big = false;
+  std::string refused;
+  for (const auto& r : j["results"]) {
+    if (r["size"] == "64x48" && r.contains("gpu_median_ms")) small = true;
+    if (r["size"] == "2048x2048" && r.contains("gpu_median_ms")) big = true;
+    if (r["size"] == "2048x2048" && r.contains("refused")) refused = r["refused"].get<std::string>();
+  }
+  EXPECT_TRUE(small) << j.dump(1);
+  if (!big) {
+    const std::string want =
+        "2048x2048: cameras: 8388608 pixels in 2 camera(s) with the mapping pairs all+S need a storage "
+        "buffer of 335544320 bytes for the depth observations (16777216 records), beyond the "
+        "device's maxStorageBufferRange of ";
+    EXPECT_EQ(refused.substr(0, want.size()), want) << j.dump(1);
+    EXPECT_NE(text.find("2048x2048  refused by the device: " + want), std::string::npos) << text;
+  }
+}
+
 // --frames A:B:S: every S-th frame, with the dataset's timestamps.
 TEST(CliRun, FrameStepKeepsTimestamps) {
   const auto out = test::temp_dir("cli_run_step");

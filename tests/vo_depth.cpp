@@ -583,6 +583,45 @@ TEST(DepthKernels, SearchFusionRegularisationMatchReference) {
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
 }
 
+// The search lists' dispatches run in rows of FLEXVO_SEARCH_ROW_GROUPS workgroups: a static
+// stereo whose list without prior holds more than one row (every pixel of a first static stereo
+// is without prior) searches and fuses every listed pixel as the reference does, and the listed
+// fusion gives the full fusion's states bit for bit.
+TEST(DepthKernels, ListsOfSeveralRowsMatchReference) {
+  Gpu gpu;
+  const Scene scene = test_scene();
+  const Rig rig = stereo_rig(397, 259, 350, 0.12);  // sizes not multiples of the workgroup
+  const Frames key = render_rig(scene, rig, Eigen::Isometry3d::Identity());
+  auto key_frame = gpu.frame(rig, key.images);
+  MapperOptions opt;
+  opt.pairs = "L2L+S";
+  Mapper mapper(gpu.ctx, rig, opt);
+  mapper.set_keyframe(*key_frame, rest_poses(rig));
+  mapper.search(nullptr, static_pairs_at_rest(mapper, rig));
+  expect_search_parity(mapper, true);
+  const auto obs = mapper.download_observations();
+  const size_t row = size_t(FLEXVO_SEARCH_ROW_GROUPS) * FLEXVO_SEARCH_GROUP;
+  for (const auto& pr : mapper.last_pairs()) {
+    size_t listed = 0;
+    for (size_t i = 0; i < size_t(rig.cameras[pr.key_cam].width) * rig.cameras[pr.key_cam].height; ++i) {
+      const int st = obs[pr.obs_offset + i].status;
+      listed += st == FLEXVO_OBS_OK || st == FLEXVO_OBS_AMBIGUOUS || st == FLEXVO_OBS_BAD_MATCH;
+    }
+    test::diagf("pair %u-%u: %zu pixels listed (a row is %zu)\n", pr.key_cam, pr.frame_cam, listed, row);
+    EXPECT_GT(listed, row);
+  }
+  const auto before = mapper.download_state();
+  mapper.fuse();
+  const auto fused = mapper.download_state();
+  expect_states_near(fused, reference::depth_fuse(before, mapper.cameras(), mapper.last_pairs(), obs,
+                                                  mapper.fuse_params()),
+                     1e-5, "fusion");
+  mapper.upload_state(before);
+  mapper.fuse_listed();
+  expect_states_equal(mapper.download_state(), fused, "listed fusion");
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
+}
+
 // mapper.min_epl_gradient_new: a pixel without prior needs more gradient along its line before
 // its whole line is searched; the kernel and the reference skip the same pixels.
 TEST(DepthKernels, GradientThresholdForNewPixelsMatchesReference) {
@@ -1061,17 +1100,6 @@ TEST(DepthMapper, RefusesFramesOfAnotherSize) {
   auto frame = gpu.frame(other, f.images);
   FLEXVO_EXPECT_ERROR(mapper.initialise(*frame, rest_poses(rig)),
                       "mapper: camera 0 of the frame is 66x48, the rig's 64x48");
-  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
-}
-
-// The search lists are dispatched along x alone (at most 65535 workgroups of 64): a larger
-// camera is refused by name before any buffer is made.
-TEST(DepthMapper, RefusesCamerasBeyondOneSearchDispatch) {
-  Gpu gpu;
-  const Rig rig = stereo_rig(2050, 2048, 1000, 0.2);
-  FLEXVO_EXPECT_ERROR(Mapper(gpu.ctx, rig, MapperOptions{}),
-                      "mapper: camera 0 has 2050x2048 pixels, more than the 4194240 one depth "
-                      "search dispatch covers");
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
 }
 

@@ -12,6 +12,8 @@
 #include "tools/bench_util.h"
 #include "tools/commands.h"
 #include "tools/run_outputs.h"
+#include "vo/camera_pairs.h"
+#include "vo/device_limits.h"
 #include "vo/frame.h"
 #include "vo/io/dataset.h"
 #include "vo/mapper.h"
@@ -72,6 +74,18 @@ void bench_map(const PipelineBenchOptions& o) {
   for (const auto& size : parse_bench_sizes(o.sizes, 16)) {
     auto ds = open_dataset(render(dir, "paper-720p", 3, &size));
     const Rig& rig = ds->rig();
+    MapperOptions mo;
+    mo.pairs = "all+S";
+    // A size beyond the device's limits (on lavapipe the observations of 2048x2048 with all+S
+    // exceed its storage-buffer range) is reported and the other sizes are still timed.
+    try {
+      check_rig_fits_device(ctx, rig, TrackerOptions{}, parse_pairs(mo.pairs, rig.num_cameras(), "pairs"),
+                            size.label());
+    } catch (const Error& e) {
+      std::printf("%-10s refused by the device: %s\n", size.label().c_str(), e.what());
+      out["results"].push_back({{"size", size.label()}, {"refused", e.what()}});
+      continue;
+    }
     vk::ImageOps ops(ctx);
     GpuFrame f0(ctx, ops, rig, 5), f1(ctx, ops, rig, 5), f2(ctx, ops, rig, 5);
     vk::Stream s(ctx);
@@ -79,8 +93,6 @@ void bench_map(const PipelineBenchOptions& o) {
     f1.upload_and_record(s, ds->frame(1).images);
     f2.upload_and_record(s, ds->frame(2).images);
     s.submit_and_wait();
-    MapperOptions mo;
-    mo.pairs = "all+S";
     Mapper mapper(ctx, rig, mo);
     std::vector<Eigen::Isometry3d> cfr;
     for (int c = 0; c < rig.num_cameras(); ++c) cfr.push_back(rig.cam_from_rig(c));

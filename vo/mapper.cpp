@@ -120,14 +120,6 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
   const size_t max_pairs =
       std::max<size_t>(1, std::max(pairs_.dynamic_pairs.size(), pairs_.static_pairs.size()));
 
-  // The search's lists are dispatched along x alone: every camera's pixels must fit the
-  // 65535 workgroups that Vulkan guarantees along x.
-  for (size_t c = 0; c < cams_.size(); ++c)
-    if (size_t(cams_[c].width) * cams_[c].height > size_t(65535) * FLEXVO_SEARCH_GROUP)
-      throw Error("mapper: camera " + std::to_string(c) + " has " +
-                  std::to_string(cams_[c].width) + "x" + std::to_string(cams_[c].height) +
-                  " pixels, more than the " + std::to_string(65535 * FLEXVO_SEARCH_GROUP) +
-                  " one depth search dispatch covers");
   brightness_sums_ = vk::Kernel(ctx, {"depth_brightness_sums", DEPTH_BRIGHTNESS_BINDINGS,
                                       sizeof(gpu::DepthBrightnessParams),
                                       {FLEXVO_BRIGHTNESS_GROUP, 1, 1}, {}});
@@ -394,7 +386,8 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
   stream_.fill(search_counters_, 0u);
   pending_counters_ = true;
   pending_static_ = static_stereo;
-  // Empty lists whose dispatches cover no workgroup along x until the select pass appends.
+  // Empty lists whose dispatches cover no workgroup along x until the select pass appends (one
+  // row along y; the select pass adds rows of FLEXVO_SEARCH_ROW_GROUPS workgroups).
   const auto num_pairs = static_cast<uint32_t>(last_pairs_.size());
   std::vector<uint32_t> lists(FLEXVO_SEARCH_LIST_HEADER + 2 * last_pairs_.size(), 0u);
   lists[1] = lists[4] = 1;

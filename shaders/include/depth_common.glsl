@@ -2,6 +2,12 @@
 // Gaussian product / merge of §3.5 (eqs. 14-16). Mirrored in tests/reference/depth_reference.cpp.
 #include "depth_layouts.h"
 
+// The list item of this invocation of a list dispatch (depth_layouts.h, FLEXVO_SEARCH_ROW_GROUPS).
+uint depth_list_item() {
+  return (gl_WorkGroupID.y * FLEXVO_SEARCH_ROW_GROUPS + gl_WorkGroupID.x) * FLEXVO_SEARCH_GROUP +
+         gl_LocalInvocationID.x;
+}
+
 // Quiet NaN: "no estimate" in outputs (a function: GLSL has no constant bit casts).
 float depth_nan() { return uintBitsToFloat(0x7fc00000u); }
 

@@ -27,6 +27,13 @@ namespace flexvo::gpu {
 // each pair's two list lengths follow it.
 #define FLEXVO_SEARCH_GROUP 64
 #define FLEXVO_SEARCH_LIST_HEADER 8
+// The lists' indirect dispatches lay their workgroups out in rows of this many along x, as many
+// rows along y as the list needs, so that a list of any length stays within the 65535
+// workgroups per dimension that Vulkan guarantees: list item
+// (y * FLEXVO_SEARCH_ROW_GROUPS + x) * FLEXVO_SEARCH_GROUP + local x. A list of at most
+// FLEXVO_SEARCH_ROW_GROUPS workgroups is one row; in a longer one at most a row's worth of
+// invocations past the list's end return at once.
+#define FLEXVO_SEARCH_ROW_GROUPS 1024
 // depth_regularise.comp: rows of one column per invocation (its dispatch covers height / this).
 #define FLEXVO_REGULARISE_ROWS 16
 // depth_pack_rows.comp: row pairs of the intensities, FLEXVO_PACK_ROWS rows per invocation.
