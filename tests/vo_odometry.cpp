@@ -543,6 +543,30 @@ TEST(Odometry, TheSecondLookSettlesPanFromTwiceTheBaseline) {
     EXPECT_EQ(run.results[i].status, OdometryStatus::kOk) << "frame " << i;
 }
 
+// The second look re-tracks the frames it revises, each from its pose after the first settling.
+// Held-out paper-720p seed 34 (true pan -0.42 deg at frame 0): frame 6 re-tracked from 0.003 m off
+// the truth (residual 4.69) into another basin 0.62 m off (residual 10.7), inside the rescaled
+// bounds, while frames 5 and 7 re-tracked at 4.5 and 5.0 (100 frames: ATE 0.336% of path, a
+// drift of 0.074%). A re-tracking whose residual is suspect against the frame's own result
+// (suspect_rms_ratio) keeps that result: measured 0.035% of path over 100 frames. The sequence as
+// rendered for 100 frames, its first 13 run (the second look at frame 11).
+TEST(Odometry, TheSecondLookKeepsAFramesPoseWhereItsReTrackingIsSuspect) {
+  const auto [run, true_pan0] = run_paper720p_100(34, 13);
+  ASSERT_LT(true_pan0, -0.4);  // the case
+  double step = NAN;
+  for (const auto& r : run.results)
+    if (r.counters.count("initial_pan_second_deg")) step = r.counters.at("initial_pan_second_deg");
+  ASSERT_TRUE(std::isfinite(step)) << "the second look ran";
+  double worst = 0;
+  size_t at = 0;
+  for (size_t i = 0; i < run.poses.est.size(); ++i) {
+    const double e = (run.poses.est[i].translation() - run.poses.gt[i].translation()).norm();
+    if (e > worst) worst = e, at = i;
+  }
+  test::diagf("[ odometry ] seed 34 640x360: worst frame %zu, %.3f m from the truth\n", at, worst);
+  EXPECT_LE(worst, 0.05) << "frame " << at;
+}
+
 // Issue 12 (item 4): the settling replaces the first keyframe's depth with static stereo at the
 // settled pan, and the frames tracked before it had updated the depth it replaced. Each of them,
 // tracked again against the settled depth, now updates it with its revised pose, before the
