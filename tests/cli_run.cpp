@@ -163,8 +163,9 @@ TEST(CliBench, MapReportsASizeTheDeviceRefusesAndTimesTheRest) {
   const auto dir = test::temp_dir("cli_bench_map");
   const auto json = dir / "map.json";
   std::string text;
-  ASSERT_EQ(test::run_command(cli() + " bench map --size 2048x2048 --size 64x48 --repeats 1 --work-dir " +
-                                  (dir / "work").string() + " --json " + json.string(),
+  ASSERT_EQ(test::run_command(cli() + " bench map --size 2048x2048 --size 64x48 --repeats 1 " +
+                                  "--work-dir " + (dir / "work").string() + " --json " +
+                                  json.string(),
                               &text),
             0)
       << text;
@@ -176,14 +177,15 @@ TEST(CliBench, MapReportsASizeTheDeviceRefusesAndTimesTheRest) {
   for (const auto& r : j["results"]) {
     if (r["size"] == "64x48" && r.contains("gpu_median_ms")) small = true;
     if (r["size"] == "2048x2048" && r.contains("gpu_median_ms")) big = true;
-    if (r["size"] == "2048x2048" && r.contains("refused")) refused = r["refused"].get<std::string>();
+    if (r["size"] == "2048x2048" && r.contains("refused"))
+      refused = r["refused"].get<std::string>();
   }
   EXPECT_TRUE(small) << j.dump(1);
   if (!big) {
     const std::string want =
-        "2048x2048: cameras: 8388608 pixels in 2 camera(s) with the mapping pairs all+S need a storage "
-        "buffer of 335544320 bytes for the depth observations (16777216 records), beyond the "
-        "device's maxStorageBufferRange of ";
+        "2048x2048: cameras: 8388608 pixels in 2 camera(s) with the mapping pairs all+S need a "
+        "storage buffer of 335544320 bytes for the depth observations (16777216 records), beyond "
+        "the device's maxStorageBufferRange of ";
     EXPECT_EQ(refused.substr(0, want.size()), want) << j.dump(1);
     EXPECT_NE(text.find("2048x2048  refused by the device: " + want), std::string::npos) << text;
   }

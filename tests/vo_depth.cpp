@@ -301,6 +301,24 @@ void expect_states_near(const std::vector<gpu::DepthState>& gpu_state,
   EXPECT_EQ(bad, 0u);
 }
 
+// Fuses the mapper's observations into its states: the full fusion against the reference, and
+// the fusion of the listed pixels alone, from the same states, bit for bit against the full one
+// (the mapper is left with those states). Returns the states the fusion made.
+std::vector<gpu::DepthState> expect_fusions_match(Mapper& mapper, const std::string& what) {
+  const auto before = mapper.download_state();
+  const auto obs = mapper.download_observations();
+  mapper.fuse();
+  const auto fused = mapper.download_state();
+  expect_states_near(fused,
+                     reference::depth_fuse(before, mapper.cameras(), mapper.last_pairs(), obs,
+                                           mapper.fuse_params()),
+                     1e-5, ("fusion (" + what + ")").c_str());
+  mapper.upload_state(before);
+  mapper.fuse_listed();
+  expect_states_equal(mapper.download_state(), fused, ("listed fusion (" + what + ")").c_str());
+  return fused;
+}
+
 TEST(DepthFusion, EquationsMatchHandComputedValues) {
   gpu::DepthFuseParams p{};
   p.outlier_sigmas = 2;
@@ -535,19 +553,10 @@ TEST(DepthKernels, SearchFusionRegularisationMatchReference) {
     }
   }
 
-  // 2. Fusion of those observations into an empty state, then regularisation.
-  auto before = mapper.download_state();
-  auto obs = mapper.download_observations();
-  mapper.fuse();
-  auto fused = mapper.download_state();
-  expect_states_near(fused, reference::depth_fuse(before, mapper.cameras(), mapper.last_pairs(), obs,
-                                                  mapper.fuse_params()),
-                     1e-5, "fusion (new pixels)");
-  // The fusion of the listed pixels alone (an update's) gives the same states bit for bit; with
-  // all+S every camera is the key camera of several pairs, so a pixel is in several lists.
-  mapper.upload_state(before);
-  mapper.fuse_listed();
-  expect_states_equal(mapper.download_state(), fused, "listed fusion (new pixels)");
+  // 2. Fusion of those observations into an empty state, then regularisation. The fusion of the
+  // listed pixels alone (an update's) gives the same states bit for bit; with all+S every camera
+  // is the key camera of several pairs, so a pixel is in several lists.
+  const auto fused = expect_fusions_match(mapper, "new pixels");
   mapper.upload_state(fused);
   mapper.regularise();
   const auto reg = mapper.download_state();
@@ -559,17 +568,7 @@ TEST(DepthKernels, SearchFusionRegularisationMatchReference) {
   mapper.search(cur_frame.get(), dyn);
   const size_t ok = expect_search_parity(mapper, false);
   EXPECT_GT(ok, 1000u);
-  before = mapper.download_state();
-  obs = mapper.download_observations();
-  mapper.fuse();
-  const auto fused_prior = mapper.download_state();
-  expect_states_near(fused_prior,
-                     reference::depth_fuse(before, mapper.cameras(), mapper.last_pairs(), obs,
-                                           mapper.fuse_params()),
-                     1e-5, "fusion (prior)");
-  mapper.upload_state(before);
-  mapper.fuse_listed();
-  expect_states_equal(mapper.download_state(), fused_prior, "listed fusion (prior)");
+  expect_fusions_match(mapper, "prior");
 
   // The estimates themselves are right: accuracy on this clean scene.
   for (int c = 0; c < 2; ++c) {
@@ -602,23 +601,17 @@ TEST(DepthKernels, ListsOfSeveralRowsMatchReference) {
   const auto obs = mapper.download_observations();
   const size_t row = size_t(FLEXVO_SEARCH_ROW_GROUPS) * FLEXVO_SEARCH_GROUP;
   for (const auto& pr : mapper.last_pairs()) {
+    const auto& cam = rig.cameras[pr.key_cam];
     size_t listed = 0;
-    for (size_t i = 0; i < size_t(rig.cameras[pr.key_cam].width) * rig.cameras[pr.key_cam].height; ++i) {
+    for (size_t i = 0; i < size_t(cam.width) * cam.height; ++i) {
       const int st = obs[pr.obs_offset + i].status;
       listed += st == FLEXVO_OBS_OK || st == FLEXVO_OBS_AMBIGUOUS || st == FLEXVO_OBS_BAD_MATCH;
     }
-    test::diagf("pair %u-%u: %zu pixels listed (a row is %zu)\n", pr.key_cam, pr.frame_cam, listed, row);
+    test::diagf("pair %u-%u: %zu pixels listed (a row is %zu)\n", pr.key_cam, pr.frame_cam,
+                listed, row);
     EXPECT_GT(listed, row);
   }
-  const auto before = mapper.download_state();
-  mapper.fuse();
-  const auto fused = mapper.download_state();
-  expect_states_near(fused, reference::depth_fuse(before, mapper.cameras(), mapper.last_pairs(), obs,
-                                                  mapper.fuse_params()),
-                     1e-5, "fusion");
-  mapper.upload_state(before);
-  mapper.fuse_listed();
-  expect_states_equal(mapper.download_state(), fused, "listed fusion");
+  expect_fusions_match(mapper, "lists of several rows");
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
 }
 

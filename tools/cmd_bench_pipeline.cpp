@@ -79,8 +79,8 @@ void bench_map(const PipelineBenchOptions& o) {
     // A size beyond the device's limits (on lavapipe the observations of 2048x2048 with all+S
     // exceed its storage-buffer range) is reported and the other sizes are still timed.
     try {
-      check_rig_fits_device(ctx, rig, TrackerOptions{}, parse_pairs(mo.pairs, rig.num_cameras(), "pairs"),
-                            size.label());
+      check_rig_fits_device(ctx, rig, TrackerOptions{},
+                            parse_pairs(mo.pairs, rig.num_cameras(), "pairs"), size.label());
     } catch (const Error& e) {
       std::printf("%-10s refused by the device: %s\n", size.label().c_str(), e.what());
       out["results"].push_back({{"size", size.label()}, {"refused", e.what()}});
