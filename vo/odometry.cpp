@@ -562,6 +562,13 @@ struct Odometry::Impl {
     std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
     return v[v.size() / 2];
   }
+  // A residual suspect against a reference residual: above suspect_rms_ratio times it (a
+  // residual that is not a number is suspect; 0 turns this off, as does a reference that is not
+  // positive).
+  bool suspect_against(double rms, double reference) const {
+    return options.suspect_rms_ratio > 0 && reference > 0 &&
+           !(rms <= options.suspect_rms_ratio * reference);
+  }
   void remember_rms(double rms) {
     recent_rms.push_back(rms);
     if (recent_rms.size() > 9) recent_rms.pop_front();
@@ -1282,8 +1289,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       if (t.status == TrackStatus::kLost || !finite_pose(t.rigf_from_rigk) ||
           !t.theta.allFinite() ||
           far_apart_rescaled(t.rigf_from_rigk, p.rigf_from_rigk, 1.0 / 3, 3.0, 0.0) ||
-          (options.suspect_rms_ratio > 0 && p.residual_rms > 0 &&
-           !(t.residual_rms <= options.suspect_rms_ratio * p.residual_rms)))
+          suspect_against(t.residual_rms, p.residual_rms))
         continue;
       p.residual_rms = t.residual_rms;
       p.reported.world_from_rig = normalized(world_from_kf * t.rigf_from_rigk.inverse());
@@ -1314,7 +1320,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // the same start at retry_level, and the better kept (seed 20: 0.345 m, residual 3.95).
   auto doubtful = [&](const TrackResult& t) {
     return t.status != TrackStatus::kOk || far_from_prediction(t.rigf_from_rigk) ||
-           !(t.residual_rms <= options.suspect_rms_ratio * fe[b]);
+           suspect_against(t.residual_rms, fe[b]);
   };
   if (doubtful(tr) && options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1) {
     TrackResult alt = tracker.track(frame, start_pose, th + dtheta, use_prior, options.retry_level);
