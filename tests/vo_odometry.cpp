@@ -804,6 +804,58 @@ void expect_fast_start(const std::string& name, size_t first, size_t last, size_
   EXPECT_LT(worst, bound);
 }
 
+// Real KITTI 06 with a stop put in: frames 0-8, then frame 8 six more times (each copy with its
+// own sensor noise, sigma 1.5), then frames 9-16, 0.1 s apart, L2L+S with the defaults. While
+// the rig stands the residuals fall to the noise, and the first steps after the stop were far
+// above that reference: each was suspect and kept the zero-motion prediction, so the rig stood
+// on while the car drove off (worst step error 1.2 m; the whole of KITTI 06 with a stop of eight
+// frames: ATE 0.061 -> 1.44 m). A suspect result that explains the frame better than the
+// prediction is kept, and the reference starts again from it (docs/decisions.md, "Standing
+// still").
+TEST(Odometry, RealKitti06DrivesOffAfterAStop) {
+  FLEXVO_REQUIRE_DATA(dir, "kitti06_f0-50");
+  auto ds = open_dataset(dir);
+  std::vector<size_t> order;
+  for (size_t i = 0; i <= 8; ++i) order.push_back(i);
+  for (int k = 0; k < 6; ++k) order.push_back(8);
+  for (size_t i = 9; i <= 16; ++i) order.push_back(i);
+  Odometry odo(test::context(), ds->rig(), l2l_s());
+  cv::RNG rng(12);
+  Eigen::Isometry3d prev_est = Eigen::Isometry3d::Identity();
+  double worst = 0;
+  int weak = 0;
+  for (size_t n = 0; n < order.size(); ++n) {
+    FrameBundle b = ds->frame(order[n]);
+    b.index = static_cast<int>(n);
+    b.timestamp_ns = static_cast<int64_t>(n) * 100000000;
+    if (n > 0 && order[n] == order[n - 1])
+      for (auto& im : b.images) {
+        cv::Mat noise(im.size(), CV_32F), f;
+        rng.fill(noise, cv::RNG::NORMAL, 0.0, 1.5);
+        im.convertTo(f, CV_32F);
+        cv::Mat out;
+        cv::Mat(f + noise).convertTo(out, CV_8U);  // rounded and clamped to 0..255
+        im = out;
+      }
+    const OdometryResult r = odo.track(b);
+    if (n > 0) {
+      EXPECT_NE(r.status, OdometryStatus::kLost) << "frame " << n;
+      EXPECT_NE(r.status, OdometryStatus::kReinitialised) << "frame " << n;
+      weak += r.status == OdometryStatus::kWeak;
+      const Eigen::Isometry3d g =
+          ds->gt_world_from_rig(order[n - 1]).inverse() * ds->gt_world_from_rig(order[n]);
+      const Eigen::Isometry3d e = prev_est.inverse() * r.world_from_rig;
+      worst = std::max(worst, (g.inverse() * e).translation().norm());
+    }
+    prev_est = r.world_from_rig;
+  }
+  test::diagf("[ odometry ] KITTI 06 with a stop of 6 frames: worst step error %.3f m, %d weak\n",
+              worst, weak);
+  EXPECT_LT(worst, 0.15);
+  EXPECT_LE(weak, 1);  // the first step after the stop, suspect against the standing residuals
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
+}
+
 // Issue 12: real KITTI 03 every second frame from its start (1.9 m per frame from a zero-motion
 // guess, the first frame of a map has no velocity). From the coarsest level (38x11 px) the
 // first frame converged backwards, to a 10 m step reported `ok`, and the next frame was lost;

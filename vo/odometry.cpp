@@ -920,15 +920,41 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
                                                              : OdometryStatus::kOk;
     r.counters["track_suspect"] = m.suspect ? 1 : 0;
     if (!m.lost) remember_rms(tr.residual_rms);
+    // A suspect result is rejected for the prediction only where the prediction explains the
+    // frame at least as well (the energy of each at the finest level). A rig that stood still
+    // and drives off (real KITTI 06 with eight frames of a stop put in) has a reference of
+    // noise-level residuals, every correct step after the stop is far above it, and keeping the
+    // zero-motion prediction for each left the rig standing while the car drove on (ATE 0.061 ->
+    // 1.44 m); there the prediction, metres off, explains the frame far worse than the result.
+    // Such a result is kept (still reported weak: it neither refines depth nor becomes a
+    // keyframe) and the reference starts again from its residual: the recent frames' residuals
+    // no longer describe what a tracked frame looks like (docs/decisions.md, "Standing still").
+    bool keep_suspect = false;
+    if (!m.lost && m.suspect) {
+      TrackResult work;
+      const int level = options.tracker.finest_level;
+      const double e_result = tracker.energy_at(level, tr.rigf_from_rigk, tr.theta, &work);
+      const double e_guess = tracker.energy_at(level, guess, theta_prev, &work);
+      r.counters["track_points_evaluated"] += work.points_evaluated;
+      r.counters["submissions"] += work.submissions;
+      r.counters["dispatches"] += work.dispatches;
+      keep_suspect = e_result < e_guess;
+      if (keep_suspect) {
+        recent_rms.clear();
+        remember_rms(tr.residual_rms);
+      }
+    }
+    r.counters["track_suspect_kept"] = keep_suspect ? 1 : 0;
     if (m.lost) {
       // Never return a NaN pose: continue from the constant-velocity prediction.
       m.rigf_from_rigk = guess;
       m.theta = theta_prev;
       prior.reset(m.theta);
-    } else if (m.suspect) {
-      // No start found a residual near the recent frames': the measurement is rejected (as a
-      // filter gates an outlier) and the frame keeps the constant-velocity prediction, so that
-      // neither its pose nor the next frame's guess carries a wrong basin.
+    } else if (m.suspect && !keep_suspect) {
+      // No start found a residual near the recent frames' and the prediction explains the frame
+      // as well: the measurement is rejected (as a filter gates an outlier) and the frame keeps
+      // the constant-velocity prediction, so that neither its pose nor the next frame's guess
+      // carries a wrong basin.
       m.rigf_from_rigk = guess;
       m.theta = theta_prev;
     } else if (!oracle_theta) {
