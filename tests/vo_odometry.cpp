@@ -808,8 +808,8 @@ void expect_fast_start(const std::string& name, size_t first, size_t last, size_
 // own sensor noise, sigma 1.5), then frames 9-16, 0.1 s apart, L2L+S with the defaults. While
 // the rig stands the residuals fall to the noise, and the first steps after the stop were far
 // above that reference: each was suspect and kept the zero-motion prediction, so the rig stood
-// on while the car drove off (worst step error 1.2 m; the whole of KITTI 06 with a stop of eight
-// frames: ATE 0.061 -> 1.44 m). A suspect result that explains the frame better than the
+// on while the car drove off (worst step error 5.9 m, five frames weak; the whole of KITTI 06
+// with a stop of eight frames: ATE 0.061 -> 1.44 m). A suspect result that explains the frame better than the
 // prediction is kept, and the reference starts again from it (docs/decisions.md, "Standing
 // still").
 TEST(Odometry, RealKitti06DrivesOffAfterAStop) {
