@@ -919,9 +919,9 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
     r.status = tr.status == TrackStatus::kWeak || m.suspect ? OdometryStatus::kWeak
                                                              : OdometryStatus::kOk;
     r.counters["track_suspect"] = m.suspect ? 1 : 0;
-    if (!m.lost) remember_rms(tr.residual_rms);
     // A suspect result is rejected for the prediction only where the prediction explains the
-    // frame at least as well (the energy of each at the finest level). A rig that stood still
+    // frame at least as well (the energy of each at the finest level: the result's is its
+    // residual_rms squared, the prediction's one evaluation). A rig that stood still
     // and drives off (real KITTI 06 with eight frames of a stop put in) has a reference of
     // noise-level residuals, every correct step after the stop is far above it, and keeping the
     // zero-motion prediction for each left the rig standing while the car drove on (ATE 0.061 ->
@@ -932,18 +932,15 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
     bool keep_suspect = false;
     if (!m.lost && m.suspect) {
       TrackResult work;
-      const int level = options.tracker.finest_level;
-      const double e_result = tracker.energy_at(level, tr.rigf_from_rigk, tr.theta, &work);
-      const double e_guess = tracker.energy_at(level, guess, theta_prev, &work);
+      const double e_guess =
+          tracker.energy_at(options.tracker.finest_level, guess, theta_prev, &work);
       r.counters["track_points_evaluated"] += work.points_evaluated;
       r.counters["submissions"] += work.submissions;
       r.counters["dispatches"] += work.dispatches;
-      keep_suspect = e_result < e_guess;
-      if (keep_suspect) {
-        recent_rms.clear();
-        remember_rms(tr.residual_rms);
-      }
+      keep_suspect = tr.residual_rms * tr.residual_rms < e_guess;
     }
+    if (keep_suspect) recent_rms.clear();
+    if (!m.lost) remember_rms(tr.residual_rms);
     r.counters["track_suspect_kept"] = keep_suspect ? 1 : 0;
     if (m.lost) {
       // Never return a NaN pose: continue from the constant-velocity prediction.
