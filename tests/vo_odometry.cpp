@@ -913,6 +913,28 @@ TEST(Odometry, StreetAtFiveHertzCatchesAWrongBasinAtTheThirdFrame) {
   EXPECT_LT(worst, 0.1);
 }
 
+// Held-out street-drive seed 11 at 12 m/s (1.2 m per frame), bent by 0.64 deg of pan at frame 0.
+// Frame 1 has no velocity: tracked from zero motion it ended 19.5 deg turned and 5.8 m backwards
+// at a residual (9.8) no lower than the feature start's (10.0, 0.8 deg), the pan settling's
+// candidates all started from there, and it kept +2.18 deg. A direct result more than 5 deg from
+// the corners' PnP now gives way to the feature start's. Then frame 2 ran to 6.5 m from the
+// predicted 2.4 m step at residual 10.8 (frame 1: 4.8), a map's second frame that no residual
+// reference can call suspect; a result far from the prediction now gets the alternatives too
+// (docs/decisions.md, "Held-out street drives"; the 100-frame run: ATE 16.2% -> 0.097% of path). A
+// render of fewer frames or at 320x180 has other images and tracks these frames right either
+// way, so all 100 are rendered at 640x360 and 5 run.
+TEST(Odometry, FastBentStreetFirstFramesFollowThePnPAndThePrediction) {
+  synth::SynthOptions so = test::synth_options("street-drive", 100, 640, 360, 11);
+  so.speed = 12.0;
+  so.write_depth = false;
+  auto ds = open_dataset(test::render_synth("odometry_street_12ms", so));
+  OdometryOptions o;
+  o.pairs = "all+S";
+  const double worst = worst_step_error(*ds, o, 0, 4, 1);
+  test::diagf("[ odometry ] street-drive at 12 m/s, frames 0-4: worst step error %.3f m\n", worst);
+  EXPECT_LT(worst, 0.1);
+}
+
 // Real KITTI 03 every third frame from its start (2.8 m per frame, the first frame of a map has
 // no velocity): from either start level the zero-motion guess was lost at frame 3 and the map
 // re-initialised there (the whole run: ATE 0.498 m, drift 4.3%). The start from corners matched

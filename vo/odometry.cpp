@@ -580,6 +580,17 @@ struct Odometry::Impl {
   // in a street of 14 m mean depth: 1.4 m), while a direct tracker pulled by distorted depth
   // does (paper-720p seed 11: 3 m; docs/decisions.md, "Initial pan"). Never without a velocity.
   static constexpr double kMaxStepChange = 0.1;
+  // A frame without velocity: a direct result whose rotation lies farther than this from the
+  // corners' PnP, where the feature start's result lies within it, is another basin. A RANSAC
+  // PnP over dozens of inliers has the rotation to a fraction of a degree; where the direct
+  // result is right, the feature start tracks into the same basin (frame 1 of real KITTI 06 and
+  // of street-drive seeds 7 and 10: the same pose to rounding), and a wrong basin lies degrees
+  // away (docs/decisions.md, "Held-out street drives").
+  static constexpr double kFeatureAgreeDeg = 5.0;
+  // The angle of the rotation between two poses, degrees.
+  static double rotation_deg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+    return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180.0 / M_PI;
+  }
   // The constant-velocity prediction of this frame's motion from the keyframe.
   Eigen::Isometry3d prediction() const {
     return constant_velocity_guess(world_prev2, world_prev, world_from_kf);
@@ -833,10 +844,11 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
     // leaves doubtful, where it competes as the hypotheses do (docs/decisions.md, "Feature
     // start").
     bool feature_tried = false;
+    std::optional<Eigen::Isometry3d> feature;  // the corners' PnP, once tried
     auto feature_track = [&]() -> std::optional<TrackResult> {
       if (feature_tried) return {};
       feature_tried = true;
-      const std::optional<Eigen::Isometry3d> feature = feature_guess(images[0]);
+      feature = feature_guess(images[0]);
       r.counters["track_feature_start"] = feature ? 1 : 0;
       if (!feature) return {};
       TrackResult alt = track(*feature, options.retry_level);
@@ -844,7 +856,22 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
       return alt;
     };
     if (!velocity_known)
-      if (auto alt = feature_track(); alt && clearly_better(*alt, tr)) tr = std::move(*alt);
+      if (auto alt = feature_track(); alt) {
+        // The corners' PnP sees the rotation independently of the direct basins. A direct result
+        // turned away from it by more than kFeatureAgreeDeg, where the feature start's own
+        // result stays within it, is another basin, whatever its residual: the first keyframe's
+        // depth may carry a pan error that no motion explains well (held-out street-drive seed
+        // 11 at 12 m/s, bent by 0.64 deg of pan at frame 0: frame 1 tracked from zero motion to
+        // 19.5 deg of rotation and 5.8 m backwards at a residual of 9.82, the feature start to
+        // 0.8 deg at 10.04; the truth 0.1 deg and 1.2 m forwards; docs/decisions.md, "Held-out
+        // street drives").
+        const double direct_off = rotation_deg(tr.rigf_from_rigk, *feature);
+        const double feature_off = rotation_deg(alt->rigf_from_rigk, *feature);
+        const bool other_basin = direct_off > kFeatureAgreeDeg &&
+                                 feature_off <= kFeatureAgreeDeg && alt->status == tr.status;
+        if (other_basin) r.counters["track_feature_kept"] = 1;
+        if (other_basin || clearly_better(*alt, tr)) tr = std::move(*alt);
+      }
     const double ref_rms = reference_rms();
     // The residual above `ratio` times the recent frames' median (never without them).
     auto above = [&](double ratio, const TrackResult& t) {
@@ -862,8 +889,19 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
     auto keep = [&](TrackResult& alt) {
       if (stale_only ? clearly_better(alt, tr) : better(alt, tr)) tr = std::move(alt);
     };
+    // A result far from the constant-velocity prediction (kMaxStepChange of the mean scene
+    // depth) gets the alternatives as well, where the frames before it give the map no residual
+    // reference yet as everywhere else: a map's second frame cannot be suspect (held-out
+    // street-drive seed 11 at 12 m/s, frame 2: 6.5 m from a predicted 2.4 m step at residual
+    // 10.8, against 4.8 at frame 1, made a keyframe). It keeps its own result unless one is
+    // better. Not while a pan settling is ahead: the prediction then comes from frames tracked
+    // against depth whose scale the settling will change (paper-720p seed 20, bent by 0.59 deg:
+    // its frame 2 retried into a lower residual, the keyframe and the settling came three frames
+    // later and settled -0.52 deg; docs/decisions.md, "Held-out street drives").
+    const bool judge_far = !settling_ahead(oracle);
     auto doubtful = [&](const TrackResult& t) {
-      return t.status != TrackStatus::kOk || suspect(t) || (stale_only && stale(t));
+      return t.status != TrackStatus::kOk || suspect(t) || (stale_only && stale(t)) ||
+             (judge_far && far_from_prediction(t.rigf_from_rigk));
     };
     if (doubtful(tr) && options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1) {
       // The guess is usually close (constant velocity); what goes wrong is the coarsest
