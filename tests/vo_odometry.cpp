@@ -901,16 +901,22 @@ TEST(Odometry, CamerasWithTheirOwnExposure) {
 // (the larger of them), and the retry finds the true step (docs/decisions.md, "Wrong basins";
 // the 640x360 100-frame run: ATE 0.386% -> 0.222% of path). A render of fewer frames has other
 // images (and tracks frame 3 right either way), so all 100 are rendered (5 s) and 6 run.
+// The worst step error of street-drive as `so` renders it (without depth), all+S with the
+// defaults, over frames 0..last.
+double street_worst_step(const std::string& name, synth::SynthOptions so, size_t last) {
+  so.write_depth = false;
+  auto ds = open_dataset(test::render_synth(name, so));
+  OdometryOptions o;
+  o.pairs = "all+S";
+  const double worst = worst_step_error(*ds, o, 0, last, 1);
+  test::diagf("[ odometry ] %s, frames 0-%zu: worst step error %.3f m\n", name.c_str(), last, worst);
+  return worst;
+}
+
 TEST(Odometry, StreetAtFiveHertzCatchesAWrongBasinAtTheThirdFrame) {
   synth::SynthOptions so = test::synth_options("street-drive", 100, 320, 180, 1);
   so.fps = 5;
-  so.write_depth = false;
-  auto ds = open_dataset(test::render_synth("odometry_street_5hz", so));
-  OdometryOptions o;
-  o.pairs = "all+S";
-  const double worst = worst_step_error(*ds, o, 0, 5, 1);
-  test::diagf("[ odometry ] street-drive at 5 Hz, frames 0-5: worst step error %.3f m\n", worst);
-  EXPECT_LT(worst, 0.1);
+  EXPECT_LT(street_worst_step("odometry_street_5hz", so, 5), 0.1);
 }
 
 // Held-out street-drive seed 11 at 12 m/s (1.2 m per frame), bent by 0.64 deg of pan at frame 0.
@@ -926,13 +932,7 @@ TEST(Odometry, StreetAtFiveHertzCatchesAWrongBasinAtTheThirdFrame) {
 TEST(Odometry, FastBentStreetFirstFramesFollowThePnPAndThePrediction) {
   synth::SynthOptions so = test::synth_options("street-drive", 100, 640, 360, 11);
   so.speed = 12.0;
-  so.write_depth = false;
-  auto ds = open_dataset(test::render_synth("odometry_street_12ms", so));
-  OdometryOptions o;
-  o.pairs = "all+S";
-  const double worst = worst_step_error(*ds, o, 0, 4, 1);
-  test::diagf("[ odometry ] street-drive at 12 m/s, frames 0-4: worst step error %.3f m\n", worst);
-  EXPECT_LT(worst, 0.1);
+  EXPECT_LT(street_worst_step("odometry_street_12ms", so, 4), 0.1);
 }
 
 // Real KITTI 03 every third frame from its start (2.8 m per frame, the first frame of a map has
