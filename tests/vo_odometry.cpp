@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <string>
 
 #include "rigs/se3.h"
@@ -812,22 +813,29 @@ void expect_fast_start(const std::string& name, size_t first, size_t last, size_
 // with a stop of eight frames: ATE 0.061 -> 1.44 m). A suspect result that explains the frame better than the
 // prediction is kept, and the reference starts again from it (docs/decisions.md, "Standing
 // still").
-TEST(Odometry, RealKitti06DrivesOffAfterAStop) {
-  FLEXVO_REQUIRE_DATA(dir, "kitti06_f0-50");
-  auto ds = open_dataset(dir);
-  std::vector<size_t> order;
-  for (size_t i = 0; i <= 8; ++i) order.push_back(i);
-  for (int k = 0; k < 6; ++k) order.push_back(8);
-  for (size_t i = 9; i <= 16; ++i) order.push_back(i);
-  Odometry odo(test::context(), ds->rig(), l2l_s());
-  cv::RNG rng(12);
-  Eigen::Isometry3d prev_est = Eigen::Isometry3d::Identity();
+// Runs ds's frames in `order`, `dt_s` apart, with the options `o`; a frame that repeats the one
+// before it is a stop and gets its own sensor noise (sigma 1.5, rounded and clamped to 0..255).
+// Every frame after the first must be neither lost nor re-initialised. Returns the worst step's
+// position error against the truth's, over the poses as finally reported (a frame's own result,
+// or its revision by a later frame: OdometryResult::revised), the number of weak frames and the
+// last result.
+struct RunWithStops {
   double worst = 0;
   int weak = 0;
+  OdometryResult last;
+};
+RunWithStops run_with_stops(const Dataset& ds, const std::vector<size_t>& order,
+                            const OdometryOptions& o, double dt_s) {
+  Odometry odo(test::context(), ds.rig(), o);
+  cv::RNG rng(12);
+  RunWithStops run;
+  std::map<int64_t, Eigen::Isometry3d> est;  // by timestamp
+  std::vector<int64_t> times;
   for (size_t n = 0; n < order.size(); ++n) {
-    FrameBundle b = ds->frame(order[n]);
+    FrameBundle b = ds.frame(order[n]);
     b.index = static_cast<int>(n);
-    b.timestamp_ns = static_cast<int64_t>(n) * 100000000;
+    b.timestamp_ns = static_cast<int64_t>(std::llround(double(n) * dt_s * 1e9));
+    times.push_back(b.timestamp_ns);
     if (n > 0 && order[n] == order[n - 1])
       for (auto& im : b.images) {
         cv::Mat noise(im.size(), CV_32F), f;
@@ -837,22 +845,66 @@ TEST(Odometry, RealKitti06DrivesOffAfterAStop) {
         cv::Mat(f + noise).convertTo(out, CV_8U);  // rounded and clamped to 0..255
         im = out;
       }
-    const OdometryResult r = odo.track(b);
+    run.last = odo.track(b);
+    for (const auto& rev : run.last.revised) est[rev.timestamp_ns] = rev.world_from_rig;
+    est[b.timestamp_ns] = run.last.world_from_rig;
     if (n > 0) {
-      EXPECT_NE(r.status, OdometryStatus::kLost) << "frame " << n;
-      EXPECT_NE(r.status, OdometryStatus::kReinitialised) << "frame " << n;
-      weak += r.status == OdometryStatus::kWeak;
-      const Eigen::Isometry3d g =
-          ds->gt_world_from_rig(order[n - 1]).inverse() * ds->gt_world_from_rig(order[n]);
-      const Eigen::Isometry3d e = prev_est.inverse() * r.world_from_rig;
-      worst = std::max(worst, (g.inverse() * e).translation().norm());
+      EXPECT_NE(run.last.status, OdometryStatus::kLost) << "frame " << n;
+      EXPECT_NE(run.last.status, OdometryStatus::kReinitialised) << "frame " << n;
+      run.weak += run.last.status == OdometryStatus::kWeak;
     }
-    prev_est = r.world_from_rig;
   }
+  for (size_t n = 1; n < order.size(); ++n) {
+    const Eigen::Isometry3d g =
+        ds.gt_world_from_rig(order[n - 1]).inverse() * ds.gt_world_from_rig(order[n]);
+    const Eigen::Isometry3d e = est.at(times[n - 1]).inverse() * est.at(times[n]);
+    run.worst = std::max(run.worst, (g.inverse() * e).translation().norm());
+  }
+  return run;
+}
+
+TEST(Odometry, RealKitti06DrivesOffAfterAStop) {
+  FLEXVO_REQUIRE_DATA(dir, "kitti06_f0-50");
+  auto ds = open_dataset(dir);
+  std::vector<size_t> order;
+  for (size_t i = 0; i <= 8; ++i) order.push_back(i);
+  for (int k = 0; k < 6; ++k) order.push_back(8);
+  for (size_t i = 9; i <= 16; ++i) order.push_back(i);
+  const RunWithStops run = run_with_stops(*ds, order, l2l_s(), 0.1);
   test::diagf("[ odometry ] KITTI 06 with a stop of 6 frames: worst step error %.3f m, %d weak\n",
-              worst, weak);
-  EXPECT_LT(worst, 0.15);
-  EXPECT_LE(weak, 1);  // the first step after the stop, suspect against the standing residuals
+              run.worst, run.weak);
+  EXPECT_LT(run.worst, 0.15);
+  EXPECT_LE(run.weak, 1);  // the first step after the stop, suspect against the standing residuals
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
+}
+
+// A flexing rig that stands still for its first ten frames, bent at rest by +0.59 deg of pan
+// (paper-720p seed 20, all+S, the defaults; frame 0 repeated with sensor noise, then frames
+// 1-N). While it stands no pair sees pan (every pair is static stereo). Three things went wrong
+// (docs/decisions.md, "Standing still"): a standing frame, tracked from zero motion, converged
+// through the coarsest levels to a step of decimetres and degrees that zero motion explained far
+// better (seed 11: residual 11.0 against 2.7); the pan settling, once the rig drove off, tracked
+// every candidate from the coarsest level, where all of them, started at the tracked motion,
+// turned 5-15 deg away and the truth's scored no better than the rest (settled -0.53 deg, the
+// wrong side); and a frame turned 34 deg from the prediction counted as near it. The 100-frame
+// run: ATE 22.3% -> 0.024% of path.
+TEST(Odometry, BentRigStandingStillFirstSettlesPanOnceItDrivesOff) {
+  synth::SynthOptions so = test::synth_options("paper-720p", 24, 320, 180, 20);
+  so.write_depth = false;
+  auto ds = open_dataset(test::render_synth("odometry_bent_standing", so));
+  std::vector<size_t> order(10, 0);
+  for (size_t i = 1; i < ds->size(); ++i) order.push_back(i);
+  OdometryOptions o;
+  o.pairs = "all+S";
+  const RunWithStops run = run_with_stops(*ds, order, o, 1.0 / 30);
+  const int ip = 1;  // stereo3: roll, pan, tilt
+  const double pan_err =
+      std::abs(run.last.rig_params[ip] - ds->gt_rig_params(order.back())[ip]) * 180.0 / M_PI;
+  test::diagf("[ odometry ] paper-720p seed 20 standing 10 frames first: worst step error %.3f m, "
+              "%d weak, pan error at the end %.3f deg\n", run.worst, run.weak, pan_err);
+  EXPECT_LT(run.worst, 0.03);  // steps of 0.17 m
+  EXPECT_LE(run.weak, 1);      // the first step after standing, suspect against standing residuals
+  EXPECT_LT(pan_err, 0.1);
   EXPECT_EQ(test::context().validation_message_count(), 0u);
 }
 

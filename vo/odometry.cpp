@@ -601,8 +601,16 @@ struct Odometry::Impl {
     const Eigen::Vector3d d = a.inverse().translation() - b.inverse().translation();
     return !(d.norm() * mean_idepth <= kMaxStepChange);
   }
+  // A tracked motion whose rotation lies farther than this from the constant-velocity
+  // prediction's: no vehicle changes its rate of turn by 5 deg between two frames (a car turning
+  // at 3 deg per frame that stops turning: 3 deg), while a tracker pulled into another basin by
+  // the coarsest levels does (the pan settling's candidates of held-out paper-720p seed 20: 5-15
+  // deg from a start 0.05 deg from the prediction; docs/decisions.md, "Standing still").
+  static constexpr double kMaxTurnChangeDeg = 5.0;
   bool far_from_prediction(const Eigen::Isometry3d& rigf_from_rigk) const {
-    return velocity_known && far_apart(rigf_from_rigk, prediction());
+    if (!velocity_known) return false;
+    const Eigen::Isometry3d p = prediction();
+    return far_apart(rigf_from_rigk, p) || !(rotation_deg(rigf_from_rigk, p) <= kMaxTurnChangeDeg);
   }
   // far_apart for a motion tracked against depth whose scale changed since `reference` was
   // tracked: a pan settling changes the keyframe's depth scale, and with it each motion from the
@@ -899,9 +907,32 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
     // its frame 2 retried into a lower residual, the keyframe and the settling came three frames
     // later and settled -0.52 deg; docs/decisions.md, "Held-out street drives").
     const bool judge_far = !settling_ahead(oracle);
+    // While a settling is ahead, a result far from the prediction is doubtful where it explains
+    // the frame worse than the prediction it was tracked from (the mean robust energy at the
+    // finest level, the result's its residual squared): descending from the coarse levels took
+    // it out of the start's own basin into a worse one. A rig bent by 0.57 deg of pan that
+    // stands still for its first frames (held-out paper-720p seed 11): frame 2, a noisy copy of
+    // the keyframe, tracked from zero motion to 0.12 mean scene depths and 7 deg at residual
+    // 11.0, zero motion explaining it at 2.7, as frame 1 (docs/decisions.md, "Standing still").
+    // The prediction is evaluated with the brightness from before the frame: with the result's
+    // own it scored 123.7 against the result's 121.9.
+    std::optional<double> e_start;  // the prediction's energy at the finest level, once asked
+    auto worse_than_start = [&](const TrackResult& t) {
+      if (!e_start) {
+        TrackResult work;
+        const auto bres = tracker.brightness();
+        tracker.set_brightness(brightness_before);
+        e_start = tracker.energy_at(options.tracker.finest_level, guess, theta_prev, &work);
+        tracker.set_brightness(bres);
+        points += work.points_evaluated;
+        submissions += work.submissions;
+        dispatches += work.dispatches;
+      }
+      return !(t.residual_rms * t.residual_rms <= *e_start);
+    };
     auto doubtful = [&](const TrackResult& t) {
       return t.status != TrackStatus::kOk || suspect(t) || (stale_only && stale(t)) ||
-             (judge_far && far_from_prediction(t.rigf_from_rigk));
+             (far_from_prediction(t.rigf_from_rigk) && (judge_far || worse_than_start(t)));
     };
     if (doubtful(tr) && options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1) {
       // The guess is usually close (constant velocity); what goes wrong is the coarsest
@@ -1084,10 +1115,17 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // candidate's: its candidates start at retry_level, below the coarsest levels whose wide
   // basins pulled a close start away (paper-720p seed 7, 2 m from the keyframe: the candidate
   // at the current pan tracked from the coarsest level to 3.6 m, residual 11.7 against 6.2).
-  const int start_level =
-      second_look && options.retry_level < frame.num_levels() - 1 ? options.retry_level : -1;
+  const bool can_retry = options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1;
+  const int start_level = second_look && can_retry ? options.retry_level : -1;
   // The keyframe's images are set with a dozen depths: their part of the point selection once.
   KeyframeImageCache key_images;
+  // A candidate tracked from the coarsest level that ends turned more than kMaxTurnChangeDeg from
+  // a start that came from tracked frames (a velocity) was pulled into another basin there: it is
+  // tracked again from retry_level, and the better of the two kept. A rig bent by +0.59 deg of
+  // pan that stood still for its first ten frames (held-out paper-720p seed 20) settled four
+  // frames after driving off: every candidate, started 0.05 deg from the prediction, ended 5-15
+  // deg from it at residuals of 10.4-11.4 and the wrong side won (-0.53 deg); from retry_level
+  // the errors fall to 3.8 at +0.5 deg (docs/decisions.md, "Standing still").
   auto track_with = [&](const Eigen::VectorXd& th, const DepthMaps& depth,
                         const RigPrior* frame_prior = nullptr, int end_level = -1) {
     tracker.set_keyframe(key, depth.idepth, th, {}, &key_images);
@@ -1095,6 +1133,14 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
         tracker.track(frame, start_pose, th + dtheta, frame_prior, start_level, end_level);
     r.counters["initial_pan_candidates"] += 1;
     account(tr);
+    if (start_level < 0 && velocity_known && can_retry && options.retry_level > end_level &&
+        !(rotation_deg(tr.rigf_from_rigk, start_pose) <= kMaxTurnChangeDeg)) {
+      TrackResult alt = tracker.track(frame, start_pose, th + dtheta, frame_prior,
+                                      options.retry_level, end_level);
+      r.counters["initial_pan_retried"] += 1;
+      account(alt);
+      if (better(alt, tr)) tr = std::move(alt);
+    }
     return tr;
   };
   auto score = [&](const TrackResult& tr) {
@@ -1339,19 +1385,34 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
         kept_prior = *use_prior;
         kept_prior.mean = start;
       }
-      const TrackResult t =
-          tracker.track(other, p.rigf_from_rigk, start, use_prior ? &kept_prior : nullptr);
-      r.counters["initial_pan_retracked"] += 1;
-      account(t, 1);  // and the upload's submission
+      auto retrack = [&](int first_level, double extra_submissions) {
+        const TrackResult t = tracker.track(other, p.rigf_from_rigk, start,
+                                            use_prior ? &kept_prior : nullptr, first_level);
+        r.counters["initial_pan_retracked"] += 1;
+        account(t, extra_submissions);
+        return t;
+      };
       // A re-tracking whose residual is suspect against the frame's result keeps that result:
       // held-out paper-720p seed 34's second look re-tracked frame 6 from its settled pose (0.003
       // m off, residual 4.69) into another basin 0.62 m off at residual 10.7, within the rescaled
-      // bounds, while frames 5 and 7 re-tracked at 4.5 and 5.0 (ATE 0.336% of path).
-      if (t.status == TrackStatus::kLost || !finite_pose(t.rigf_from_rigk) ||
-          !t.theta.allFinite() ||
-          far_apart_rescaled(t.rigf_from_rigk, p.rigf_from_rigk, 1.0 / 3, 3.0, 0.0) ||
-          suspect_against(t.residual_rms, p.residual_rms))
-        continue;
+      // bounds, while frames 5 and 7 re-tracked at 4.5 and 5.0 (ATE 0.336% of path). So does one
+      // turned more than kMaxTurnChangeDeg from it (a pan change rescales the depth; it does not
+      // turn the frame).
+      auto refused = [&](const TrackResult& t) {
+        return t.status == TrackStatus::kLost || !finite_pose(t.rigf_from_rigk) ||
+               !t.theta.allFinite() ||
+               far_apart_rescaled(t.rigf_from_rigk, p.rigf_from_rigk, 1.0 / 3, 3.0, 0.0) ||
+               suspect_against(t.residual_rms, p.residual_rms) ||
+               !(rotation_deg(t.rigf_from_rigk, p.rigf_from_rigk) <= kMaxTurnChangeDeg);
+      };
+      TrackResult t = retrack(-1, 1);  // (1: the upload's submission)
+      // A refused re-tracking from the coarsest level is tried once more from retry_level, as
+      // the candidates are (held-out paper-720p seed 20, settled at frame 5 after a first
+      // keyframe 0.59 deg off: frames 1-4, tracked 1.6 times too far against the old pan's depth,
+      // re-tracked from the coarsest level to 1.6-10.7 m and 4-27 deg off at residuals of 10-11,
+      // and kept their old-pan results, 0.6 deg of pan off).
+      if (refused(t) && can_retry) t = retrack(options.retry_level, 0);
+      if (refused(t)) continue;
       p.residual_rms = t.residual_rms;
       p.reported.world_from_rig = normalized(world_from_kf * t.rigf_from_rigk.inverse());
       p.reported.rig_params = t.theta;
