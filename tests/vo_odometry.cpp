@@ -34,6 +34,8 @@ struct RunResult {
   std::vector<OdometryResult> results;
   AssociatedPoses poses;  // est: each frame's pose with the later revisions applied (as flexvo run writes)
   std::vector<Eigen::Isometry3d> reported;  // each frame's pose as its own result gave it
+  // Each frame's rig parameters with the later revisions applied (as flexvo run writes them).
+  std::vector<Eigen::VectorXd> params;
 };
 
 // Stereo options with the pairs L2L+S; rig model as given ("auto": stereo3 for two cameras).
@@ -53,7 +55,11 @@ RunResult run_all(const Dataset& ds, const OdometryOptions& options, size_t max_
     const OdometryResult& r = out.results.back();
     for (const auto& rv : r.revised)
       for (size_t j = 0; j < i; ++j)
-        if (out.poses.timestamps_ns[j] == rv.timestamp_ns) out.poses.est[j] = rv.world_from_rig;
+        if (out.poses.timestamps_ns[j] == rv.timestamp_ns) {
+          out.poses.est[j] = rv.world_from_rig;
+          out.params[j] = rv.rig_params;
+        }
+    out.params.push_back(r.rig_params);
     out.poses.gt.push_back(ds.gt_world_from_rig(0).inverse() * ds.gt_world_from_rig(i));
     out.poses.est.push_back(r.world_from_rig);
     out.reported.push_back(r.world_from_rig);
@@ -267,7 +273,8 @@ TEST(Odometry, DepthObservationsAreSizedByTheMappingPairs) {
 }
 
 // paper-720p `seed` (320x180, 40 frames unless given), all+S with the defaults: the ATE in % of
-// path, the largest error of pan and of any rig parameter from frame `from` on (deg), the true
+// path, the largest error of pan and of any rig parameter from frame `from` on (deg; each frame's
+// parameters as flexvo run writes them, the frames before a pan settling revised by it), the true
 // rig parameters at frame 0 (deg) and the results.
 struct BentStartRun {
   double ate_pct = 0, max_pan_err_deg = 0, max_param_err_deg = 0, true_pan0_deg = 0;
@@ -286,7 +293,7 @@ BentStartRun run_bent_start(uint32_t seed, int frames = 40, int w = 320, int h =
   b.true_pan0_deg = b.true_params0_deg[1];
   for (size_t i = from; i < ds->size(); ++i) {
     const Eigen::VectorXd err =
-        (run.results[i].rig_params - ds->gt_rig_params(i)).cwiseAbs() * 180 / M_PI;
+        (run.params[i] - ds->gt_rig_params(i)).cwiseAbs() * 180 / M_PI;
     b.max_pan_err_deg = std::max(b.max_pan_err_deg, err[1]);
     b.max_param_err_deg = std::max(b.max_param_err_deg, err.maxCoeff());
   }
@@ -439,7 +446,10 @@ TEST(Odometry, PanSettlingOnASmallImage) {
 // the prediction (docs/decisions.md, "Initial pan"). Measured over 12 frames: before, ATE 8.58%
 // of path and the largest rig parameter error from frame 2 on 0.366 deg; after, 1.27% and
 // 0.032 deg (over 100 frames: 18.2% with a runaway at frame 3, after 0.60%); 0.59% with frame 1
-// revised at the settling (TheSettlingRevisesTheFramesTrackedBeforeIt).
+// revised at the settling (TheSettlingRevisesTheFramesTrackedBeforeIt). Since frame 2 is retried
+// where it explains the frame worse than its start (docs/decisions.md, "Standing still") the
+// settling comes at frame 4 and revises frames 1-3: 0.058% and 0.017 deg, the parameters as
+// flexvo run writes them.
 TEST(Odometry, PanSettlingStartsFromThePredictionWhenTheFrameJumped) {
   const BentStartRun b = run_bent_start(11, 12, 640, 360, 2);
   ASSERT_GT(b.true_params0_deg.minCoeff(), 0.5);  // the case: every parameter bent at frame 0
@@ -477,17 +487,20 @@ TEST(Odometry, ADivergedFrameTriesFurtherStartsBeforeItReinitialises) {
   EXPECT_LE(b.max_param_err_deg, 0.1);
 }
 
-// Issue 12: held-out paper-720p seed 20 (true pan +0.59 deg at frame 0) settles at its second
-// frame with every coarse candidate but the current pan's scored as implausible, so its fine walk
-// starts at 0 and has to go most of the range; bounded at 5 points it stopped at +0.30 deg (the
-// 100-frame run then ended at ATE 7.4% of path, recall@3% 0.03). The walk goes on as far as
-// initial_pan_range_deg: measured +0.554 deg (1.49%, 0.85). The sequence as rendered for 100
-// frames (a shorter render is another street), its first 4 frames run.
-// Then the settling frame's own result, tracked against the settled depth from the coarsest
-// level, landed 1.8 m from the predicted 0.34 m step (residual 11.0, the best candidate's 3.9):
-// that keyframe's error stayed in every later pose (ATE 1.49%, drift 14%). A doubtful result is
-// tracked again from the retry level (docs/decisions.md, "Initial pan"): measured 0.007 m from
-// the truth at frame 2 (100 frames: ATE 0.60%, drift 2.0%).
+// Issue 12: held-out paper-720p seed 20 (true pan +0.59 deg at frame 0). Its frame 2 ran from
+// the constant-velocity guess 10 deg away at a residual no start explained better than the
+// prediction did, and the settling came there: every coarse candidate but the current pan's
+// scored as implausible, and a fine walk bounded at 5 points stopped at +0.30 deg (the 100-frame
+// run: ATE 7.4% of path); walked as far as initial_pan_range_deg, +0.554 deg (1.49%); with the
+// settling frame's own result tracked again from the retry level, 0.60% (docs/decisions.md,
+// "Initial pan"). Since frame 2 is doubtful where it explains the frame worse than its start
+// (docs/decisions.md, "Standing still"), it is retried to the true step and the settling comes at
+// frame 5, after four frames tracked 1.6 times too far against the first keyframe's pan: its
+// candidates, tracked from the coarsest level, all ended 5-15 deg from their start at residuals
+// of 10.4-11.4 and -0.53 deg won. A candidate turned that far is tracked again from the retry
+// level: measured settled at +0.580 deg, the settling frame 0.006 m from the truth (100 frames:
+// ATE 0.089% -> 0.033% of path). The sequence as rendered for 100 frames (a shorter render is
+// another street), its first 6 frames run.
 // paper-720p `seed` as rendered for 100 frames at 640x360 (a shorter render is another street),
 // its first `frames` run with all+S and the defaults; the true pan at frame 0 in degrees.
 struct Paper100Run {
@@ -501,8 +514,8 @@ Paper100Run run_paper720p_100(uint32_t seed, size_t frames) {
   return {run_all(*ds, o, frames), ds->gt_rig_params(0)[1] * 180 / M_PI};
 }
 
-TEST(Odometry, PanSettlingWalksAsFarAsTheRange) {
-  const auto [run, true_pan0] = run_paper720p_100(20, 4);
+TEST(Odometry, PanSettlingRetriesCandidatesTurnedAwayFromTheirStart) {
+  const auto [run, true_pan0] = run_paper720p_100(20, 6);
   ASSERT_GT(true_pan0, 0.55);  // the case
   double settled = NAN;
   size_t settled_at = 0;
@@ -886,8 +899,8 @@ TEST(Odometry, RealKitti06DrivesOffAfterAStop) {
 // better (seed 11: residual 11.0 against 2.7); the pan settling, once the rig drove off, tracked
 // every candidate from the coarsest level, where all of them, started at the tracked motion,
 // turned 5-15 deg away and the truth's scored no better than the rest (settled -0.53 deg, the
-// wrong side); and a frame turned 34 deg from the prediction counted as near it. The 100-frame
-// run: ATE 22.3% -> 0.024% of path.
+// wrong side); and the frames before the settling, re-tracked from the coarsest level, were
+// refused and kept their old-pan poses. The 100-frame run: ATE 22.3% -> 0.029% of path.
 TEST(Odometry, BentRigStandingStillFirstSettlesPanOnceItDrivesOff) {
   synth::SynthOptions so = test::synth_options("paper-720p", 24, 320, 180, 20);
   so.write_depth = false;

@@ -601,16 +601,15 @@ struct Odometry::Impl {
     const Eigen::Vector3d d = a.inverse().translation() - b.inverse().translation();
     return !(d.norm() * mean_idepth <= kMaxStepChange);
   }
-  // A tracked motion whose rotation lies farther than this from the constant-velocity
-  // prediction's: no vehicle changes its rate of turn by 5 deg between two frames (a car turning
-  // at 3 deg per frame that stops turning: 3 deg), while a tracker pulled into another basin by
-  // the coarsest levels does (the pan settling's candidates of held-out paper-720p seed 20: 5-15
-  // deg from a start 0.05 deg from the prediction; docs/decisions.md, "Standing still").
+  // A pan settling's tracking that ends turned farther than this from its start came out of the
+  // start's basin: a pan change rescales the keyframe's depth, it does not turn the frame, and no
+  // vehicle changes its rate of turn by 5 deg between two frames (a car turning at 3 deg per frame
+  // that stops turning: 3 deg). The coarsest levels do turn it (the settling's candidates of
+  // held-out paper-720p seed 20: 5-15 deg from a start 0.05 deg from the prediction;
+  // docs/decisions.md, "Standing still").
   static constexpr double kMaxTurnChangeDeg = 5.0;
   bool far_from_prediction(const Eigen::Isometry3d& rigf_from_rigk) const {
-    if (!velocity_known) return false;
-    const Eigen::Isometry3d p = prediction();
-    return far_apart(rigf_from_rigk, p) || !(rotation_deg(rigf_from_rigk, p) <= kMaxTurnChangeDeg);
+    return velocity_known && far_apart(rigf_from_rigk, prediction());
   }
   // far_apart for a motion tracked against depth whose scale changed since `reference` was
   // tracked: a pan settling changes the keyframe's depth scale, and with it each motion from the
