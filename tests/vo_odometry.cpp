@@ -487,20 +487,19 @@ TEST(Odometry, ADivergedFrameTriesFurtherStartsBeforeItReinitialises) {
   EXPECT_LE(b.max_param_err_deg, 0.1);
 }
 
-// Issue 12: held-out paper-720p seed 20 (true pan +0.59 deg at frame 0). Its frame 2 ran from
-// the constant-velocity guess 10 deg away at a residual no start explained better than the
-// prediction did, and the settling came there: every coarse candidate but the current pan's
-// scored as implausible, and a fine walk bounded at 5 points stopped at +0.30 deg (the 100-frame
-// run: ATE 7.4% of path); walked as far as initial_pan_range_deg, +0.554 deg (1.49%); with the
-// settling frame's own result tracked again from the retry level, 0.60% (docs/decisions.md,
-// "Initial pan"). Since frame 2 is doubtful where it explains the frame worse than its start
-// (docs/decisions.md, "Standing still"), it is retried to the true step and the settling comes at
-// frame 5, after four frames tracked 1.6 times too far against the first keyframe's pan: its
-// candidates, tracked from the coarsest level, all ended 5-15 deg from their start at residuals
-// of 10.4-11.4 and -0.53 deg won. A candidate turned that far is tracked again from the retry
-// level: measured settled at +0.580 deg, the settling frame 0.006 m from the truth (100 frames:
-// ATE 0.089% -> 0.033% of path). The sequence as rendered for 100 frames (a shorter render is
-// another street), its first 6 frames run.
+// Issue 12: held-out paper-720p seed 20 (true pan +0.59 deg at frame 0). Its frame 2 jumped far
+// from the constant-velocity prediction and the settling came there: every coarse candidate but the
+// current pan's scored as implausible, and a fine walk bounded at 5 points stopped at +0.30 deg
+// (the 100-frame run: ATE 7.4% of path); walked as far as initial_pan_range_deg, +0.554 deg
+// (1.49%); with the settling frame's own result tracked again from the retry level, 0.60%
+// (docs/decisions.md, "Initial pan"). Since frame 2 is doubtful where it explains the frame worse
+// than its start (docs/decisions.md, "Standing still"), it is retried to the true step and the
+// settling comes at frame 5, after four frames tracked 1.6 times too far against the first
+// keyframe's pan: its candidates, tracked from the coarsest level, all ended 5-15 deg from their
+// start at residuals of 10.4-11.4 and -0.53 deg won. A candidate turned that far is tracked again
+// from the retry level: measured settled at +0.580 deg, the settling frame 0.006 m from the truth
+// (100 frames: ATE 0.089% -> 0.033% of path). The sequence as rendered for 100 frames (a shorter
+// render is another street), its first 6 frames run.
 // paper-720p `seed` as rendered for 100 frames at 640x360 (a shorter render is another street),
 // its first `frames` run with all+S and the defaults; the true pan at frame 0 in degrees.
 struct Paper100Run {
