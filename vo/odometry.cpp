@@ -174,6 +174,10 @@ struct Odometry::Impl {
 
   // Pyramid levels the tracker descends (0 .. tracker_levels() - 1).
   int tracker_levels() const { return std::min(tracker.options().levels, frame.num_levels()); }
+  // retry_level names a pyramid level below the coarsest (-1 or a level beyond: no retries).
+  bool can_retry() const {
+    return options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1;
+  }
 
   // Whether a second result should replace a first one that may well be right: a better status,
   // or the same status and a residual more than 1% lower (two descents into one basin end
@@ -933,7 +937,7 @@ Odometry::Impl::Motion Odometry::Impl::estimate_motion(const FrameBundle& bundle
       return t.status != TrackStatus::kOk || suspect(t) || (stale_only && stale(t)) ||
              (far_from_prediction(t.rigf_from_rigk) && (judge_far || worse_than_start(t)));
     };
-    if (doubtful(tr) && options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1) {
+    if (doubtful(tr) && can_retry()) {
       // The guess is usually close (constant velocity); what goes wrong is the coarsest
       // levels pulling it into another basin. The same guess again from a finer level:
       TrackResult alt = track(guess, options.retry_level);
@@ -1114,8 +1118,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // candidate's: its candidates start at retry_level, below the coarsest levels whose wide
   // basins pulled a close start away (paper-720p seed 7, 2 m from the keyframe: the candidate
   // at the current pan tracked from the coarsest level to 3.6 m, residual 11.7 against 6.2).
-  const bool can_retry = options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1;
-  const int start_level = second_look && can_retry ? options.retry_level : -1;
+  const int start_level = second_look && can_retry() ? options.retry_level : -1;
   // The keyframe's images are set with a dozen depths: their part of the point selection once.
   KeyframeImageCache key_images;
   // A candidate tracked from the coarsest level that ends turned more than kMaxTurnChangeDeg from
@@ -1132,7 +1135,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
         tracker.track(frame, start_pose, th + dtheta, frame_prior, start_level, end_level);
     r.counters["initial_pan_candidates"] += 1;
     account(tr);
-    if (start_level < 0 && velocity_known && can_retry && options.retry_level > end_level &&
+    if (start_level < 0 && velocity_known && can_retry() && options.retry_level > end_level &&
         !(rotation_deg(tr.rigf_from_rigk, start_pose) <= kMaxTurnChangeDeg)) {
       TrackResult alt = tracker.track(frame, start_pose, th + dtheta, frame_prior,
                                       options.retry_level, end_level);
@@ -1410,7 +1413,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
       // keyframe 0.59 deg off: frames 1-4, tracked 1.6 times too far against the old pan's depth,
       // re-tracked from the coarsest level to 1.6-10.7 m and 4-27 deg off at residuals of 10-11,
       // and kept their old-pan results, 0.6 deg of pan off).
-      if (refused(t) && can_retry) t = retrack(options.retry_level, 0);
+      if (refused(t) && can_retry()) t = retrack(options.retry_level, 0);
       if (refused(t)) continue;
       p.residual_rms = t.residual_rms;
       p.reported.world_from_rig = normalized(world_from_kf * t.rigf_from_rigk.inverse());
@@ -1443,7 +1446,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     return t.status != TrackStatus::kOk || far_from_prediction(t.rigf_from_rigk) ||
            suspect_against(t.residual_rms, fe[b]);
   };
-  if (doubtful(tr) && options.retry_level >= 0 && options.retry_level < frame.num_levels() - 1) {
+  if (doubtful(tr) && can_retry()) {
     TrackResult alt = tracker.track(frame, start_pose, th + dtheta, use_prior, options.retry_level);
     r.counters["track_hypotheses"] += 1;
     account(alt);
