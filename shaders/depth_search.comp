@@ -250,19 +250,8 @@ int segment(uint x, uint y, DepthPair pr, DepthCamera ci, DepthCamera cj, DepthS
 
 #ifdef FLEXVO_SEARCH_SELECT
 
-void main() {
-  // The pair is the workgroup's z (local size z is 1): uniform over the workgroup, so its
-  // records are loaded once per workgroup rather than per invocation.
-  // With a sample stride (the brightness probe) one invocation per sampled pixel: the other
-  // pixels' observations are not written (the probe fuses its lists only).
-  const uint st = max(p.sample_stride, 1u);
-  const uint x = gl_GlobalInvocationID.x * st + st / 2u, y = gl_GlobalInvocationID.y * st + st / 2u;
-  const uint z = gl_WorkGroupID.z;
-  if (z >= p.num_pairs) return;
-  const DepthPair pr = pairs[z];
-  const DepthCamera ci = cams[pr.key_cam];
-  const DepthCamera cj = cams[pr.frame_cam];
-  if (x >= ci.width || y >= ci.height) return;
+// One pixel's selection: its rejection written, or the pixel appended to one of the pair's lists.
+void select_pixel(uint x, uint y, uint z, DepthPair pr, DepthCamera ci, DepthCamera cj) {
   const uint o = pr.obs_offset + y * ci.width + x;
   Segment sg;
   const int status = segment(x, y, pr, ci, cj, states[ci.offset + y * ci.width + x], sg);
@@ -279,6 +268,33 @@ void main() {
     const uint g = i / FLEXVO_SEARCH_GROUP;
     atomicMax(dispatch_size[3u * list], min(g + 1u, FLEXVO_SEARCH_ROW_GROUPS));
     atomicMax(dispatch_size[3u * list + 1u], g / FLEXVO_SEARCH_ROW_GROUPS + 1u);
+  }
+}
+
+// Rows of one column per invocation (mapper.select_rows, the device's choice by default: 8 on a
+// CPU device, 1 on a GPU). On llvmpipe an invocation of this kernel costs about a third of its
+// selection even where it returns at once (the cost grows with the kernel's code, not with what
+// runs), so fewer invocations over more pixels each are cheaper there (docs/decisions.md,
+// "Rows per select invocation"); a GPU wants the invocations many.
+layout(constant_id = 3) const uint kSelectRows = 1u;
+
+void main() {
+  // The pair is the workgroup's z (local size z is 1): uniform over the workgroup, so its
+  // records are loaded once per workgroup rather than per invocation.
+  // With a sample stride (the brightness probe) the rows are sampled rows, the columns sampled
+  // columns: the other pixels' observations are not written (the probe fuses its lists only).
+  const uint st = max(p.sample_stride, 1u);
+  const uint z = gl_WorkGroupID.z;
+  if (z >= p.num_pairs) return;
+  const DepthPair pr = pairs[z];
+  const DepthCamera ci = cams[pr.key_cam];
+  const DepthCamera cj = cams[pr.frame_cam];
+  const uint x = gl_GlobalInvocationID.x * st + st / 2u;
+  if (x >= ci.width) return;
+  for (uint r = 0u; r < kSelectRows; ++r) {
+    const uint y = (gl_GlobalInvocationID.y * kSelectRows + r) * st + st / 2u;
+    if (y >= ci.height) break;
+    select_pixel(x, y, z, pr, ci, cj);
   }
 }
 

@@ -615,6 +615,62 @@ TEST(DepthKernels, ListsOfSeveralRowsMatchReference) {
   EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
 }
 
+// mapper.select_rows: however many rows of a column each invocation of the select pass works
+// through (1, as on a GPU; 3, which leaves a partial block at the bottom of a 101-row image; 8,
+// lavapipe's choice), a first keyframe (its brightness probe samples every few pixels) and an
+// update give the same observations, states and work counters bit for bit.
+TEST(DepthKernels, SelectRowsGiveTheSameResults) {
+  Gpu gpu;
+  const Scene scene = test_scene();
+  const Rig rig = stereo_rig(157, 101, 140, 0.12);
+  const Frames key = render_rig(scene, rig, Eigen::Isometry3d::Identity());
+  const Eigen::Isometry3d world_from_f = moved_rig();
+  const Frames cur = render_rig(scene, rig, world_from_f);
+  auto key_frame = gpu.frame(rig, key.images);
+  auto cur_frame = gpu.frame(rig, cur.images);
+  struct Result {
+    std::vector<gpu::DepthObs> obs;
+    std::vector<gpu::DepthState> init, update;
+    std::map<std::string, double> counters;
+  };
+  auto run = [&](int rows) {
+    MapperOptions opt;
+    opt.pairs = "all+S";
+    opt.select_rows = rows;
+    Mapper mapper(gpu.ctx, rig, opt);
+    Result r;
+    mapper.initialise(*key_frame, rest_poses(rig));
+    r.init = mapper.download_state();
+    mapper.update(*cur_frame, world_from_f.inverse(), rest_poses(rig));
+    r.obs = mapper.download_observations();
+    r.update = mapper.download_state();
+    r.counters = mapper.counters();
+    return r;
+  };
+  const Result one = run(1);
+  size_t searched = 0;
+  for (const auto& o : one.obs) searched += o.status != FLEXVO_OBS_SKIPPED;
+  EXPECT_GT(searched, 1000u);
+  for (const int rows : {3, 8, 0}) {
+    const Result r = run(rows);
+    SCOPED_TRACE("select_rows " + std::to_string(rows));
+    ASSERT_EQ(r.obs.size(), one.obs.size());
+    EXPECT_EQ(std::memcmp(r.obs.data(), one.obs.data(), one.obs.size() * sizeof(one.obs[0])), 0);
+    ASSERT_EQ(r.init.size(), one.init.size());
+    EXPECT_EQ(std::memcmp(r.init.data(), one.init.data(), one.init.size() * sizeof(one.init[0])),
+              0);
+    ASSERT_EQ(r.update.size(), one.update.size());
+    EXPECT_EQ(
+        std::memcmp(r.update.data(), one.update.data(), one.update.size() * sizeof(one.update[0])),
+        0);
+    for (const auto& [name, value] : one.counters)
+      if (name.rfind("map_", 0) == 0) {
+        EXPECT_EQ(r.counters.at(name), value) << name;
+      }
+  }
+  EXPECT_EQ(gpu.ctx.validation_message_count(), 0u);
+}
+
 // mapper.min_epl_gradient_new: a pixel without prior needs more gradient along its line before
 // its whole line is searched; the kernel and the reference skip the same pixels.
 TEST(DepthKernels, GradientThresholdForNewPixelsMatchesReference) {
@@ -1067,6 +1123,9 @@ TEST(DepthMapper, OptionsValidateNamesTheField) {
   opt = MapperOptions{};
   opt.max_blacklist_new = -1;
   EXPECT_EQ(message(opt), "mapper option max_blacklist_new: must be >= 0");
+  opt = MapperOptions{};
+  opt.select_rows = 65;
+  EXPECT_EQ(message(opt), "mapper option select_rows: must be 0 (the device's choice) to 64, got 65");
 }
 
 // The coarse pass of the search reads pyramid level 1: a frame without one is refused by name.

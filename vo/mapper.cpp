@@ -71,6 +71,8 @@ void MapperOptions::validate(const std::string& prefix) const {
   require(init_half_window >= 2 && init_half_window <= FLEXVO_MAX_HALF_WINDOW, "init_half_window",
           "must be 2.." + std::to_string(FLEXVO_MAX_HALF_WINDOW));
   require(coarse_min_px == 0 || coarse_min_px >= 8, "coarse_min_px", "must be 0 (off) or >= 8");
+  require(select_rows >= 0 && select_rows <= 64, "select_rows",
+          "must be 0 (the device's choice) to 64, got " + std::to_string(select_rows));
   require(outlier_sigmas > 0, "outlier_sigmas", "must be > 0");
   require(fail_var_factor >= 1, "fail_var_factor", "must be >= 1");
   require(max_var > 0, "max_var", "must be > 0");
@@ -125,8 +127,9 @@ Mapper::Mapper(vk::Context& ctx, const Rig& rig, const MapperOptions& options)
                                       {FLEXVO_BRIGHTNESS_GROUP, 1, 1}, {}});
   brightness_solve_ = vk::Kernel(ctx, {"depth_brightness_solve", DEPTH_BRIGHTNESS_BINDINGS,
                                        sizeof(gpu::DepthBrightnessParams), {1, 1, 1}, {}});
+  select_rows_ = uint32_t(select_rows_for(options_.select_rows, ctx.info().type));
   select_ = vk::Kernel(ctx, {"depth_search_select", DEPTH_SEARCH_BINDINGS,
-                             sizeof(gpu::DepthSearchParams), kLocal2d, {}});
+                             sizeof(gpu::DepthSearchParams), kLocal2d, {select_rows_}});
   // The list of pixels with prior and the list without have kernels of their own.
   search_prior_ = vk::Kernel(ctx, {"depth_search_prior", DEPTH_SEARCH_BINDINGS,
                                    sizeof(gpu::DepthSearchParams), {FLEXVO_SEARCH_GROUP, 1, 1}, {}});
@@ -411,7 +414,9 @@ void Mapper::record_search(const std::vector<MapperPair>& pairs, bool static_ste
   }
   const uint32_t stride = std::max(params.sample_stride, 1u);
   stream_.dispatch(select_, buffers, params,
-                   select_.groups_for((max_w_ + stride - 1) / stride, (max_h_ + stride - 1) / stride,
+                   select_.groups_for((max_w_ + stride - 1) / stride,
+                                      ((max_h_ + stride - 1) / stride + select_rows_ - 1) /
+                                          select_rows_,
                                       num_pairs));
   dispatch_lists(search_prior_, search_, buffers, params);
   stream_.end_stage();

@@ -73,6 +73,12 @@ struct MapperOptions {
   // docs/decisions.md, "Coarse-to-fine search"); 0: always the whole line at level 0. 16 for
   // twice the speed; the accuracy it trades is measured there.
   int coarse_min_px = 16;
+  // Rows of one column that each invocation of the search's select pass works through; 0: the
+  // device's choice (select_rows_for: 8 on a CPU device such as lavapipe, where an invocation
+  // of that kernel costs about a third of its work even where it returns at once; 1 on a GPU,
+  // which wants many invocations). The results are the same for any value (docs/decisions.md,
+  // "Rows per select invocation").
+  int select_rows = 0;
   // Fusion. fail_var_factor and max_var are LSD-SLAM's (FAIL_VAR_INC_FAC, MAX_VAR = 0.5^2);
   // outlier_sigmas, max_validity and max_blacklist are untuned.
   double outlier_sigmas = 2.0;     // farther than this from the prior (combined sigma): outlier
@@ -114,6 +120,13 @@ struct MapperOptions {
   // Mapper's prefix is "mapper option ", the odometry's "<source>: mapper.").
   void validate(const std::string& prefix = "mapper option ") const;
 };
+
+// The select pass's rows per invocation: `option` when it is >= 1, else 8 on a CPU device
+// (device type "cpu", see vk::DeviceInfo::type) and 1 on any other.
+inline int select_rows_for(int option, const std::string& device_type) {
+  if (option >= 1) return option;
+  return device_type == "cpu" ? 8 : 1;
+}
 
 // Per pair: which cameras and where the pair's camj_from_cami came from.
 struct MapperPair {
@@ -225,6 +238,7 @@ class Mapper {
   std::vector<PinholeLevel> intrinsics_;  // level 0 per camera
   std::vector<gpu::DepthCamera> cams_;
   uint32_t total_px_ = 0, max_w_ = 0, max_h_ = 0;
+  uint32_t select_rows_ = 1;  // select_rows_for(options_.select_rows, the device type)
   std::vector<Eigen::Isometry3d> key_cam_from_rig_;
   std::vector<gpu::DepthPair> last_pairs_;
   size_t last_pair_count_ = 0;

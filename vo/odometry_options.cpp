@@ -150,6 +150,7 @@ std::vector<Field> fields(OdometryOptions& o) {
       {"mapper.max_scale_change", &m.max_scale_change, nullptr},
       {"mapper.init_half_window", &m.init_half_window, nullptr},
       {"mapper.coarse_min_px", &m.coarse_min_px, nullptr},
+      {"mapper.select_rows", &m.select_rows, nullptr},
       {"mapper.outlier_sigmas", &m.outlier_sigmas, nullptr},
       {"mapper.fail_var_factor", &m.fail_var_factor, nullptr},
       {"mapper.max_var", &m.max_var, nullptr},
