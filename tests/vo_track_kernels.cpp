@@ -72,6 +72,9 @@ struct ParityCase {
   // Points per invocation; 0 is the device's choice (16 on lavapipe), which with 64
   // invocations puts several workgroups and a partial last one on level 0.
   int points_per_invocation = 3;
+  // Every pair's points in one workgroup (checked): the partials are the sums, and the second
+  // pass of the reduction is left out (TrackKernels::evaluate).
+  bool one_group = false;
 };
 
 // A variance field that spans certain to very uncertain points (sigma 0 to 40% of the depth).
@@ -149,6 +152,9 @@ TEST_P(TrackKernelParity, MatchesReference) {
       ref_points.push_back({q[0], q[1], q[2], q[3], points.pixels()[off + i].inv_depth_var});
     }
     ASSERT_GT(ref_points.size(), 300u);
+    if (pc.one_group) {
+      ASSERT_LE(ref_points.size(), size_t(64 * pc.points_per_invocation));
+    }
     // Per point. A float warp places the sample ~1e-5 px off (u ~ 100, float epsilon), which
     // moves r by |grad| * 1e-5: so r is compared in intensity units and J against the pair's
     // largest |J| entry; the 1e-4 relative bound applies to the reduced sums below.
@@ -227,7 +233,9 @@ INSTANTIATE_TEST_SUITE_P(Levels, TrackKernelParity,
                                            ParityCase{true, 0, "shared", true},
                                            ParityCase{false, 1, "shared", true},
                                            ParityCase{true, 0, "subgroup", false, 16},
-                                           ParityCase{false, 0, "shared", true, 0}));
+                                           ParityCase{false, 0, "shared", true, 0},
+                                           ParityCase{true, 2, "shared", false, 32, true},
+                                           ParityCase{false, 2, "subgroup", false, 32, true}));
 
 // A frame uploaded for some cameras only (what the odometry does between keyframes): the
 // others hold no image of it and say so, tracking reads the uploaded ones exactly as from a

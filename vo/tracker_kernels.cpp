@@ -106,6 +106,7 @@ std::vector<PairSums> TrackKernels::evaluate(vk::Stream& stream, const KeyframeP
   const uint32_t per_group = workgroup_ * per_invocation_;
   std::vector<gpu::TrackPair> records;
   uint32_t partial = 0, debug_records = 0, max_groups = 0;
+  bool one_group_each = true;  // every pair's points in one workgroup: its partial is its sum
   for (const auto& pr : pairs) {
     if (!frame_cams_.at(pr.frame_cam))
       throw Error("TrackKernels::evaluate: camera " + std::to_string(pr.frame_cam) +
@@ -120,6 +121,7 @@ std::vector<PairSums> TrackKernels::evaluate(vk::Stream& stream, const KeyframeP
     partial += groups;
     debug_records += rec.point_count;
     max_groups = std::max(max_groups, groups);
+    one_group_each = one_group_each && groups == 1;
     records.push_back(rec);
   }
   const int width = brightness ? kTrackWidthBright : kTrackWidthPose;
@@ -143,18 +145,23 @@ std::vector<PairSums> TrackKernels::evaluate(vk::Stream& stream, const KeyframeP
                      {TRACK_RESIDUAL_DEBUG, &debug_},
                      {TRACK_RESIDUAL_POINT_VAR, &points.variance_buffer()}},
                     rp, {max_groups, static_cast<uint32_t>(pairs.size()), 1});
-  stream.dispatch(brightness ? reduce_bright_ : reduce_pose_,
-                  {{TRACK_REDUCE_PAIRS, &pairs_},
-                   {TRACK_REDUCE_PARTIALS, &partials_},
-                   {TRACK_REDUCE_SUMS, &sums_}},
-                  dp, {static_cast<uint32_t>(pairs.size()), 1, 1});
+  // Where every pair's points fit one workgroup (the coarse levels) pair p's partial, at
+  // partial_offset p, is already its sum: the second pass would add zeros to it (the same
+  // values; a -0 would come back +0), so it is left out and the partials are read back.
+  if (!one_group_each)
+    stream.dispatch(brightness ? reduce_bright_ : reduce_pose_,
+                    {{TRACK_REDUCE_PAIRS, &pairs_},
+                     {TRACK_REDUCE_PARTIALS, &partials_},
+                     {TRACK_REDUCE_SUMS, &sums_}},
+                    dp, {static_cast<uint32_t>(pairs.size()), 1, 1});
   stream.end_stage();
   stream.submit_and_wait();
   if (gpu_ms)
     for (const auto& t : stream.stage_times())
       if (std::isfinite(t.gpu_ms)) *gpu_ms += t.gpu_ms;
 
-  const auto sums = sums_.download_vector<float>(pairs.size() * width);
+  const auto sums =
+      (one_group_each ? partials_ : sums_).download_vector<float>(pairs.size() * width);
   for (size_t p = 0; p < pairs.size(); ++p)
     for (int c = 0; c < width; ++c) out[p][c] = sums[p * width + c];
   if (debug) *debug = debug_.download_vector<float>(size_t(debug_records) * kTrackDebugWidth);
