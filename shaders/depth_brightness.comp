@@ -24,7 +24,8 @@ layout(std430, binding = DEPTH_BRIGHTNESS_KEY_GRADIENT) readonly buffer KeyGradi
 layout(std430, binding = DEPTH_BRIGHTNESS_FRAME_INTENSITY) readonly buffer FrameIntensity {
   uint frame_i[];
 };
-layout(std430, binding = DEPTH_BRIGHTNESS_STATES) readonly buffer States { DepthState states[]; };
+// DepthStates as uvec4 (depth_state, depth_common.glsl).
+layout(std430, binding = DEPTH_BRIGHTNESS_STATES) readonly buffer States { uvec4 states[]; };
 layout(std430, binding = DEPTH_BRIGHTNESS_CAMERAS) readonly buffer Cameras { DepthCamera cams[]; };
 layout(std430, binding = DEPTH_BRIGHTNESS_PAIRS) buffer Pairs { DepthPair pairs[]; };
 layout(std430, binding = DEPTH_BRIGHTNESS_PARTIALS) buffer Partials { float partials[]; };
@@ -62,7 +63,7 @@ void main() {
     }
     // Correspondence at the keyframe's inverse depth, from a keyframe sample as smooth as the
     // frame's are on average (FLEXVO_BRIGHTNESS_OFFSET).
-    const DepthState s = states[px];
+    const DepthState s = depth_state(states[px]);
     if (!(s.validity > 0 && s.idepth > 0.0)) continue;
     const vec2 pk = vec2(float(x), float(y)) + FLEXVO_BRIGHTNESS_OFFSET;
     const float xs = sample_key(level0(ci), pk) - 128.0;

@@ -9,7 +9,8 @@
 // (docs/decisions.md, "Fusion of the listed pixels").
 #include "depth_common.glsl"
 
-layout(std430, binding = DEPTH_FUSE_STATES) buffer States { DepthState states[]; };
+// DepthStates as uvec4 (depth_state, depth_common.glsl).
+layout(std430, binding = DEPTH_FUSE_STATES) buffer States { uvec4 states[]; };
 layout(std430, binding = DEPTH_FUSE_CAMERAS) readonly buffer Cameras { DepthCamera cams[]; };
 layout(std430, binding = DEPTH_FUSE_PAIRS) readonly buffer Pairs { DepthPair pairs[]; };
 layout(std430, binding = DEPTH_FUSE_OBSERVATIONS) readonly buffer Observations { DepthObs obs[]; };
@@ -30,7 +31,7 @@ bool agrees(DepthObs ob, float d0, float v0) {
 
 // Merges camera c's pixel pix (y * width + x).
 void fuse(uint c, DepthCamera cam, uint pix) {
-  DepthState s = states[cam.offset + pix];
+  DepthState s = depth_state(states[cam.offset + pix]);
   if (s.blacklist > p.max_blacklist) return;  // the search skipped it, nothing to fuse
 
   // Prior: the state, or for a new pixel the observation with the smallest variance.
@@ -80,7 +81,7 @@ void fuse(uint c, DepthCamera cam, uint pix) {
   if (!any_prior) {
     // Nothing observed a new pixel: repeated failures blacklist it.
     s.blacklist += failed;
-    states[cam.offset + pix] = s;
+    states[cam.offset + pix] = depth_state_bits(s);
     return;
   }
   if (inliers > 0 && sw > 0.0) {
@@ -115,7 +116,7 @@ void fuse(uint c, DepthCamera cam, uint pix) {
   s.blacklist += outliers + failed;
   // A pixel that keeps failing is no longer searched: it keeps no estimate either.
   if (!(v0 <= p.max_var) || !(d0 > 0.0) || s.blacklist > p.max_blacklist) s.validity = 0;
-  states[cam.offset + pix] = s;
+  states[cam.offset + pix] = depth_state_bits(s);
 }
 
 #ifdef FLEXVO_FUSE_LISTED

@@ -6,18 +6,18 @@
 #include "depth_common.glsl"
 
 layout(std430, binding = DEPTH_PROPAGATE_STATES_OLD) readonly buffer StatesOld {
-  DepthState state_old[];
+  uvec4 state_old[];  // DepthStates (depth_state, depth_common.glsl)
 };
 layout(std430, binding = DEPTH_PROPAGATE_ZBUF) readonly buffer ZBuffer { uint zbuf[]; };
 layout(std430, binding = DEPTH_PROPAGATE_STATES_NEW) writeonly buffer StatesNew {
-  DepthState state_new[];
+  uvec4 state_new[];
 };
 layout(push_constant) uniform Push { DepthPropagateParams p; };
 
 void main() {
   const uint x = gl_GlobalInvocationID.x, y = gl_GlobalInvocationID.y;
   if (x >= p.width || y >= p.height) return;
-  const DepthState s = state_old[p.offset + y * p.width + x];
+  const DepthState s = depth_state(state_old[p.offset + y * p.width + x]);
   if (s.validity <= 0 || !(s.idepth > 0.0)) return;
   const mat3 R = pose_rotation(p.camnew_from_camold);
   const vec3 X = vec3((float(x) - p.cx) / p.fx, (float(y) - p.cy) / p.fy, 1.0) / s.idepth;
@@ -42,5 +42,5 @@ void main() {
   // Variance of the predicted inverse depth: d rho'/d rho ~= (rho'/rho)^2 (LSD-SLAM),
   // plus prediction noise for the pose and the moved sample position.
   const float var = s.var * ratio * ratio * ratio * ratio + sigma_pred * sigma_pred;
-  state_new[target] = DepthState(rho, var, s.validity, 0);
+  state_new[target] = depth_state_bits(DepthState(rho, var, s.validity, 0));
 }

@@ -5,11 +5,12 @@
 // of isolated estimates, hole filling. Reads state_in, writes state_out (no in-place races).
 #include "depth_common.glsl"
 
+// DepthStates as uvec4 (depth_state, depth_common.glsl).
 layout(std430, binding = DEPTH_REGULARISE_STATES_IN) readonly buffer StatesIn {
-  DepthState state_in[];
+  uvec4 state_in[];
 };
 layout(std430, binding = DEPTH_REGULARISE_STATES_OUT) writeonly buffer StatesOut {
-  DepthState state_out[];
+  uvec4 state_out[];
 };
 layout(std430, binding = DEPTH_REGULARISE_CAMERAS) readonly buffer Cameras { DepthCamera cams[]; };
 layout(push_constant) uniform Push { DepthRegulariseParams p; };
@@ -50,7 +51,7 @@ void main() {
       const int k = (dy + kRadius + 1) * kSide + dx + kRadius;
       const int xx = int(x) + dx, yy = int(y0) + dy;
       if (xx < 0 || yy < 0 || xx >= int(cam.width) || yy >= int(cam.height)) continue;
-      const DepthState q = state_in[cam.offset + uint(yy) * cam.width + uint(xx)];
+      const DepthState q = depth_state(state_in[cam.offset + uint(yy) * cam.width + uint(xx)]);
       if (q.validity <= 0) continue;
       qok[k] = true;
       qd[k] = q.idepth;
@@ -73,14 +74,14 @@ void main() {
       qd[k] = 0.0;
       qv[k] = 1.0;
       if (xx < 0 || xx >= int(cam.width) || yy >= int(cam.height)) continue;
-      const DepthState q = state_in[cam.offset + uint(yy) * cam.width + uint(xx)];
+      const DepthState q = depth_state(state_in[cam.offset + uint(yy) * cam.width + uint(xx)]);
       if (q.validity <= 0) continue;
       qok[k] = true;
       qd[k] = q.idepth;
       qv[k] = q.var;
     }
     const uint idx = cam.offset + y * cam.width + x;
-    DepthState s = state_in[idx];
+    DepthState s = depth_state(state_in[idx]);
 
     // One pass for both cases (on a SIMD device every lane runs both sides of a branch that
     // its vector diverges on): the inverse-variance mean of the valid neighbours (a hole's
@@ -120,6 +121,6 @@ void main() {
       s.var = sv / float(agree);
       s.validity = 1;
     }
-    state_out[idx] = s;
+    state_out[idx] = depth_state_bits(s);
   }
 }

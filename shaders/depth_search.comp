@@ -24,7 +24,8 @@ layout(std430, binding = DEPTH_SEARCH_KEY_GRADIENT) readonly buffer KeyGradient 
 layout(std430, binding = DEPTH_SEARCH_FRAME_INTENSITY) readonly buffer FrameIntensity {
   uint frame_i[];
 };
-layout(std430, binding = DEPTH_SEARCH_STATES) readonly buffer States { DepthState states[]; };
+// DepthStates as uvec4 (depth_state, depth_common.glsl).
+layout(std430, binding = DEPTH_SEARCH_STATES) readonly buffer States { uvec4 states[]; };
 layout(std430, binding = DEPTH_SEARCH_CAMERAS) readonly buffer Cameras { DepthCamera cams[]; };
 layout(std430, binding = DEPTH_SEARCH_PAIRS) readonly buffer Pairs { DepthPair pairs[]; };
 layout(std430, binding = DEPTH_SEARCH_OBSERVATIONS) writeonly buffer Observations {
@@ -254,7 +255,8 @@ int segment(uint x, uint y, DepthPair pr, DepthCamera ci, DepthCamera cj, DepthS
 void select_pixel(uint x, uint y, uint z, DepthPair pr, DepthCamera ci, DepthCamera cj) {
   const uint o = pr.obs_offset + y * ci.width + x;
   Segment sg;
-  const int status = segment(x, y, pr, ci, cj, states[ci.offset + y * ci.width + x], sg);
+  const int status =
+      segment(x, y, pr, ci, cj, depth_state(states[ci.offset + y * ci.width + x]), sg);
   if (status != FLEXVO_SEARCH_GO) { reject(o, status); return; }
   atomicAdd(counters[z].searched, 1u);
   // Append to the pair's list; the first pixel of each workgroup's worth of the list raises
@@ -313,7 +315,7 @@ void main() {
   const uint px = items[pr.obs_offset + (p.list == 0u ? i : cap - 1u - i)];
   const uint x = px % ci.width, y = px / ci.width;
   const uint o = pr.obs_offset + px;
-  const DepthState s = states[ci.offset + px];
+  const DepthState s = depth_state(states[ci.offset + px]);
   // The select pass decided to search this pixel; the same code gives the same segment.
   Segment sg;
   segment(x, y, pr, ci, cj, s, sg);

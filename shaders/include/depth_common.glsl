@@ -8,6 +8,17 @@ uint depth_list_item() {
          gl_LocalInvocationID.x;
 }
 
+// A DepthState as the buffers hold it, one uvec4 (the same 16 bytes, std430): on lavapipe a
+// struct's fields are loaded and stored one by one and a uvec4 at once, which took a fifth off
+// the regularisation (docs/decisions.md, "States as one word"). The same bits either way.
+DepthState depth_state(uvec4 u) {
+  return DepthState(uintBitsToFloat(u.x), uintBitsToFloat(u.y), int(u.z), int(u.w));
+}
+uvec4 depth_state_bits(DepthState s) {
+  return uvec4(floatBitsToUint(s.idepth), floatBitsToUint(s.var), uint(s.validity),
+               uint(s.blacklist));
+}
+
 // Quiet NaN: "no estimate" in outputs (a function: GLSL has no constant bit casts).
 float depth_nan() { return uintBitsToFloat(0x7fc00000u); }
 
