@@ -13,7 +13,8 @@
 layout(std430, binding = DEPTH_FUSE_STATES) buffer States { uvec4 states[]; };
 layout(std430, binding = DEPTH_FUSE_CAMERAS) readonly buffer Cameras { DepthCamera cams[]; };
 layout(std430, binding = DEPTH_FUSE_PAIRS) readonly buffer Pairs { DepthPair pairs[]; };
-layout(std430, binding = DEPTH_FUSE_OBSERVATIONS) readonly buffer Observations { DepthObs obs[]; };
+// DepthObs words (depth_obs, depth_common.glsl).
+layout(std430, binding = DEPTH_FUSE_OBSERVATIONS) readonly buffer Observations { uvec4 obs[]; };
 layout(push_constant) uniform Push { DepthFuseParams p; };
 #ifdef FLEXVO_FUSE_LISTED
 layout(std430, binding = DEPTH_FUSE_LISTS) readonly buffer Lists {
@@ -42,7 +43,7 @@ void fuse(uint c, DepthCamera cam, uint pix) {
   if (!have_prior) {
     for (uint k = 0; k < p.num_pairs; ++k) {
       if (pairs[k].key_cam != c) continue;
-      const DepthObs ob = obs[pairs[k].obs_offset + pix];
+      const DepthObs ob = depth_obs(obs[pairs[k].obs_offset + pix]);
       if (ob.status == FLEXVO_OBS_OK && (prior_pair == 0xffffffffu || ob.var < v0)) {
         d0 = ob.idepth;
         v0 = ob.var;
@@ -62,7 +63,7 @@ void fuse(uint c, DepthCamera cam, uint pix) {
   int inliers = 0, outliers = 0;
   for (uint k = 0; k < p.num_pairs; ++k) {
     if (pairs[k].key_cam != c || k == prior_pair) continue;
-    const DepthObs ob = obs[pairs[k].obs_offset + pix];
+    const DepthObs ob = depth_obs(obs[pairs[k].obs_offset + pix]);
     if (ob.status == FLEXVO_OBS_AMBIGUOUS || ob.status == FLEXVO_OBS_BAD_MATCH) ++failed;
     if (ob.status != FLEXVO_OBS_OK || !any_prior) continue;
     if (!agrees(ob, d0, v0)) {
@@ -90,7 +91,7 @@ void fuse(uint c, DepthCamera cam, uint pix) {
     int n = 0;
     for (uint k = 0; k < p.num_pairs && n < inliers; ++k) {
       if (pairs[k].key_cam != c || k == prior_pair) continue;
-      const DepthObs ob = obs[pairs[k].obs_offset + pix];
+      const DepthObs ob = depth_obs(obs[pairs[k].obs_offset + pix]);
       if (ob.status != FLEXVO_OBS_OK || !agrees(ob, d0, v0)) continue;
       float pd, pv, pw;
       depth_product(d0, v0, ob.idepth, ob.var, pd, pv, pw);
@@ -123,7 +124,7 @@ void fuse(uint c, DepthCamera cam, uint pix) {
 // A searched pixel's observation: OK, ambiguous or a bad match (a pixel the select pass
 // rejected is skipped or out of the image).
 bool searched(uint k, uint pix) {
-  const int st = obs[pairs[k].obs_offset + pix].status;
+  const int st = int(obs[pairs[k].obs_offset + pix].w & 0xffffu);  // the status (depth_obs)
   return st == FLEXVO_OBS_OK || st == FLEXVO_OBS_AMBIGUOUS || st == FLEXVO_OBS_BAD_MATCH;
 }
 

@@ -29,7 +29,7 @@ layout(std430, binding = DEPTH_SEARCH_STATES) readonly buffer States { uvec4 sta
 layout(std430, binding = DEPTH_SEARCH_CAMERAS) readonly buffer Cameras { DepthCamera cams[]; };
 layout(std430, binding = DEPTH_SEARCH_PAIRS) readonly buffer Pairs { DepthPair pairs[]; };
 layout(std430, binding = DEPTH_SEARCH_OBSERVATIONS) writeonly buffer Observations {
-  DepthObs obs[];
+  uvec4 obs[];  // DepthObs words (depth_obs_bits, depth_common.glsl)
 };
 layout(std430, binding = DEPTH_SEARCH_COUNTERS) buffer Counters { DepthSearchCounters counters[]; };
 // The indirect dispatch sizes of the two lists (x, y, z each) and each pair's list lengths.
@@ -115,7 +115,7 @@ bool inside(vec2 q, float margin, DepthCamera c) {
 }
 
 void emit(uint o, int status, float idepth, float var, float position, int best) {
-  obs[o] = DepthObs(idepth, var, position, status, best);
+  obs[o] = depth_obs_bits(idepth, var, position, status, best);
 }
 void reject(uint o, int status) { emit(o, status, depth_nan(), depth_nan(), 0.0, -1); }
 

@@ -1124,6 +1124,9 @@ TEST(DepthMapper, OptionsValidateNamesTheField) {
   opt.max_blacklist_new = -1;
   EXPECT_EQ(message(opt), "mapper option max_blacklist_new: must be >= 0");
   opt = MapperOptions{};
+  opt.max_search_steps = 40000;
+  EXPECT_EQ(message(opt), "mapper option max_search_steps: must be 3..32767, got 40000");
+  opt = MapperOptions{};
   opt.select_rows = 65;
   EXPECT_EQ(message(opt), "mapper option select_rows: must be 0 (the device's choice) to 64, got 65");
 }

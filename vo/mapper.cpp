@@ -18,7 +18,7 @@
 namespace flexvo {
 
 static_assert(sizeof(gpu::DepthState) == 16);
-static_assert(sizeof(gpu::DepthObs) == 20);
+static_assert(sizeof(gpu::DepthObs) == 16);
 static_assert(sizeof(gpu::DepthCamera) == 16);
 static_assert(sizeof(gpu::DepthPair) == 104);
 static_assert(sizeof(gpu::DepthBrightnessParams) == 48);
@@ -57,7 +57,9 @@ void MapperOptions::validate(const std::string& prefix) const {
               std::to_string(max_idepth));
   require(prior_sigmas > 0, "prior_sigmas", "must be > 0");
   require(min_search_px >= 3, "min_search_px", "must be >= 3 (the parabola needs neighbours)");
-  require(max_search_steps >= 3, "max_search_steps", "must be >= 3");
+  // The observations keep the best sample in 16 bits (gpu::DepthObs).
+  require(max_search_steps >= 3 && max_search_steps <= 32767, "max_search_steps",
+          "must be 3..32767, got " + std::to_string(max_search_steps));
   require(max_search_fraction > 0 && max_search_fraction <= 2, "max_search_fraction",
           "must be in (0, 2]");
   require(min_search_reach_px >= 3, "min_search_reach_px", "must be >= 3");

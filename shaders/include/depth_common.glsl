@@ -19,6 +19,17 @@ uvec4 depth_state_bits(DepthState s) {
                uint(s.blacklist));
 }
 
+// A DepthObs as the buffers hold it (depth_layouts.h): status in the low half of the last word,
+// best (signed) in the high half.
+DepthObs depth_obs(uvec4 u) {
+  return DepthObs(uintBitsToFloat(u.x), uintBitsToFloat(u.y), uintBitsToFloat(u.z),
+                  int(u.w & 0xffffu), int(u.w) >> 16);
+}
+uvec4 depth_obs_bits(float idepth, float var, float position_px, int status, int best) {
+  return uvec4(floatBitsToUint(idepth), floatBitsToUint(var), floatBitsToUint(position_px),
+               (uint(status) & 0xffffu) | (uint(best) << 16));
+}
+
 // Quiet NaN: "no estimate" in outputs (a function: GLSL has no constant bit casts).
 float depth_nan() { return uintBitsToFloat(0x7fc00000u); }
 

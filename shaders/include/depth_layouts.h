@@ -71,15 +71,30 @@ struct DepthState {
   int blacklist;   // failed/outlier observations; the search skips pixels above the limit
 };
 
-// One observation of one keyframe pixel from one pair (output of depth_search).
+// One observation of one keyframe pixel from one pair (output of depth_search): 16 bytes, the
+// status and the best sample sharing the last word (status in its low half, best in its high
+// half, both signed 16-bit: best < mapper.max_search_steps <= 32767). The kernels hold them as
+// uvec4 words and decode them into the GLSL struct below (depth_obs / depth_obs_bits,
+// depth_common.glsl): one load or store per observation (docs/decisions.md, "States as one
+// word").
+#ifdef __cplusplus
 struct DepthObs {
   float idepth;
   float var;
   float position_px;  // subpixel match along the line, px from the projection of the range's
                       // smallest inverse depth
-  int status;         // FLEXVO_OBS_* below
-  int best;           // argmin sample along the clipped segment (-1: none)
+  int16_t status;     // FLEXVO_OBS_* below
+  int16_t best;       // argmin sample along the clipped segment (-1: none)
 };
+#else
+struct DepthObs {
+  float idepth;
+  float var;
+  float position_px;
+  int status;
+  int best;
+};
+#endif
 
 #define FLEXVO_OBS_OK 0
 #define FLEXVO_OBS_SKIPPED 1      // no search: low gradient, blacklisted, no baseline
