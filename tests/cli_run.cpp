@@ -184,7 +184,7 @@ TEST(CliBench, MapReportsASizeTheDeviceRefusesAndTimesTheRest) {
   if (!big) {
     const std::string want =
         "2048x2048: cameras: 8388608 pixels in 2 camera(s) with the mapping pairs all+S need a "
-        "storage buffer of 335544320 bytes for the depth observations (16777216 records), beyond "
+        "storage buffer of 268435456 bytes for the depth observations (16777216 records), beyond "
         "the device's maxStorageBufferRange of ";
     EXPECT_EQ(refused.substr(0, want.size()), want) << j.dump(1);
     EXPECT_NE(text.find("2048x2048  refused by the device: " + want), std::string::npos) << text;

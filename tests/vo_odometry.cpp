@@ -227,10 +227,11 @@ TEST(Odometry, RefusesImagesBeyondTheDeviceLimits) {
 
 // The depth observations are sized by the mapping pairs, as the mapper allocates them (one
 // record per keyframe-camera pixel of each pair of the larger set), not by every camera paired
-// with every camera: two 2560x1000 cameras need 204.8 MB with all+S (4 dynamic pairs) but
-// 102.4 MB with L2L+S (2 static pairs), which fits lavapipe's 128 MiB storage-buffer range
-// (the full-size ladybug6 with intra+S likewise: 118 MB against 141.6 MB before). The depth
-// states, one per pixel of every camera, are checked on their own.
+// with every camera: two 2560x1000 cameras need 163.84 MB with all+S (4 dynamic pairs) but
+// 81.92 MB with L2L+S (2 static pairs; 16-byte records), which fits lavapipe's 128 MiB
+// storage-buffer range (the full-size ladybug6 with intra+S likewise: 94.4 MB against 113.3 MB
+// every camera with every camera). The depth states, one per pixel of every camera, are checked
+// on their own.
 TEST(Odometry, DepthObservationsAreSizedByTheMappingPairs) {
   auto ds = open_dataset(render_kitti_like(2));
   Rig wide = ds->rig();
@@ -243,7 +244,7 @@ TEST(Odometry, DepthObservationsAreSizedByTheMappingPairs) {
   const uint64_t limit = test::context().info().max_storage_buffer_range;
   OdometryOptions o = l2l_s();
   EXPECT_EQ(depth_observation_records(wide, odometry_mapping_pairs(o, 2)), 2u * 2560000u);
-  ASSERT_GE(limit, 102400000u);  // every Vulkan device: at least 128 MiB
+  ASSERT_GE(limit, 81920000u);  // every Vulkan device: at least 128 MiB
   EXPECT_NO_THROW(check_rig_fits_device(test::context(), wide, o.tracker,
                                         odometry_mapping_pairs(o, 2), "rig"));
   { Odometry odo(test::context(), wide, o); }  // the mapper allocates what the check counted
@@ -256,12 +257,12 @@ TEST(Odometry, DepthObservationsAreSizedByTheMappingPairs) {
     });
     EXPECT_EQ(message, limit < bytes ? refusal + std::to_string(limit) + " bytes" : "(no error)");
   };
-  expect("all+S", 204800000u,
+  expect("all+S", 163840000u,
          "rig: cameras: 5120000 pixels in 2 camera(s) with the mapping pairs all+S need a storage "
-         "buffer of 204800000 bytes for the depth observations (10240000 records), beyond the "
+         "buffer of 163840000 bytes for the depth observations (10240000 records), beyond the "
          "device's maxStorageBufferRange of ");
   // Few pairs no longer bound the per-pixel state of every camera: 2560x2000 with L2L needs
-  // 102.4 MB of observations (camera 0's pixels) but 163.84 MB of depth states (both cameras').
+  // 81.92 MB of observations (camera 0's pixels) but 163.84 MB of depth states (both cameras').
   for (auto& cam : wide.cameras) {
     cam.height = 2000;
     cam.cy = 999.5;
