@@ -27,7 +27,8 @@ layout(std430, binding = DEPTH_SEARCH_FRAME_INTENSITY) readonly buffer FrameInte
 // DepthStates as uvec4 (depth_state, depth_common.glsl).
 layout(std430, binding = DEPTH_SEARCH_STATES) readonly buffer States { uvec4 states[]; };
 layout(std430, binding = DEPTH_SEARCH_CAMERAS) readonly buffer Cameras { DepthCamera cams[]; };
-layout(std430, binding = DEPTH_SEARCH_PAIRS) readonly buffer Pairs { DepthPair pairs[]; };
+// DepthPairs as seven uvec4 words each (FLEXVO_DEPTH_PAIR, depth_common.glsl).
+layout(std430, binding = DEPTH_SEARCH_PAIRS) readonly buffer Pairs { uvec4 pair_words[]; };
 layout(std430, binding = DEPTH_SEARCH_OBSERVATIONS) writeonly buffer Observations {
   uvec4 obs[];  // DepthObs words (depth_obs_bits, depth_common.glsl)
 };
@@ -288,7 +289,8 @@ void main() {
   const uint st = max(p.sample_stride, 1u);
   const uint z = gl_WorkGroupID.z;
   if (z >= p.num_pairs) return;
-  const DepthPair pr = pairs[z];
+  DepthPair pr;
+  FLEXVO_DEPTH_PAIR(pair_words, z, pr)
   const DepthCamera ci = cams[pr.key_cam];
   const DepthCamera cj = cams[pr.frame_cam];
   const uint x = gl_GlobalInvocationID.x * st + st / 2u;
@@ -308,7 +310,8 @@ void main() {
   if (z >= p.num_pairs) return;
   const uint n = p.list == 0u ? list_length[z].x : list_length[z].y;
   if (i >= n) return;
-  const DepthPair pr = pairs[z];
+  DepthPair pr;
+  FLEXVO_DEPTH_PAIR(pair_words, z, pr)
   const DepthCamera ci = cams[pr.key_cam];
   const DepthCamera cj = cams[pr.frame_cam];
   const uint cap = ci.width * ci.height;

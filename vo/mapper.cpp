@@ -20,7 +20,7 @@ namespace flexvo {
 static_assert(sizeof(gpu::DepthState) == 16);
 static_assert(sizeof(gpu::DepthObs) == 16);
 static_assert(sizeof(gpu::DepthCamera) == 16);
-static_assert(sizeof(gpu::DepthPair) == 104);
+static_assert(sizeof(gpu::DepthPair) == 112);
 static_assert(sizeof(gpu::DepthBrightnessParams) == 48);
 static_assert(sizeof(gpu::DepthSearchParams) == 92);
 static_assert(sizeof(gpu::DepthFuseParams) == 48);

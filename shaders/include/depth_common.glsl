@@ -19,6 +19,25 @@ uvec4 depth_state_bits(DepthState s) {
                uint(s.blacklist));
 }
 
+// A DepthPair from its seven uvec4 words (depth_layouts.h) at pairs_words[7 z ...]: on lavapipe
+// one load per word instead of one per field.
+#define FLEXVO_DEPTH_PAIR_WORDS 7u
+#define FLEXVO_DEPTH_PAIR(words, z, out_pair)                                                  \
+  {                                                                                            \
+    const uint b_ = (z) * FLEXVO_DEPTH_PAIR_WORDS;                                             \
+    const vec4 w0_ = uintBitsToFloat(words[b_]), w1_ = uintBitsToFloat(words[b_ + 1u]);       \
+    const vec4 w2_ = uintBitsToFloat(words[b_ + 2u]), w3_ = uintBitsToFloat(words[b_ + 3u]);  \
+    const vec4 w4_ = uintBitsToFloat(words[b_ + 4u]);                                         \
+    const uvec4 w5_ = words[b_ + 5u], w6_ = words[b_ + 6u];                                   \
+    out_pair.camj_from_cami = PackedPose(w0_.x, w0_.y, w0_.z, w0_.w, w1_.x, w1_.y, w1_.z,      \
+                                         w1_.w, w2_.x, w2_.y, w2_.z, w2_.w);                  \
+    out_pair.fxi = w3_.x, out_pair.fyi = w3_.y, out_pair.cxi = w3_.z, out_pair.cyi = w3_.w;    \
+    out_pair.fxj = w4_.x, out_pair.fyj = w4_.y, out_pair.cxj = w4_.z, out_pair.cyj = w4_.w;    \
+    out_pair.key_cam = w5_.x, out_pair.frame_cam = w5_.y, out_pair.obs_offset = w5_.z;         \
+    out_pair.gain = uintBitsToFloat(w5_.w), out_pair.bias = uintBitsToFloat(w6_.x);           \
+    out_pair.pad = w6_.y, out_pair.pad1 = w6_.z, out_pair.pad2 = w6_.w;                       \
+  }
+
 // A DepthObs as the buffers hold it (depth_layouts.h): status in the low half of the last word,
 // best (signed) in the high half.
 DepthObs depth_obs(uvec4 u) {

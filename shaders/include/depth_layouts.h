@@ -133,7 +133,7 @@ struct DepthPair {
   // device before the search (mapper.fit_brightness); 1 and 0 otherwise.
   float gain;
   float bias;
-  uint pad;
+  uint pad, pad1, pad2;  // 112 bytes: seven uvec4 words (depth_pair, depth_common.glsl)
 };
 
 // depth_search.comp: one invocation per (pixel, pair) in depth_search_select, per listed pixel
