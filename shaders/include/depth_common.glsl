@@ -19,7 +19,7 @@ uvec4 depth_state_bits(DepthState s) {
                uint(s.blacklist));
 }
 
-// A DepthPair from its seven uvec4 words (depth_layouts.h) at pairs_words[7 z ...]: on lavapipe
+// A DepthPair from its seven uvec4 words (depth_layouts.h) at words[7 z ...]: on lavapipe
 // one load per word instead of one per field.
 #define FLEXVO_DEPTH_PAIR_WORDS 7u
 #define FLEXVO_DEPTH_PAIR(words, z, out_pair)                                                  \

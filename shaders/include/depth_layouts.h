@@ -1,5 +1,6 @@
 // Buffer and push-constant layouts of the depth kernels (depth_*.comp), shared by GLSL and C++.
-// Only 32-bit scalars, so std430 and the C++ layout agree; vo/mapper.cpp static_asserts sizes.
+// 32-bit scalars (DepthObs's last word is two 16-bit halves on the host, one uint in GLSL), so
+// std430 and the C++ layout agree; vo/mapper.cpp static_asserts sizes.
 #ifndef FLEXVO_DEPTH_LAYOUTS_H
 #define FLEXVO_DEPTH_LAYOUTS_H
 
