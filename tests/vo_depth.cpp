@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <random>
 #include <sstream>
@@ -186,6 +187,20 @@ Eigen::Isometry3d moved_rig() {
                                 .toRotationMatrix();
   world_from_rig.translation() = Eigen::Vector3d(0.07, 0.015, 0.06);
   return world_from_rig;
+}
+
+// The 157x101 stereo rig's keyframe at the origin and a frame at moved_rig(), of test_scene().
+struct KeyAndMoved {
+  Rig rig = stereo_rig(157, 101, 140, 0.12);
+  Eigen::Isometry3d world_from_f = moved_rig();
+  Frames key, cur;
+};
+KeyAndMoved key_and_moved() {
+  KeyAndMoved k;
+  const Scene scene = test_scene();
+  k.key = render_rig(scene, k.rig, Eigen::Isometry3d::Identity());
+  k.cur = render_rig(scene, k.rig, k.world_from_f);
+  return k;
 }
 
 // Compares the search kernel's observations with the reference; returns OK observations.
@@ -621,13 +636,11 @@ TEST(DepthKernels, ListsOfSeveralRowsMatchReference) {
 // update give the same observations, states and work counters bit for bit.
 TEST(DepthKernels, SelectRowsGiveTheSameResults) {
   Gpu gpu;
-  const Scene scene = test_scene();
-  const Rig rig = stereo_rig(157, 101, 140, 0.12);
-  const Frames key = render_rig(scene, rig, Eigen::Isometry3d::Identity());
-  const Eigen::Isometry3d world_from_f = moved_rig();
-  const Frames cur = render_rig(scene, rig, world_from_f);
-  auto key_frame = gpu.frame(rig, key.images);
-  auto cur_frame = gpu.frame(rig, cur.images);
+  const KeyAndMoved km = key_and_moved();
+  const Rig& rig = km.rig;
+  const Eigen::Isometry3d& world_from_f = km.world_from_f;
+  auto key_frame = gpu.frame(rig, km.key.images);
+  auto cur_frame = gpu.frame(rig, km.cur.images);
   struct Result {
     std::vector<gpu::DepthObs> obs;
     std::vector<gpu::DepthState> init, update;
@@ -707,11 +720,10 @@ TEST(DepthKernels, GradientThresholdForNewPixelsMatchesReference) {
 // bias is checked in the fitted runs.)
 TEST(DepthKernels, BrightnessFitRecoversExposureChanges) {
   Gpu gpu;
-  const Scene scene = test_scene();
-  const Rig rig = stereo_rig(157, 101, 140, 0.12);
-  const Frames key = render_rig(scene, rig, Eigen::Isometry3d::Identity());
-  const Eigen::Isometry3d world_from_f = moved_rig();
-  const Frames cur = render_rig(scene, rig, world_from_f);
+  const KeyAndMoved km = key_and_moved();
+  const Rig& rig = km.rig;
+  const Frames &key = km.key, &cur = km.cur;
+  const Eigen::Isometry3d& world_from_f = km.world_from_f;
   const double key_gain[2] = {1.0, 0.9}, key_bias[2] = {0.0, 5.0};
   const double cur_gain[2] = {0.8, 1.05}, cur_bias[2] = {12.0, -4.0};
   std::vector<cv::Mat> key_exposed(2), cur_exposed(2);
@@ -1108,27 +1120,28 @@ TEST(DepthMapper, OptionsValidateNamesTheField) {
   opt = MapperOptions{};
   opt.fill_min = 100;
   EXPECT_THROW(opt.validate(), Error);
-  opt = MapperOptions{};
-  opt.init_half_window = 7;
-  EXPECT_EQ(message(opt), "mapper option init_half_window: must be 2..6");
-  opt = MapperOptions{};
-  opt.coarse_min_px = 4;
-  EXPECT_EQ(message(opt), "mapper option coarse_min_px: must be 0 (off) or >= 8");
-  opt = MapperOptions{};
-  opt.max_scale_change = 0.5;
-  EXPECT_EQ(message(opt), "mapper option max_scale_change: must be >= 1");
-  opt = MapperOptions{};
-  opt.obs_correlation = NAN;
-  EXPECT_EQ(message(opt), "mapper option obs_correlation: must be in [0, 1]");
-  opt = MapperOptions{};
-  opt.max_blacklist_new = -1;
-  EXPECT_EQ(message(opt), "mapper option max_blacklist_new: must be >= 0");
-  opt = MapperOptions{};
-  opt.max_search_steps = 40000;
-  EXPECT_EQ(message(opt), "mapper option max_search_steps: must be 3..32767, got 40000");
-  opt = MapperOptions{};
-  opt.select_rows = 65;
-  EXPECT_EQ(message(opt), "mapper option select_rows: must be 0 (the device's choice) to 64, got 65");
+  // Each bad field alone gives its exact message.
+  const std::pair<std::function<void(MapperOptions&)>, std::string> cases[] = {
+      {[](MapperOptions& o) { o.init_half_window = 7; },
+       "mapper option init_half_window: must be 2..6"},
+      {[](MapperOptions& o) { o.coarse_min_px = 4; },
+       "mapper option coarse_min_px: must be 0 (off) or >= 8"},
+      {[](MapperOptions& o) { o.max_scale_change = 0.5; },
+       "mapper option max_scale_change: must be >= 1"},
+      {[](MapperOptions& o) { o.obs_correlation = NAN; },
+       "mapper option obs_correlation: must be in [0, 1]"},
+      {[](MapperOptions& o) { o.max_blacklist_new = -1; },
+       "mapper option max_blacklist_new: must be >= 0"},
+      {[](MapperOptions& o) { o.max_search_steps = 40000; },
+       "mapper option max_search_steps: must be 3..32767, got 40000"},
+      {[](MapperOptions& o) { o.select_rows = 65; },
+       "mapper option select_rows: must be 0 (the device's choice) to 64, got 65"},
+  };
+  for (const auto& [set, want] : cases) {
+    MapperOptions o;
+    set(o);
+    EXPECT_EQ(message(o), want);
+  }
 }
 
 // The coarse pass of the search reads pyramid level 1: a frame without one is refused by name.
