@@ -18,6 +18,7 @@
 #include "runtime/stream.h"
 #include "vo/camera_pairs.h"
 #include "vo/frame.h"
+#include "vo/option_check.h"
 
 namespace flexvo {
 
@@ -124,8 +125,7 @@ struct MapperOptions {
 // The select pass's rows per invocation: `option` when it is >= 1, else 8 on a CPU device
 // (device type "cpu", see vk::DeviceInfo::type) and 1 on any other.
 inline int select_rows_for(int option, const std::string& device_type) {
-  if (option >= 1) return option;
-  return device_type == "cpu" ? 8 : 1;
+  return device_choice(option, device_type, 8, 1);
 }
 
 // Per pair: which cameras and where the pair's camj_from_cami came from.

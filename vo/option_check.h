@@ -14,4 +14,11 @@ inline void check_option(bool ok, const std::string& name, const std::string& wh
   if (!ok) throw Error(name + ": " + what);
 }
 
+// An option whose 0 means "the device's choice": `option` when it is >= 1, else `on_cpu` on a
+// CPU device (device type "cpu", see vk::DeviceInfo::type) and `otherwise` on any other.
+inline int device_choice(int option, const std::string& device_type, int on_cpu, int otherwise) {
+  if (option >= 1) return option;
+  return device_type == "cpu" ? on_cpu : otherwise;
+}
+
 }  // namespace flexvo

@@ -154,8 +154,7 @@ struct TrackerOptions {
 // The residual kernel's points per invocation: `option` when it is >= 1, else 16 on a CPU
 // device (device type "cpu", see vk::DeviceInfo::type) and 4 on any other.
 inline int points_per_invocation_for(int option, const std::string& device_type) {
-  if (option >= 1) return option;
-  return device_type == "cpu" ? 16 : 4;
+  return device_choice(option, device_type, 16, 4);
 }
 
 }  // namespace flexvo

@@ -106,7 +106,6 @@ std::vector<PairSums> TrackKernels::evaluate(vk::Stream& stream, const KeyframeP
   const uint32_t per_group = workgroup_ * per_invocation_;
   std::vector<gpu::TrackPair> records;
   uint32_t partial = 0, debug_records = 0, max_groups = 0;
-  bool one_group_each = true;  // every pair's points in one workgroup: its partial is its sum
   for (const auto& pr : pairs) {
     if (!frame_cams_.at(pr.frame_cam))
       throw Error("TrackKernels::evaluate: camera " + std::to_string(pr.frame_cam) +
@@ -121,9 +120,10 @@ std::vector<PairSums> TrackKernels::evaluate(vk::Stream& stream, const KeyframeP
     partial += groups;
     debug_records += rec.point_count;
     max_groups = std::max(max_groups, groups);
-    one_group_each = one_group_each && groups == 1;
     records.push_back(rec);
   }
+  // Every pair's points in one workgroup: each pair's partial is its sum.
+  const bool one_group_each = max_groups == 1 && partial == pairs.size();
   const int width = brightness ? kTrackWidthBright : kTrackWidthPose;
   ensure(pairs_, records.size() * sizeof(gpu::TrackPair));
   pairs_.upload(records.data(), records.size() * sizeof(gpu::TrackPair));
