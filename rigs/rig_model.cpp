@@ -18,6 +18,13 @@ Eigen::Matrix3d camera_body_rotation(double roll, double pan, double tilt) {
       .toRotationMatrix();
 }
 
+Eigen::VectorXd RigModel::pan_direction() const {
+  const std::vector<std::string> names = param_names();
+  for (size_t p = 0; p < names.size(); ++p)
+    if (names[p] == "pan") return Eigen::VectorXd::Unit(num_params(), static_cast<Eigen::Index>(p));
+  return {};
+}
+
 namespace {
 
 // R(roll, pan, tilt) = camera_body_rotation(...)^T, the factor that multiplies cam_from_rig.
@@ -100,6 +107,22 @@ class Stereo5Model final : public RigModelBase {
     J.block<3, 1>(3, 4) = dw.col(2);
     return J;
   }
+  // A pan turns camera c about its y axis; it toes c in along z x d, d the unit direction to
+  // the other camera's centre orthogonal to z: a pan where that axis is +-y.
+  Eigen::VectorXd pan_direction() const override {
+    Eigen::VectorXd v = Eigen::VectorXd::Zero(5);
+    for (int c = 0; c < 2; ++c) {
+      const Eigen::Isometry3d c_from_other =
+          cam_from_rig_rest_[c] * cam_from_rig_rest_[1 - c].inverse();
+      Eigen::Vector3d d = c_from_other.translation();
+      d.z() = 0.0;
+      if (!(d.norm() > 1e-9)) return {};
+      const double along_y = Eigen::Vector3d::UnitZ().cross(d.normalized()).y();
+      if (!(std::abs(along_y) > 0.99)) return {};  // the baseline is not along x
+      v[2 * c + 1] = 0.5 * along_y;
+    }
+    return v;
+  }
 };
 
 class Stereo3Model final : public RigModelBase {
@@ -163,6 +186,19 @@ class FreeRotationModel final : public RigModelBase {
     // exp(-(w + d)) ~= exp(-Jl(-w) d) exp(-w).
     J.block<3, 3>(3, 3 * (cam - 1)) = -so3_left_jacobian(-w);
     return J;
+  }
+  // Camera 1 turned by w (its body rotation, in its rest frame) moves its optical axis z by
+  // w x z; towards d, the unit direction to camera 0's centre orthogonal to z, for w = z x d.
+  Eigen::VectorXd pan_direction() const override {
+    if (cam_from_rig_rest_.size() != 2) return {};
+    const Eigen::Isometry3d cam1_from_cam0 = cam_from_rig_rest_[1] * cam_from_rig_rest_[0].inverse();
+    const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+    Eigen::Vector3d d = cam1_from_cam0.translation();  // camera 0's centre in camera 1's frame
+    d -= d.dot(z) * z;
+    if (!(d.norm() > 1e-9)) return {};  // cameras one behind the other: no toe-in
+    Eigen::VectorXd v(3);
+    v = z.cross(d.normalized());
+    return v;
   }
 };
 

@@ -37,6 +37,12 @@ class RigModel {
   virtual Mat6X dxi_dtheta(int cam, const Eigen::VectorXd& theta) const = 0;
   // Called by the tracker after each frame (stereo3: pan correction). Default: nothing.
   virtual void post_step(Eigen::VectorXd& /*theta*/) {}
+  // The direction in theta (k values) that toes the two cameras of a stereo rig in towards each
+  // other by one radian per unit, about the axis orthogonal to their baseline and optical axes:
+  // the pan that static stereo between them cannot tell from an inverse-depth offset. The
+  // first-frame calibration holds it and the pan settling moves theta along it. Empty where the
+  // model has none. Default: the parameter named "pan" (stereo3), else none.
+  virtual Eigen::VectorXd pan_direction() const;
 };
 
 // Conventions shared by every model (all angles in radians, all zero at rest, i.e. theta = 0
@@ -70,6 +76,12 @@ class RigModel {
 // - "free_rotation": k = 3 (N - 1), theta = [w_1; w_2; ...] (names cam1_rx, cam1_ry, cam1_rz,
 //   ...); camera 0 is the reference and fixed, camera c >= 1 turns by the rotation vector
 //   w_c: B_c = so3_exp(w_c), so cam_from_rig(c) = so3_exp(-w_c) * cam_from_rig_rest(c).
+//   With two cameras its pan_direction is camera 1's rotation vector along z1 x d, z1 its
+//   optical axis and d the unit direction to camera 0's centre orthogonal to z1 (both in
+//   camera 1's rest frame): camera 1 alone toes in. With more cameras it has none (there is a
+//   pan per static pair).
+// - pan_direction of stereo5: half a radian of each camera's pan, each turning towards the
+//   other camera, where the baseline lies along both cameras' x axes (else none).
 // dxi_dtheta is analytic for every model (rotation rows only, the translation rows are zero
 // because the centres do not move).
 

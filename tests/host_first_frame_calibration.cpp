@@ -89,6 +89,34 @@ TEST(FirstFrameCalibration, RollAndTiltFollowTheHeldPan) {
               theta_true[0], 0.01 * kDeg);
 }
 
+// free_rotation names no pan: its pan direction (camera 1's toe-in, RigModel::pan_direction)
+// is a combination of its parameters, here -cam1_ry. The fit holds that combination at its start
+// and recovers the other two. Fitted freely, the toe-in is seen only through the small tilt it
+// gives the epipolar lines (about pan x y / f px): exact matches find it, real ones as far as
+// their errors let them (paper-720p's asymmetric flex, seed 41, 640x360: 0.035 deg off, and
+// the run 0.685% of path where the settled pan gives 0.017%).
+TEST(FirstFrameCalibration, FreeRotationHoldsCamera1sToeIn) {
+  const Rig rig = stereo_rig();
+  const auto model = make_rig_model("free_rotation", rig);
+  const Eigen::VectorXd v = model->pan_direction();
+  ASSERT_EQ(v.size(), 3);
+  Eigen::VectorXd theta_true(3);
+  theta_true << 0.13 * kDeg, -0.15 * kDeg, 0.53 * kDeg;  // paper-720p seed 41 at frame 0
+  Eigen::VectorXd start = Eigen::VectorXd::Zero(3);
+  start[1] = 0.05 * kDeg;
+  const Eigen::VectorXd fit =
+      fit_static_params(exact_matches(*model, theta_true, 400), *model, {500.0, 500.0}, start);
+  EXPECT_NEAR(v.dot(fit), v.dot(start), 1e-12);
+  EXPECT_NEAR(fit[0], theta_true[0], 0.01 * kDeg);
+  EXPECT_NEAR(fit[2], theta_true[2], 0.01 * kDeg);
+  // Symmetric in y, at the true toe-in: every parameter as it was.
+  Eigen::VectorXd at_truth = Eigen::VectorXd::Zero(3);
+  at_truth[1] = theta_true[1];
+  const Eigen::VectorXd fit_true =
+      fit_static_params(exact_matches(*model, theta_true, 400), *model, {500.0, 500.0}, at_truth);
+  EXPECT_LT((fit_true - theta_true).cwiseAbs().maxCoeff(), 1e-3 * kDeg);
+}
+
 TEST(FirstFrameCalibration, TooFewMatchesOrNoParametersLeaveTheta0) {
   const Rig rig = stereo_rig();
   const auto model = make_rig_model("stereo3", rig);

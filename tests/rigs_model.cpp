@@ -204,6 +204,63 @@ TEST(RigModel, Stereo3PanCorrectionFollowsEquations8To10) {
   EXPECT_NEAR(theta[1], 0.1 - 0.01, 1e-15);
 }
 
+// The pan direction toes camera 1 in towards camera 0 by one radian per unit: the relative
+// rotation of the two cameras changes by a rotation about z1 x d (camera 1's optical axis and
+// the unit direction to camera 0's centre orthogonal to it), the pan that static stereo cannot
+// tell from an inverse-depth offset. stereo3's is its pan and stereo5's half of each camera's
+// (a rig whose baseline is along x); free_rotation's, with two cameras, camera 1's rotation
+// about that axis on any mount.
+TEST(RigModel, PanDirectionTurnsCamera1TowardsCamera0) {
+  struct Case {
+    const char* model;
+    Rig rig;
+  };
+  for (const Case& c : {Case{"stereo3", kitti_like_rig()}, Case{"stereo5", kitti_like_rig()},
+                        Case{"free_rotation", kitti_like_rig()},
+                        Case{"free_rotation", general_rig(2)}}) {
+    const auto model = make_rig_model(c.model, c.rig);
+    const Eigen::VectorXd v = model->pan_direction();
+    ASSERT_EQ(v.size(), model->num_params()) << c.model;
+    const Eigen::VectorXd rest = model->rest_params();
+    auto cam1_from_cam0 = [&](const Eigen::VectorXd& th) {
+      return model->cam_from_rig(1, th) * model->cam_from_rig(0, th).inverse();
+    };
+    const Eigen::Isometry3d at_rest = cam1_from_cam0(rest);
+    Eigen::Vector3d d = at_rest.translation();  // camera 0's centre in camera 1's frame
+    d.z() = 0.0;
+    const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ().cross(d.normalized());
+    const double eps = 1e-4;
+    // Camera 1's view of camera 0 turned by exp(eps axis) in camera 1's rest frame: the
+    // relative rotation loses that turn (both cameras' share of it, for stereo3).
+    const Eigen::Matrix3d turn =
+        (cam1_from_cam0(rest + eps * v).linear() * at_rest.linear().transpose()).transpose();
+    const Eigen::Vector3d w = so3_log(turn);
+    EXPECT_LT((w - eps * axis).norm(), 1e-9 * 1e4 * eps) << c.model << " " << w.transpose();
+  }
+  // KITTI's layout (camera 1 at +x): a toe-in turns camera 1 to its left, a negative cam1_ry,
+  // and camera 0's optical axis then appears to the right of where it was in camera 1.
+  for (const char* name : {"stereo3", "stereo5", "free_rotation"}) {
+    const auto model = make_rig_model(name, kitti_like_rig());
+    const Eigen::VectorXd v = model->pan_direction();
+    Eigen::VectorXd expected(model->num_params());
+    if (std::string(name) == "stereo3") expected << 0, 1, 0;
+    if (std::string(name) == "stereo5") expected << 0, 0.5, 0, -0.5, 0;  // both toe in
+    if (std::string(name) == "free_rotation") expected << 0, -1, 0;
+    EXPECT_LT((v - expected).norm(), 1e-15) << name << " " << v.transpose();
+    const double eps = 1e-4;
+    auto axis0_in_cam1 = [&](const Eigen::VectorXd& th) {
+      const Eigen::Isometry3d t = model->cam_from_rig(1, th) * model->cam_from_rig(0, th).inverse();
+      return Eigen::Vector3d(t.linear() * Eigen::Vector3d::UnitZ());
+    };
+    const Eigen::Vector3d moved =
+        axis0_in_cam1(eps * v) - axis0_in_cam1(Eigen::VectorXd::Zero(model->num_params()));
+    EXPECT_LT((moved - Eigen::Vector3d(eps, 0, 0)).norm(), 1e-3 * eps) << name << " " << moved.transpose();
+  }
+  EXPECT_EQ(make_rig_model("rigid", kitti_like_rig())->pan_direction().size(), 0);
+  EXPECT_EQ(make_rig_model("stereo5", general_rig(2))->pan_direction().size(), 0);  // not along x
+  EXPECT_EQ(make_rig_model("free_rotation", general_rig(3))->pan_direction().size(), 0);
+}
+
 TEST(RigModel, BadNamesAndRigsAreReported) {
   auto message = [](const std::string& name, const Rig& rig, RigModelOptions o = {}) {
     return test::error_of([&] { make_rig_model(name, rig, o); });

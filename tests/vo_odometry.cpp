@@ -338,6 +338,38 @@ TEST(Odometry, PanSettlingRefitsTheCalibrationsRollAndTilt) {
   for (const auto& r : b.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
 }
 
+// The pan settling for a model that names no pan: free_rotation on a rig flexing as it does
+// (paper-720p with `--flex-model free_rotation`: camera 1 alone turns), its pan direction a
+// combination of camera 1's rotations (RigModel::pan_direction). Seed 41's camera 1 is turned
+// by -0.15 deg about y at frame 0. Before free_rotation had a pan direction, its first-frame
+// calibration fitted that toe-in freely and no settling ran: measured at 320x180, 40 frames,
+// ATE 3.33% of path, cam1_ry up to 0.173 deg off from frame 10 on, recall@3% 0.06; with it
+// 0.23%, 0.015 deg, 0.69 (640x360, 100 frames: 0.685% -> 0.017% of path).
+TEST(Odometry, FreeRotationSettlesCamera1sToeIn) {
+  synth::SynthOptions so = test::synth_options("paper-720p", 40, 320, 180, 41);
+  so.flex_model = "free_rotation";
+  so.write_depth = false;
+  auto ds = open_dataset(test::render_synth("odometry_paper720p_free_seed41", so));
+  ASSERT_EQ(ds->gt_rig_model(), "free_rotation");
+  OdometryOptions o;
+  o.rig_model = "free_rotation";
+  o.pairs = "all+S";
+  const auto run = run_all(*ds, o);
+  double max_err_deg = 0;
+  for (size_t i = 10; i < ds->size(); ++i)
+    max_err_deg = std::max(
+        max_err_deg, (run.params[i] - ds->gt_rig_params(i)).cwiseAbs().maxCoeff() * 180 / M_PI);
+  const auto ev = evaluate_trajectory(run.poses);
+  const double ate_pct = 100 * ev.ate_m.rmse / ev.path_length_m;
+  test::diagf("[ odometry ] paper-720p free_rotation seed 41 320x180 40 frames: ATE %.3f%% of "
+              "path, max rig parameter error %.4f deg (from frame 10)\n",
+              ate_pct, max_err_deg);
+  EXPECT_LE(max_err_deg, 0.05);
+  EXPECT_LE(ate_pct, 0.8);
+  for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);
+  EXPECT_EQ(test::context().validation_message_count(), 0u);
+}
+
 // flex-3deg `seed` at `size` x `size` (256 unless named), `frames` frames, all+S with the defaults: the first settling's
 // pan, the true pan at frame 0, the largest pan error from frame 1 on (each frame's parameters
 // as flexvo run writes them, the frames before the settling revised; deg) and the ATE in % of

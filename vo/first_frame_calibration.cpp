@@ -126,6 +126,11 @@ Eigen::VectorXd fit_static_params(const std::vector<StereoMatch>& matches, const
   };
   const double prior_sigma = 1.0 * M_PI / 180.0, px_sigma = 0.5, huber = 1.0;
   const std::vector<std::string> names = model.param_names();
+  // The pan direction needs a hold of its own only where it is not a parameter held by name.
+  const Eigen::VectorXd pan = model.pan_direction();
+  bool hold_direction = pan.size() == k;
+  for (int p = 0; hold_direction && p < k; ++p)
+    if (pan[p] != 0.0 && names[p].find("pan") != std::string::npos) hold_direction = false;
   Eigen::VectorXd th = theta0;
   for (int it = 0; it < 15; ++it) {
     const Eigen::VectorXd r = residuals(th);
@@ -146,10 +151,18 @@ Eigen::VectorXd fit_static_params(const std::vector<StereoMatch>& matches, const
     // matches along the epipolar lines, i.e. it trades against the absolute depth scale; static
     // stereo cannot tell it apart (fitted freely it came out 0.07 deg off on paper-720p, a 4.5%
     // depth scale error), so it stays at theta0, the calibration.
+    // The model's pan direction (free_rotation: a combination of camera 1's rotations) is
+    // held the same way, by solving for the step orthogonal to it.
     for (int p = 0; p < k; ++p)
       if (names[p].find("pan") != std::string::npos) {
         H.row(p).setZero(), H.col(p).setZero(), H(p, p) = 1.0, g[p] = 0.0;
       }
+    if (hold_direction) {
+      const Eigen::MatrixXd along = pan * pan.transpose() / pan.squaredNorm();
+      const Eigen::MatrixXd P = Eigen::MatrixXd::Identity(k, k) - along;
+      H = P * H * P + along;
+      g = P * g;
+    }
     const Eigen::VectorXd d = H.ldlt().solve(-g);
     if (!d.allFinite()) return theta0;
     th += d;

@@ -539,8 +539,7 @@ struct Odometry::Impl {
     if (pan_settled || oracle || options.initial_pan_range_deg <= 0 ||
         mapper.pairs().static_pairs.empty())
       return false;
-    const auto names = model->param_names();
-    return std::find(names.begin(), names.end(), "pan") != names.end();
+    return model->pan_direction().size() > 0;
   }
   int keyframes_since_pan = 0;  // keyframes made since settle_initial_pan last ran
   double bytes_read = 0;  // device-to-host bytes of keyframe maps since the last frame's report
@@ -1046,12 +1045,12 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   const bool look_again = first_of_map && pan_looks == 0 &&
                           options.initial_pan_second_distance > 0 && tracks_across_cameras();
   pan_looks = first_of_map ? pan_looks + 1 : 0;
-  const auto names = model->param_names();
-  const auto it = std::find(names.begin(), names.end(), "pan");
-  if (it == names.end() || options.initial_pan_range_deg <= 0 ||
+  // Candidate pans move theta along the model's pan direction (stereo3: its pan; free_rotation
+  // with two cameras: camera 1's rotation that toes it in).
+  const Eigen::VectorXd pan_dir = model->pan_direction();
+  if (pan_dir.size() == 0 || options.initial_pan_range_deg <= 0 ||
       mapper.pairs().static_pairs.empty())
     return false;
-  const int ip = int(it - names.begin());
   // The first keyframe's frame again (its images are kept for the observer); only this step
   // needs it, so it lives here.
   GpuFrame key(ctx, ops, rig, frame.num_levels());
@@ -1092,11 +1091,12 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   // of this keyframe (a later settling, or calibrate_first_frame off) only pan moves.
   const bool refit = calib_keyframe_id == pending.id && !calib_matches.empty();
   auto with_pan = [&](double pan_offset) {
-    Eigen::VectorXd th = theta_kf0;
-    th[ip] += pan_offset;
+    Eigen::VectorXd th = theta_kf0 + pan_offset * pan_dir;
     if (!refit) return th;
-    Eigen::VectorXd start = model->rest_params();
-    start[ip] = th[ip];
+    // Rest, with th's pan.
+    const Eigen::VectorXd rest = model->rest_params();
+    const Eigen::VectorXd start =
+        rest + (pan_dir.dot(th - rest) / pan_dir.squaredNorm()) * pan_dir;
     return fit_static_params(calib_matches, *model, focal_lengths(), start);
   };
   // Every candidate's static stereo with the keyframe's static brightness (the first static
@@ -1226,9 +1226,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
   std::vector<double> offsets{0.0}, energy{0.0};
   // How far any walk may go: within the runaway guard's bound on the rig parameters.
   auto within_guard = [&](double pan_offset) {
-    Eigen::VectorXd t = theta_kf0;
-    t[ip] += pan_offset;
-    return !runaway_params(t);
+    return !runaway_params(theta_kf0 + pan_offset * pan_dir);
   };
   // The coarse grid's next point a step beyond its front or back end (NAN: beyond the guard).
   auto coarse_next = [&](bool front) -> double {
