@@ -290,6 +290,13 @@ TEST(CliEval, RunFolderAgainstSyntheticTruth) {
   ASSERT_EQ(j["rig_param_rmse_deg"].size(), params.names.size());
   for (const auto& name : params.names)
     EXPECT_NEAR(j["rig_param_rmse_deg"][name].get<double>(), 0.01, 1e-6) << name;
+  // The same offsets as camera 1's rotation against camera 0 (every parameter turns it).
+  EXPECT_EQ(j["rig_model_estimated"], dataset->gt_rig_model());
+  ASSERT_TRUE(j["rig_relative_rotation_rmse_deg"].contains(dataset->rig().cameras[1].name));
+  const double rel = j["rig_relative_rotation_rmse_deg"][dataset->rig().cameras[1].name];
+  EXPECT_GT(rel, 0.005);
+  EXPECT_LT(rel, 0.03);
+  EXPECT_NE(out.find("of its rotation against camera 0"), std::string::npos) << out;
   const auto series = read_json(run / "eval_series.json");
   ASSERT_TRUE(series["rig_params_est"].contains("sigma_deg"));
   EXPECT_EQ(series["rig_params_est"]["sigma_deg"][0][0], 0.02);

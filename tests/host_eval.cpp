@@ -277,6 +277,49 @@ TEST(EvalRigParams, RmsePerParameterAndRestAssumption) {
     for (size_t k = 0; k < 3; ++k) EXPECT_NEAR(back.rows[i][k], gt.rows[i][k], 1e-9);
 }
 
+// The cameras' rotation against camera 0, compared across models: stereo3's pan p turns the
+// cameras by +-p/2 about y, free_rotation's cam1_ry = -p turns camera 1 alone by p the other
+// way; between the two cameras the same rotation (KITTI's layout, camera 1 at +x). A rigid run
+// against free_rotation truth scores the truth's whole turn.
+TEST(EvalRigParams, RelativeRotationsCompareAcrossModels) {
+  const Rig rig = test::parallel_stereo_rig(640, 360, 500, 0.54);
+  ParamTable gt, s3, rigid, odd;
+  gt.names = {"cam1_rx", "cam1_ry", "cam1_rz"};
+  s3.names = {"roll", "pan", "tilt"};
+  odd.names = {"bend"};
+  for (int i = 0; i < 6; ++i) {
+    const int64_t t = i * 100'000'000LL;
+    const double p = 0.1 * i;  // deg
+    gt.timestamps_ns.push_back(t);
+    gt.rows.push_back({0.0, -p, 0.0});
+    s3.timestamps_ns.push_back(t);
+    s3.rows.push_back({0.0, p, 0.0});
+    rigid.timestamps_ns.push_back(t);
+    rigid.rows.push_back({});
+    odd.timestamps_ns.push_back(t);
+    odd.rows.push_back({1.0});
+  }
+  const RelativeRotationEval same = evaluate_relative_rotations(s3, gt, "free_rotation", rig, 1000);
+  EXPECT_EQ(same.est_model, "stereo3");
+  EXPECT_EQ(same.frames, 6u);
+  ASSERT_EQ(same.rmse_deg.size(), 1u);
+  EXPECT_NEAR(same.rmse_deg.at(rig.cameras[1].name), 0.0, 1e-9);
+  const RelativeRotationEval rest =
+      evaluate_relative_rotations(rigid, gt, "free_rotation", rig, 1000);
+  EXPECT_EQ(rest.est_model, "rigid");
+  double sq = 0;
+  for (int i = 0; i < 6; ++i) sq += 0.01 * i * i;
+  EXPECT_NEAR(rest.rmse_deg.at(rig.cameras[1].name), std::sqrt(sq / 6), 1e-9);
+  // The pan of the wrong sign: twice the turn.
+  for (auto& row : s3.rows) row[1] = -row[1];
+  EXPECT_NEAR(evaluate_relative_rotations(s3, gt, "free_rotation", rig, 1000)
+                  .rmse_deg.at(rig.cameras[1].name),
+              2 * std::sqrt(sq / 6), 1e-9);
+  const RelativeRotationEval none = evaluate_relative_rotations(odd, gt, "free_rotation", rig, 1000);
+  EXPECT_TRUE(none.est_model.empty());
+  EXPECT_TRUE(none.rmse_deg.empty());
+}
+
 TEST(EvalRigParams, BadTablesNameFileAndField) {
   const auto dir = test::temp_dir("vo_eval_params_bad");
   auto expect_error = [&](const std::string& name, const std::string& text,

@@ -201,9 +201,20 @@ void print_table(const json& j) {
                                             ? "- (not a loop)"
                                             : (num(j["loop_gap_percent"], "%.3f") + " % of path").c_str());
   if (j.contains("rig_param_rmse_deg")) {
-    for (const auto& [name, v] : j["rig_param_rmse_deg"].items())
-      std::printf("rig %-13s %s deg RMSE\n", name.c_str(), num(v, "%.4f").c_str());
+    std::vector<std::string> rest;
+    if (j.contains("rig_param_assumed_rest"))
+      for (const auto& n : j["rig_param_assumed_rest"]) rest.push_back(n.get<std::string>());
+    for (const auto& [name, v] : j["rig_param_rmse_deg"].items()) {
+      const bool at_rest = std::find(rest.begin(), rest.end(), name) != rest.end();
+      std::printf("rig %-13s %s deg RMSE%s\n", name.c_str(), num(v, "%.4f").c_str(),
+                  at_rest ? " (not a parameter of the run's model: scored as rest)" : "");
+    }
   }
+  if (j.contains("rig_relative_rotation_rmse_deg"))
+    for (const auto& [name, v] : j["rig_relative_rotation_rmse_deg"].items())
+      std::printf("rig %-13s %s deg RMSE of its rotation against camera 0 (%s run)\n",
+                  name.c_str(), num(v, "%.4f").c_str(),
+                  j["rig_model_estimated"].get<std::string>().c_str());
   if (j.contains("depth_recall_3pct")) {
     std::printf("depth recall@3%%   %s\n", j["depth_recall_3pct"].is_null()
                                               ? "- (no keyframe depth or no ground truth)"
@@ -465,6 +476,12 @@ void run_run(const EvalArgs& a) {
       for (const auto& [name, v] : pe.rmse_deg) j["rig_param_rmse_deg"][name] = v;
       j["rig_param_assumed_rest"] = pe.assumed_rest;
       j["rig_param_frames"] = pe.frames;
+      // The same rig as cameras turned against camera 0: comparable across rig models.
+      const RelativeRotationEval rr = evaluate_relative_rotations(
+          est_params, gt_params, dataset->gt_rig_model(), dataset->rig(), tolerance);
+      j["rig_relative_rotation_rmse_deg"] = json::object();
+      for (const auto& [name, v] : rr.rmse_deg) j["rig_relative_rotation_rmse_deg"][name] = v;
+      j["rig_model_estimated"] = rr.est_model.empty() ? json() : json(rr.est_model);
     }
   }
 

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <tuple>
 
+#include "rigs/rig_model.h"
 #include "runtime/error.h"
 #include "runtime/excerpt.h"
 
@@ -451,6 +452,69 @@ void write_param_table(const std::filesystem::path& path, const ParamTable& tabl
   if (!out) throw Error(path.string() + ": write failed");
 }
 
+namespace {
+// The estimated row nearest in time to t, within max_diff_ns; -1 if none.
+long nearest_row(const ParamTable& est, int64_t t, int64_t max_diff_ns) {
+  auto it = std::lower_bound(est.timestamps_ns.begin(), est.timestamps_ns.end(), t);
+  long best = -1;
+  int64_t best_diff = max_diff_ns + 1;
+  for (auto c : {it, it == est.timestamps_ns.begin() ? it : it - 1}) {
+    if (c == est.timestamps_ns.end()) continue;
+    const int64_t d = std::llabs(*c - t);
+    if (d < best_diff) {
+      best_diff = d;
+      best = static_cast<long>(c - est.timestamps_ns.begin());
+    }
+  }
+  return best;
+}
+
+Eigen::VectorXd radians(const std::vector<double>& deg) {
+  Eigen::VectorXd v(static_cast<Eigen::Index>(deg.size()));
+  for (size_t k = 0; k < deg.size(); ++k) v[static_cast<Eigen::Index>(k)] = deg[k] * M_PI / 180.0;
+  return v;
+}
+}  // namespace
+
+RelativeRotationEval evaluate_relative_rotations(const ParamTable& est, const ParamTable& gt,
+                                                 const std::string& gt_model, const Rig& rig,
+                                                 int64_t max_diff_ns) {
+  RelativeRotationEval ev;
+  if (rig.num_cameras() < 2) return ev;
+  const auto truth = make_rig_model(gt_model, rig);
+  std::unique_ptr<RigModel> model;
+  for (const char* name : {"rigid", "stereo5", "stereo3", "free_rotation"}) {
+    try {
+      auto m = make_rig_model(name, rig);
+      if (m->param_names() == est.names) {
+        model = std::move(m);
+        ev.est_model = name;
+        break;
+      }
+    } catch (const Error&) {  // a model that does not fit this rig
+    }
+  }
+  if (!model) return ev;
+  const auto relative = [&](const RigModel& m, const Eigen::VectorXd& th, int c) {
+    return Eigen::Matrix3d((m.cam_from_rig(c, th) * m.cam_from_rig(0, th).inverse()).linear());
+  };
+  std::vector<double> sq(static_cast<size_t>(rig.num_cameras()), 0.0);
+  for (size_t g = 0; g < gt.rows.size(); ++g) {
+    const long best = nearest_row(est, gt.timestamps_ns[g], max_diff_ns);
+    if (best < 0) continue;
+    const Eigen::VectorXd th_gt = radians(gt.rows[g]), th_est = radians(est.rows[best]);
+    for (int c = 1; c < rig.num_cameras(); ++c) {
+      const Eigen::AngleAxisd d(relative(*model, th_est, c) * relative(*truth, th_gt, c).transpose());
+      sq[c] += d.angle() * d.angle();
+    }
+    ++ev.frames;
+  }
+  if (ev.frames == 0) return ev;
+  for (int c = 1; c < rig.num_cameras(); ++c)
+    ev.rmse_deg[rig.cameras[c].name] = std::sqrt(sq[c] / double(ev.frames)) * 180.0 / M_PI;
+  return ev;
+}
+
 ParamEval evaluate_rig_params(const ParamTable& est, const ParamTable& gt, int64_t max_diff_ns) {
   ParamEval ev;
   std::vector<long> est_col(gt.names.size(), -1);
@@ -464,19 +528,7 @@ ParamEval evaluate_rig_params(const ParamTable& est, const ParamTable& gt, int64
   }
   std::vector<double> sq(gt.names.size(), 0.0);
   for (size_t g = 0; g < gt.rows.size(); ++g) {
-    const int64_t t = gt.timestamps_ns[g];
-    // Nearest estimated row in time.
-    auto it = std::lower_bound(est.timestamps_ns.begin(), est.timestamps_ns.end(), t);
-    long best = -1;
-    int64_t best_diff = max_diff_ns + 1;
-    for (auto c : {it, it == est.timestamps_ns.begin() ? it : it - 1}) {
-      if (c == est.timestamps_ns.end()) continue;
-      const int64_t d = std::llabs(*c - t);
-      if (d < best_diff) {
-        best_diff = d;
-        best = static_cast<long>(c - est.timestamps_ns.begin());
-      }
-    }
+    const long best = nearest_row(est, gt.timestamps_ns[g], max_diff_ns);
     if (best < 0) continue;
     for (size_t k = 0; k < gt.names.size(); ++k) {
       const double e = est_col[k] >= 0 ? est.rows[best][est_col[k]] : 0.0;

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "rigs/rig.h"
 #include "vo/io/trajectory_io.h"
 
 namespace flexvo {
@@ -178,5 +179,20 @@ struct ParamEval {
 // RMS error per ground-truth parameter over the rows whose timestamps match within
 // `max_diff_ns`. Throws flexvo::Error when no row matches.
 ParamEval evaluate_rig_params(const ParamTable& est, const ParamTable& gt, int64_t max_diff_ns);
+
+// The rotation of each camera c >= 1 relative to camera 0 (cam_c_from_cam0), from the estimate's
+// rig model and parameters against the truth's: an error that means the same whatever the two
+// models are (a stereo3 run scored against free_rotation truth, whose parameters share no name).
+// The estimate's model is the one of rigid, stereo5, stereo3, free_rotation whose parameter
+// names are est.names (in order). rmse_deg is keyed by camera c's name; est_model is empty, and
+// nothing scored, where no model has those names.
+struct RelativeRotationEval {
+  std::map<std::string, double> rmse_deg;
+  std::string est_model;
+  size_t frames = 0;
+};
+RelativeRotationEval evaluate_relative_rotations(const ParamTable& est, const ParamTable& gt,
+                                                 const std::string& gt_model, const Rig& rig,
+                                                 int64_t max_diff_ns);
 
 }  // namespace flexvo
