@@ -191,7 +191,8 @@ class FreeRotationModel final : public RigModelBase {
   // w x z; towards d, the unit direction to camera 0's centre orthogonal to z, for w = z x d.
   Eigen::VectorXd pan_direction() const override {
     if (cam_from_rig_rest_.size() != 2) return {};
-    const Eigen::Isometry3d cam1_from_cam0 = cam_from_rig_rest_[1] * cam_from_rig_rest_[0].inverse();
+    const Eigen::Isometry3d cam1_from_cam0 =
+        cam_from_rig_rest_[1] * cam_from_rig_rest_[0].inverse();
     const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
     Eigen::Vector3d d = cam1_from_cam0.translation();  // camera 0's centre in camera 1's frame
     d -= d.dot(z) * z;

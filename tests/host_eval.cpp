@@ -315,7 +315,8 @@ TEST(EvalRigParams, RelativeRotationsCompareAcrossModels) {
   EXPECT_NEAR(evaluate_relative_rotations(s3, gt, "free_rotation", rig, 1000)
                   .rmse_deg.at(rig.cameras[1].name),
               2 * std::sqrt(sq / 6), 1e-9);
-  const RelativeRotationEval none = evaluate_relative_rotations(odd, gt, "free_rotation", rig, 1000);
+  const RelativeRotationEval none =
+      evaluate_relative_rotations(odd, gt, "free_rotation", rig, 1000);
   EXPECT_TRUE(none.est_model.empty());
   EXPECT_TRUE(none.rmse_deg.empty());
 }

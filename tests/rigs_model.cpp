@@ -215,9 +215,9 @@ TEST(RigModel, PanDirectionTurnsCamera1TowardsCamera0) {
     const char* model;
     Rig rig;
   };
-  for (const Case& c : {Case{"stereo3", kitti_like_rig()}, Case{"stereo5", kitti_like_rig()},
-                        Case{"free_rotation", kitti_like_rig()},
-                        Case{"free_rotation", general_rig(2)}}) {
+  for (const Case& c :
+       {Case{"stereo3", kitti_like_rig()}, Case{"stereo5", kitti_like_rig()},
+        Case{"free_rotation", kitti_like_rig()}, Case{"free_rotation", general_rig(2)}}) {
     const auto model = make_rig_model(c.model, c.rig);
     const Eigen::VectorXd v = model->pan_direction();
     ASSERT_EQ(v.size(), model->num_params()) << c.model;
@@ -254,7 +254,8 @@ TEST(RigModel, PanDirectionTurnsCamera1TowardsCamera0) {
     };
     const Eigen::Vector3d moved =
         axis0_in_cam1(eps * v) - axis0_in_cam1(Eigen::VectorXd::Zero(model->num_params()));
-    EXPECT_LT((moved - Eigen::Vector3d(eps, 0, 0)).norm(), 1e-3 * eps) << name << " " << moved.transpose();
+    EXPECT_LT((moved - Eigen::Vector3d(eps, 0, 0)).norm(), 1e-3 * eps)
+        << name << " " << moved.transpose();
   }
   EXPECT_EQ(make_rig_model("rigid", kitti_like_rig())->pan_direction().size(), 0);
   EXPECT_EQ(make_rig_model("stereo5", general_rig(2))->pan_direction().size(), 0);  // not along x

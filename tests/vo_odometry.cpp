@@ -361,9 +361,10 @@ TEST(Odometry, FreeRotationSettlesCamera1sToeIn) {
         max_err_deg, (run.params[i] - ds->gt_rig_params(i)).cwiseAbs().maxCoeff() * 180 / M_PI);
   const auto ev = evaluate_trajectory(run.poses);
   const double ate_pct = 100 * ev.ate_m.rmse / ev.path_length_m;
-  test::diagf("[ odometry ] paper-720p free_rotation seed 41 320x180 40 frames: ATE %.3f%% of "
-              "path, max rig parameter error %.4f deg (from frame 10)\n",
-              ate_pct, max_err_deg);
+  test::diagf(
+      "[ odometry ] paper-720p free_rotation seed 41 320x180 40 frames: ATE %.3f%% of "
+      "path, max rig parameter error %.4f deg (from frame 10)\n",
+      ate_pct, max_err_deg);
   EXPECT_LE(max_err_deg, 0.05);
   EXPECT_LE(ate_pct, 0.8);
   for (const auto& r : run.results) EXPECT_NE(r.status, OdometryStatus::kReinitialised);

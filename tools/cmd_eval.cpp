@@ -212,9 +212,8 @@ void print_table(const json& j) {
   }
   if (j.contains("rig_relative_rotation_rmse_deg"))
     for (const auto& [name, v] : j["rig_relative_rotation_rmse_deg"].items())
-      std::printf("rig %-13s %s deg RMSE of its rotation against camera 0 (%s run)\n",
-                  name.c_str(), num(v, "%.4f").c_str(),
-                  j["rig_model_estimated"].get<std::string>().c_str());
+      std::printf("rig %-13s %s deg RMSE of its rotation against camera 0 (%s run)\n", name.c_str(),
+                  num(v, "%.4f").c_str(), j["rig_model_estimated"].get<std::string>().c_str());
   if (j.contains("depth_recall_3pct")) {
     std::printf("depth recall@3%%   %s\n", j["depth_recall_3pct"].is_null()
                                               ? "- (no keyframe depth or no ground truth)"

@@ -62,8 +62,9 @@ class StaticPairMatcher {
   vk::Buffer out_;
 };
 // The fit: theta minimising the matches' epipolar distance in pixels (fx[c]: camera c's focal
-// length), Huber-weighted, with a weak prior towards theta0, and every pan parameter and the model's pan direction
-// (RigModel::pan_direction) kept at theta0. Fewer than 30 matches, no parameters, or a fit that is not finite: theta0.
+// length), Huber-weighted, with a weak prior towards theta0, and every pan parameter and the
+// model's pan direction (RigModel::pan_direction) kept at theta0. Fewer than 30 matches, no
+// parameters, or a fit that is not finite: theta0.
 Eigen::VectorXd fit_static_params(const std::vector<StereoMatch>& matches, const RigModel& model,
                                   const std::vector<double>& fx, const Eigen::VectorXd& theta0);
 

@@ -1095,8 +1095,7 @@ bool Odometry::Impl::settle_initial_pan(Motion& m, OdometryResult& r) {
     if (!refit) return th;
     // Rest, with th's pan.
     const Eigen::VectorXd rest = model->rest_params();
-    const Eigen::VectorXd start =
-        rest + (pan_dir.dot(th - rest) / pan_dir.squaredNorm()) * pan_dir;
+    const Eigen::VectorXd start = rest + (pan_dir.dot(th - rest) / pan_dir.squaredNorm()) * pan_dir;
     return fit_static_params(calib_matches, *model, focal_lengths(), start);
   };
   // Every candidate's static stereo with the keyframe's static brightness (the first static

@@ -504,7 +504,8 @@ RelativeRotationEval evaluate_relative_rotations(const ParamTable& est, const Pa
     if (best < 0) continue;
     const Eigen::VectorXd th_gt = radians(gt.rows[g]), th_est = radians(est.rows[best]);
     for (int c = 1; c < rig.num_cameras(); ++c) {
-      const Eigen::AngleAxisd d(relative(*model, th_est, c) * relative(*truth, th_gt, c).transpose());
+      const Eigen::AngleAxisd d(relative(*model, th_est, c) *
+                                relative(*truth, th_gt, c).transpose());
       sq[c] += d.angle() * d.angle();
     }
     ++ev.frames;
