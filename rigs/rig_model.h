@@ -41,7 +41,8 @@ class RigModel {
   // other by one radian per unit, about the axis orthogonal to their baseline and optical axes:
   // the pan that static stereo between them cannot tell from an inverse-depth offset. The
   // first-frame calibration holds it and the pan settling moves theta along it. Empty where the
-  // model has none. Default: the parameter named "pan" (stereo3), else none.
+  // model has none. Default: the parameter named "pan" (stereo3, whose pan is that direction
+  // for cameras side by side only: for a vertical pair it would be the tilt), else none.
   virtual Eigen::VectorXd pan_direction() const;
 };
 
