@@ -4,6 +4,7 @@
 
 #include <cassert>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include "rigs/se3.h"
@@ -58,6 +59,17 @@ class RigModelBase : public RigModel {
   }
 
  protected:
+  // The axis (in camera c's rest frame) about which turning camera c's body toes it in towards
+  // camera `other`: z x d, d the unit direction to the other centre orthogonal to the optical
+  // axis z (a body turn w moves z by w x z). Nothing for cameras one behind the other.
+  std::optional<Eigen::Vector3d> toe_in_axis(int c, int other) const {
+    const Eigen::Isometry3d c_from_other =
+        cam_from_rig_rest_[c] * cam_from_rig_rest_[other].inverse();
+    Eigen::Vector3d d = c_from_other.translation();  // the other centre in camera c's frame
+    d.z() = 0.0;
+    if (!(d.norm() > 1e-9)) return std::nullopt;
+    return Eigen::Vector3d(Eigen::Vector3d::UnitZ().cross(d.normalized()));
+  }
   void check(int cam, const Eigen::VectorXd& theta) const {
     assert(cam >= 0 && cam < static_cast<int>(cam_from_rig_rest_.size()));
     assert(theta.size() == num_params());
@@ -107,19 +119,13 @@ class Stereo5Model final : public RigModelBase {
     J.block<3, 1>(3, 4) = dw.col(2);
     return J;
   }
-  // A pan turns camera c about its y axis; it toes c in along z x d, d the unit direction to
-  // the other camera's centre orthogonal to z: a pan where that axis is +-y.
+  // A pan turns camera c about its y axis: a toe-in where toe_in_axis is +-y.
   Eigen::VectorXd pan_direction() const override {
     Eigen::VectorXd v = Eigen::VectorXd::Zero(5);
     for (int c = 0; c < 2; ++c) {
-      const Eigen::Isometry3d c_from_other =
-          cam_from_rig_rest_[c] * cam_from_rig_rest_[1 - c].inverse();
-      Eigen::Vector3d d = c_from_other.translation();
-      d.z() = 0.0;
-      if (!(d.norm() > 1e-9)) return {};
-      const double along_y = Eigen::Vector3d::UnitZ().cross(d.normalized()).y();
-      if (!(std::abs(along_y) > 0.99)) return {};  // the baseline is not along x
-      v[2 * c + 1] = 0.5 * along_y;
+      const auto axis = toe_in_axis(c, 1 - c);
+      if (!axis || !(std::abs(axis->y()) > 0.99)) return {};  // the baseline is not along x
+      v[2 * c + 1] = 0.5 * axis->y();
     }
     return v;
   }
@@ -187,23 +193,21 @@ class FreeRotationModel final : public RigModelBase {
     J.block<3, 3>(3, 3 * (cam - 1)) = -so3_left_jacobian(-w);
     return J;
   }
-  // Camera 1 turned by w (its body rotation, in its rest frame) moves its optical axis z by
-  // w x z; towards d, the unit direction to camera 0's centre orthogonal to z, for w = z x d.
+  // Camera 1's body turn w (its rotation vector, in its rest frame) along its toe-in axis.
   Eigen::VectorXd pan_direction() const override {
     if (cam_from_rig_rest_.size() != 2) return {};
-    const Eigen::Isometry3d cam1_from_cam0 =
-        cam_from_rig_rest_[1] * cam_from_rig_rest_[0].inverse();
-    const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
-    Eigen::Vector3d d = cam1_from_cam0.translation();  // camera 0's centre in camera 1's frame
-    d -= d.dot(z) * z;
-    if (!(d.norm() > 1e-9)) return {};  // cameras one behind the other: no toe-in
-    Eigen::VectorXd v(3);
-    v = z.cross(d.normalized());
-    return v;
+    const auto axis = toe_in_axis(1, 0);
+    if (!axis) return {};
+    return Eigen::VectorXd(*axis);
   }
 };
 
 }  // namespace
+
+const std::vector<std::string>& rig_model_names() {
+  static const std::vector<std::string> names = {"rigid", "stereo5", "stereo3", "free_rotation"};
+  return names;
+}
 
 std::unique_ptr<RigModel> make_rig_model(const std::string& name, const Rig& rig,
                                          const RigModelOptions& options) {
@@ -231,8 +235,9 @@ std::unique_ptr<RigModel> make_rig_model(const std::string& name, const Rig& rig
     }
     return std::make_unique<FreeRotationModel>(rig);
   }
-  throw Error("rig model: expected one of rigid, stereo5, stereo3, free_rotation, found '" + name +
-              "'");
+  std::string known;
+  for (const auto& n : rig_model_names()) known += (known.empty() ? "" : ", ") + n;
+  throw Error("rig model: expected one of " + known + ", found '" + name + "'");
 }
 
 Mat6X pair_jacobian(const RigModel& model, int cam_i, const Eigen::VectorXd& theta_i, int cam_j,

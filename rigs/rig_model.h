@@ -89,8 +89,10 @@ class RigModel {
 // Rz(roll) * Ry(pan) * Rx(tilt): rest_cam_from_cam of a camera turned by these angles.
 Eigen::Matrix3d camera_body_rotation(double roll, double pan, double tilt);
 
-// "rigid", "stereo5", "stereo3", "free_rotation". Throws flexvo::Error for unknown names or a
-// model that does not fit the rig (stereo models need 2 cameras).
+// The names make_rig_model knows: "rigid", "stereo5", "stereo3", "free_rotation".
+const std::vector<std::string>& rig_model_names();
+// One of rig_model_names(). Throws flexvo::Error for unknown names or a model that does not fit
+// the rig (stereo models need 2 cameras).
 std::unique_ptr<RigModel> make_rig_model(const std::string& name, const Rig& rig,
                                          const RigModelOptions& options = {});
 

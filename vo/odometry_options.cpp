@@ -47,9 +47,12 @@ std::vector<Field> fields(OdometryOptions& o) {
   std::vector<Field> f = {
       {"rig_model", &o.rig_model,
        [](const OdometryOptions& x) {
-         for (const char* n : {"auto", "rigid", "stereo5", "stereo3", "free_rotation"})
-           if (x.rig_model == n) return std::string();
-         return std::string("expected one of auto, rigid, stereo5, stereo3, free_rotation");
+         std::string known = "auto";
+         for (const auto& n : rig_model_names()) {
+           if (x.rig_model == "auto" || x.rig_model == n) return std::string();
+           known += ", " + n;
+         }
+         return "expected one of " + known;
        }},
       {"pan_lambda", &o.pan_lambda, [](const OdometryOptions& x) { return share(x.pan_lambda); }},
       {"pairs", &o.pairs, nullptr},

@@ -483,7 +483,7 @@ RelativeRotationEval evaluate_relative_rotations(const ParamTable& est, const Pa
   if (rig.num_cameras() < 2) return ev;
   const auto truth = make_rig_model(gt_model, rig);
   std::unique_ptr<RigModel> model;
-  for (const char* name : {"rigid", "stereo5", "stereo3", "free_rotation"}) {
+  for (const std::string& name : rig_model_names()) {
     try {
       auto m = make_rig_model(name, rig);
       if (m->param_names() == est.names) {
