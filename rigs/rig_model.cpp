@@ -209,6 +209,12 @@ const std::vector<std::string>& rig_model_names() {
   return names;
 }
 
+std::string rig_model_names_text() {
+  std::string text;
+  for (const auto& name : rig_model_names()) text += (text.empty() ? "" : ", ") + name;
+  return text;
+}
+
 std::unique_ptr<RigModel> make_rig_model(const std::string& name, const Rig& rig,
                                          const RigModelOptions& options) {
   const int n = rig.num_cameras();
@@ -235,9 +241,7 @@ std::unique_ptr<RigModel> make_rig_model(const std::string& name, const Rig& rig
     }
     return std::make_unique<FreeRotationModel>(rig);
   }
-  std::string known;
-  for (const auto& n : rig_model_names()) known += (known.empty() ? "" : ", ") + n;
-  throw Error("rig model: expected one of " + known + ", found '" + name + "'");
+  throw Error("rig model: expected one of " + rig_model_names_text() + ", found '" + name + "'");
 }
 
 Mat6X pair_jacobian(const RigModel& model, int cam_i, const Eigen::VectorXd& theta_i, int cam_j,

@@ -91,6 +91,8 @@ Eigen::Matrix3d camera_body_rotation(double roll, double pan, double tilt);
 
 // The names make_rig_model knows: "rigid", "stereo5", "stereo3", "free_rotation".
 const std::vector<std::string>& rig_model_names();
+// The same, comma-separated, for messages.
+std::string rig_model_names_text();
 // One of rig_model_names(). Throws flexvo::Error for unknown names or a model that does not fit
 // the rig (stereo models need 2 cameras).
 std::unique_ptr<RigModel> make_rig_model(const std::string& name, const Rig& rig,

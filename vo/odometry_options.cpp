@@ -3,6 +3,7 @@
 // check_option (vo/option_check.h) like that of the nested options.
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -47,12 +48,11 @@ std::vector<Field> fields(OdometryOptions& o) {
   std::vector<Field> f = {
       {"rig_model", &o.rig_model,
        [](const OdometryOptions& x) {
-         std::string known = "auto";
-         for (const auto& n : rig_model_names()) {
-           if (x.rig_model == "auto" || x.rig_model == n) return std::string();
-           known += ", " + n;
-         }
-         return "expected one of " + known;
+         const auto& names = rig_model_names();
+         if (x.rig_model == "auto" ||
+             std::find(names.begin(), names.end(), x.rig_model) != names.end())
+           return std::string();
+         return "expected one of auto, " + rig_model_names_text();
        }},
       {"pan_lambda", &o.pan_lambda, [](const OdometryOptions& x) { return share(x.pan_lambda); }},
       {"pairs", &o.pairs, nullptr},
@@ -68,48 +68,77 @@ std::vector<Field> fields(OdometryOptions& o) {
        }},
       {"seed", &o.seed, nullptr},
       {"calibrate_first_frame", &o.calibrate_first_frame, nullptr},
-      {"keyframe.distance", &k.distance, [](const OdometryOptions& x) { return positive(x.keyframe.distance); }},
+      {"keyframe.distance", &k.distance,
+       [](const OdometryOptions& x) { return positive(x.keyframe.distance); }},
       {"keyframe.first_distance", &k.first_distance,
        [](const OdometryOptions& x) { return positive(x.keyframe.first_distance); }},
       {"keyframe.min_frames", &k.min_frames,
-       [](const OdometryOptions& x) { return x.keyframe.min_frames >= 1 ? "" : "expected an integer >= 1"; }},
+       [](const OdometryOptions& x) {
+         return x.keyframe.min_frames >= 1 ? "" : "expected an integer >= 1";
+       }},
       {"keyframe.far_distance", &k.far_distance,
        [](const OdometryOptions& x) { return positive(x.keyframe.far_distance); }},
       {"keyframe.far_angle_deg", &k.far_angle_deg,
        [](const OdometryOptions& x) { return positive(x.keyframe.far_angle_deg); }},
       {"keyframe.rms_ratio", &k.rms_ratio,
        [](const OdometryOptions& x) { return ratio_or_off(x.keyframe.rms_ratio); }},
-      {"keyframe.angle_deg", &k.angle_deg, [](const OdometryOptions& x) { return positive(x.keyframe.angle_deg); }},
+      {"keyframe.angle_deg", &k.angle_deg,
+       [](const OdometryOptions& x) { return positive(x.keyframe.angle_deg); }},
       {"keyframe.min_valid_share", &k.min_valid_share,
        [](const OdometryOptions& x) { return share(x.keyframe.min_valid_share); }},
       {"keyframe.max_frames", &k.max_frames,
-       [](const OdometryOptions& x) { return x.keyframe.max_frames >= 1 ? "" : "expected an integer >= 1"; }},
+       [](const OdometryOptions& x) {
+         return x.keyframe.max_frames >= 1 ? "" : "expected an integer >= 1";
+       }},
       {"rig_prior.sigma_deg", &o.rig_prior.sigma_deg, nullptr},
       {"rig_prior.time_constant_s", &o.rig_prior.time_constant_s,
        [](const OdometryOptions& x) { return positive(x.rig_prior.time_constant_s); }},
       {"rig_prior.max_sigmas", &o.rig_prior.max_sigmas,
        [](const OdometryOptions& x) { return positive(x.rig_prior.max_sigmas); }},
       {"max_hypotheses", &o.max_hypotheses,
-       [](const OdometryOptions& x) { return x.max_hypotheses >= 0 && x.max_hypotheses <= 16 ? "" : "expected an integer in [0, 16]"; }},
+       [](const OdometryOptions& x) {
+         return x.max_hypotheses >= 0 && x.max_hypotheses <= 16 ? ""
+                                                                : "expected an integer in [0, 16]";
+       }},
       {"feature_start", &o.feature_start, nullptr},
       {"hypothesis_angle_deg", &o.hypothesis_angle_deg,
        [](const OdometryOptions& x) { return positive(x.hypothesis_angle_deg); }},
       {"suspect_rms_ratio", &o.suspect_rms_ratio,
        [](const OdometryOptions& x) { return ratio_or_off(x.suspect_rms_ratio); }},
       {"retry_level", &o.retry_level,
-       [](const OdometryOptions& x) { return x.retry_level >= -1 && x.retry_level <= 12 ? "" : "expected -1 (off) or a pyramid level in [0, 12]"; }},
+       [](const OdometryOptions& x) {
+         return x.retry_level >= -1 && x.retry_level <= 12
+                    ? ""
+                    : "expected -1 (off) or a pyramid level in [0, 12]";
+       }},
       {"initial_pan_range_deg", &o.initial_pan_range_deg,
-       [](const OdometryOptions& x) { return x.initial_pan_range_deg >= 0 && x.initial_pan_range_deg <= 5 ? "" : "expected degrees in [0, 5]"; }},
+       [](const OdometryOptions& x) {
+         return x.initial_pan_range_deg >= 0 && x.initial_pan_range_deg <= 5
+                    ? ""
+                    : "expected degrees in [0, 5]";
+       }},
       {"initial_pan_step_deg", &o.initial_pan_step_deg,
        [](const OdometryOptions& x) { return positive(x.initial_pan_step_deg); }},
       {"initial_pan_wide_deg", &o.initial_pan_wide_deg,
-       [](const OdometryOptions& x) { return x.initial_pan_wide_deg >= 0 && x.initial_pan_wide_deg <= 10 ? "" : "expected degrees in [0, 10] (0: off)"; }},
+       [](const OdometryOptions& x) {
+         return x.initial_pan_wide_deg >= 0 && x.initial_pan_wide_deg <= 10
+                    ? ""
+                    : "expected degrees in [0, 10] (0: off)";
+       }},
       {"initial_pan_wide_share", &o.initial_pan_wide_share,
-       [](const OdometryOptions& x) { return x.initial_pan_wide_share >= 0 && x.initial_pan_wide_share <= 1 ? "" : "expected a ratio in [0, 1]"; }},
+       [](const OdometryOptions& x) {
+         return x.initial_pan_wide_share >= 0 && x.initial_pan_wide_share <= 1
+                    ? ""
+                    : "expected a ratio in [0, 1]";
+       }},
       {"initial_pan_second_distance", &o.initial_pan_second_distance,
-       [](const OdometryOptions& x) { return x.initial_pan_second_distance >= 0 ? "" : "expected a distance >= 0 (0: off)"; }},
+       [](const OdometryOptions& x) {
+         return x.initial_pan_second_distance >= 0 ? "" : "expected a distance >= 0 (0: off)";
+       }},
       {"pan_resettle_keyframes", &o.pan_resettle_keyframes,
-       [](const OdometryOptions& x) { return x.pan_resettle_keyframes >= 0 ? "" : "expected an integer >= 0 (0: off)"; }},
+       [](const OdometryOptions& x) {
+         return x.pan_resettle_keyframes >= 0 ? "" : "expected an integer >= 0 (0: off)";
+       }},
       {"tracker.points.block_size", &t.points.block_size, nullptr},
       {"tracker.points.gradient_offset", &t.points.gradient_offset, nullptr},
       {"tracker.points.min_gradient", &t.points.min_gradient, nullptr},
